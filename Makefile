@@ -1,0 +1,51 @@
+# ddpmi-console: two commands do all the set-up on a fresh Debian 12 machine (as root):
+#   make console   installs what is missing, then opens the console on the simulated robot
+#   make test      installs what is missing, then runs the whole test suite
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.ddpmi-installed
+CONSOLE_ARGS ?=
+PYTEST_ARGS ?=
+
+.PHONY: console test lint format bench system system-console venv clean-venv
+
+# --- set-up -------------------------------------------------------------------------------------
+system:            ## every Debian package (rendering, browser, ROS 1)
+	scripts/setup-system.sh rendering browser ros
+
+system-console:    ## what the simulated console needs (rendering)
+	scripts/setup-system.sh rendering
+
+$(PY):
+	$(PYTHON) -m venv $(VENV) || { scripts/setup-system.sh python && $(PYTHON) -m venv $(VENV); }
+	$(PY) -m pip install -q --upgrade pip
+
+$(STAMP): pyproject.toml | $(PY)
+	$(PY) -m pip install -q -e '.[test]'
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+# --- the two commands ---------------------------------------------------------------------------
+console: system-console venv
+	$(VENV)/bin/ddpmi console $(CONSOLE_ARGS)
+
+test: system venv
+	$(VENV)/bin/python -m pytest $(PYTEST_ARGS)
+
+# --- development --------------------------------------------------------------------------------
+lint: venv
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+format: venv
+	$(VENV)/bin/ruff format .
+	$(VENV)/bin/ruff check --fix .
+
+bench: system venv
+	$(VENV)/bin/ddpmi bench perf --json
+
+clean-venv:
+	rm -rf $(VENV)

@@ -1,0 +1,262 @@
+"""Backend protocols: the arm (shaped after CRTK), the camera and the feature tracker.
+
+The simulated arm (:mod:`sim.arm`) and the dVRK bridge (:mod:`app.backend.crtk`) both
+implement :class:`Arm`; the session engine only ever talks to these protocols.
+
+Conventions:
+    * Joint vectors are the *controlled inputs* only (``n`` of them, ordered as
+      :attr:`Arm.joint_names`), in the joint's own unit (rad for angles, m for
+      tendon displacement or insertion).
+    * Stamps are seconds on the arm's own clock (simulation time in the simulator,
+      the ROS header stamp for CRTK); ``received_s`` is the local ``time.monotonic()``
+      at which the data arrived, used for staleness checks.
+    * Images are ``(H, W, 3) uint8`` RGB; pixel ``(u, v)`` has its origin at the
+      top-left corner of the image, ``u`` to the right, ``v`` down, and pixel ``i``
+      covers ``[i, i + 1)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+class ArmState(enum.StrEnum):
+    """CRTK operating states (upper case, as on the dVRK)."""
+
+    DISABLED = "DISABLED"
+    ENABLED = "ENABLED"
+    PAUSED = "PAUSED"
+    FAULT = "FAULT"
+
+
+@dataclasses.dataclass(frozen=True)
+class OperatingState:
+    """CRTK ``operating_state``: the state plus the ``is_homed`` and ``is_busy`` flags."""
+
+    state: ArmState
+    """DISABLED, ENABLED, PAUSED or FAULT."""
+    is_homed: bool
+    """True once ``home()`` has completed since the last enable."""
+    is_busy: bool
+    """True while a ``move_jp`` trajectory (or homing) is running."""
+
+    @property
+    def ready(self) -> bool:
+        """ENABLED, homed and not busy: the only state in which servo commands are accepted."""
+        return self.state is ArmState.ENABLED and self.is_homed and not self.is_busy
+
+
+@dataclasses.dataclass(frozen=True)
+class JointState:
+    """Positions of the controlled inputs at one instant."""
+
+    name: tuple[str, ...]
+    """Joint names, as :attr:`Arm.joint_names`."""
+    position: np.ndarray
+    """Shape ``(n,)``; rad or m per joint."""
+    stamp_s: float
+    """Time of the measurement on the arm's clock, s."""
+    received_s: float
+    """Local ``time.monotonic()`` when this state arrived, s."""
+
+
+@dataclasses.dataclass(frozen=True)
+class JointLimits:
+    """Absolute position limits of the controlled inputs."""
+
+    lower: np.ndarray
+    """Shape ``(n,)``; rad or m."""
+    upper: np.ndarray
+    """Shape ``(n,)``; rad or m."""
+
+    def clip(self, q: np.ndarray) -> np.ndarray:
+        """Clip ``q`` into ``[lower, upper]`` element-wise."""
+        return np.clip(q, self.lower, self.upper)
+
+
+@dataclasses.dataclass(frozen=True)
+class ArmEvent:
+    """A message from the arm: CRTK ``error``/``warning``/``status`` or a state change."""
+
+    level: str
+    """``"error"``, ``"warning"`` or ``"info"``."""
+    message: str
+    """Human-readable text, e.g. ``"PSM1: servo_jp, arm not ready"``."""
+    stamp_s: float
+    """Local ``time.monotonic()`` when the event was raised, s."""
+
+
+class ArmFault(RuntimeError):
+    """Raised when a command cannot be honoured because the arm is in FAULT or unreachable."""
+
+
+@runtime_checkable
+class MoveHandle(Protocol):
+    """A running ``move_jp`` trajectory."""
+
+    def wait(self, timeout_s: float | None = None) -> bool:
+        """Block until the move ends; True if it reached its goal, False on timeout or fault."""
+        ...
+
+    def is_busy(self) -> bool:
+        """True while the trajectory is still running."""
+        ...
+
+
+@runtime_checkable
+class Arm(Protocol):
+    """A CRTK-shaped arm whose controlled inputs the session engine commands."""
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Names of the ``n`` controlled inputs."""
+        ...
+
+    @property
+    def joint_limits(self) -> JointLimits:
+        """Absolute limits of the controlled inputs."""
+        ...
+
+    def measured_js(self) -> JointState:
+        """Latest measured positions."""
+        ...
+
+    def setpoint_js(self) -> JointState:
+        """Latest setpoint (what the arm's low-level controller is tracking)."""
+        ...
+
+    def servo_jp(self, q: np.ndarray) -> None:
+        """Stream an absolute position goal, shape ``(n,)``; ignored unless ready.
+
+        Implementations clip ``q`` to :attr:`joint_limits`; a jump beyond the arm's
+        tracking tolerance puts the arm in FAULT (as the dVRK's PID does).
+        """
+        ...
+
+    def move_jp(self, q: np.ndarray) -> MoveHandle:
+        """Start an interpolated move to ``q``; returns a handle with ``wait()``."""
+        ...
+
+    def operating_state(self) -> OperatingState:
+        """Current CRTK operating state."""
+        ...
+
+    def enable(self) -> None:
+        """Request ENABLED (from DISABLED or FAULT); homing is cleared."""
+        ...
+
+    def disable(self) -> None:
+        """Request DISABLED; motion stops."""
+        ...
+
+    def home(self) -> None:
+        """Home the arm (blocking until homed or failed); requires ENABLED."""
+        ...
+
+    def hold(self) -> None:
+        """Stop streaming and hold the current setpoint."""
+        ...
+
+    def drain_events(self) -> list[ArmEvent]:
+        """Return and clear the events raised since the last call."""
+        ...
+
+    def close(self) -> None:
+        """Release resources (threads, connections, renderers); idempotent."""
+        ...
+
+
+@runtime_checkable
+class Steppable(Protocol):
+    """An arm whose time the caller advances (the simulator in lockstep mode)."""
+
+    def advance(self, duration_s: float) -> None:
+        """Advance the arm's clock (and physics) by ``duration_s`` seconds."""
+        ...
+
+
+@dataclasses.dataclass(frozen=True)
+class Frame:
+    """One camera image."""
+
+    image: np.ndarray
+    """``(H, W, 3) uint8`` RGB."""
+    stamp_s: float
+    """Capture time on the source's clock (sim time, header stamp or capture time), s."""
+    index: int
+    """Frame counter of the source, starting at 0."""
+    jpeg: bytes | None = None
+    """The frame as JPEG when the source already delivered it compressed (pass-through)."""
+
+
+@runtime_checkable
+class Camera(Protocol):
+    """A source of frames."""
+
+    @property
+    def resolution(self) -> tuple[int, int]:
+        """``(width, height)`` in px."""
+        ...
+
+    def read(self) -> Frame | None:
+        """The newest frame, or None when no new frame is available (dropped or not yet)."""
+        ...
+
+    def close(self) -> None:
+        """Release the device; idempotent."""
+        ...
+
+
+class PointStatus(enum.StrEnum):
+    """Why a tracked point is or is not valid."""
+
+    OK = "ok"
+    LOST = "lost"
+    OCCLUDED = "occluded"
+    OUT_OF_FRAME = "out_of_frame"
+    IMPLAUSIBLE = "implausible"
+    UNINITIALISED = "uninitialised"
+
+
+@dataclasses.dataclass(frozen=True)
+class TrackResult:
+    """Feature pixels with a validity flag per point; invalid points are never guessed."""
+
+    points: np.ndarray
+    """``(M, 2)`` float px ``(u, v)``; rows of invalid points are NaN."""
+    status: tuple[PointStatus, ...]
+    """One status per point."""
+    stamp_s: float
+    """Stamp of the frame the points were found in, s."""
+
+    @property
+    def valid(self) -> np.ndarray:
+        """``(M,) bool``: True where the point was found."""
+        return np.array([s is PointStatus.OK for s in self.status], dtype=bool)
+
+    @property
+    def all_valid(self) -> bool:
+        """True when every point was found."""
+        return all(s is PointStatus.OK for s in self.status)
+
+
+@runtime_checkable
+class Tracker(Protocol):
+    """Finds the feature points in a frame."""
+
+    @property
+    def num_points(self) -> int:
+        """``M``, the number of points tracked."""
+        ...
+
+    def track(self, frame: Frame) -> TrackResult:
+        """Locate every point in ``frame``; unknown points are reported, never guessed."""
+        ...
+
+    def reset(self, points: np.ndarray | None = None) -> None:
+        """Forget history; optionally (re)initialise at ``points`` ``(M, 2)`` px."""
+        ...

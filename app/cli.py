@@ -1,0 +1,48 @@
+"""The ``ddpmi`` command-line entry point.
+
+Each subcommand lives in its own module and is imported only when it runs, so that
+``ddpmi run`` does not pay for the GUI's imports. A subcommand is a function
+``main(argv: list[str]) -> int`` that parses its own arguments (with tyro).
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+#: subcommand -> ("module", "function", one-line help)
+COMMANDS: dict[str, tuple[str, str, str]] = {
+    "console": ("app.ui.console_cmd", "main", "open the browser console (GUI + API + Rerun)"),
+    "run": ("app.backend.run_cmd", "main", "one headless session; prints a JSON result"),
+    "bench": ("app.bench", "main", "benchmarks: step, sim, record, gui, crtk, battery, soak, perf"),
+    "replay": ("app.backend.replay_cmd", "main", "replay a recording: view, recompute, rerun-sim"),
+    "export": ("app.backend.export_cmd", "main", "export a recording's per-step table"),
+    "dvrk-sim": ("app.backend.crtk.dvrk_sim", "main", "a simulated dVRK PSM on ROS 1 (CRTK topics)"),
+}
+
+
+def _usage() -> str:
+    width = max(len(k) for k in COMMANDS)
+    lines = ["usage: ddpmi <command> [options]", "", "commands:"]
+    lines += [f"  {name:<{width}}  {help_}" for name, (_, _, help_) in COMMANDS.items()]
+    lines += ["", "Run 'ddpmi <command> --help' for a command's options."]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Dispatch ``ddpmi <command> ...`` to the command's module."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if not args or args[0] in ("-h", "--help", "help"):
+        print(_usage())
+        return 0
+    name, rest = args[0], args[1:]
+    if name not in COMMANDS:
+        print(f"ddpmi: unknown command {name!r}\n\n{_usage()}", file=sys.stderr)
+        return 2
+    module_name, func_name, _ = COMMANDS[name]
+    func = getattr(importlib.import_module(module_name), func_name)
+    return int(func(rest) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
