@@ -74,8 +74,10 @@ class StepRecord:
     """``"target"``, ``"curvature"``, ``"radius"``, ``"none"`` (later issues add more)."""
     theta: np.ndarray
     """Measured controlled inputs, ``(n,)``."""
+    theta_ref: np.ndarray
+    """Reference the command is built on (the arm's latest setpoint), ``(n,)``."""
     theta_cmd: np.ndarray
-    """Absolute command sent this step, ``(n,)`` (equals the setpoint when holding)."""
+    """Absolute command sent this step, ``(n,)`` (``theta_ref + dtheta``; the setpoint when holding)."""
     dtheta: np.ndarray
     """Commanded increment this step, ``(n,)`` (zeros when holding)."""
     points: np.ndarray
