@@ -1,0 +1,366 @@
+"""The session engine: one control loop tying an arm, a feature source, the controller and
+the phase detector, driven by commands from one thread-safe queue.
+
+Every step (one control period):
+
+1. apply the queued commands (:mod:`app.backend.engine_commands`);
+2. measure: joint state, setpoint, operating state, arm events, features;
+3. when RUNNING in autonomy: ``Δθ = controller.step(θ, v)`` and send the absolute
+   ``servo_jp(setpoint + Δθ)``; in teleop: the pending jog, at most Δθmax per step;
+4. label the phase, publish a :class:`StepRecord` to every sink;
+5. lockstep only: advance the arm's clock by one period.
+
+States mirror CRTK and the dVRK: DISABLED -> ENABLED -> HOMED -> RUNNING / PAUSED /
+CONVERGED, and FAULT (arm fault, tracking lost beyond a timeout, repeated solver
+failures, E-stop). E-stop holds at once, from the caller's thread, and needs Enable.
+"""
+
+from __future__ import annotations
+
+import collections
+import concurrent.futures
+import dataclasses
+import logging
+import queue
+import threading
+import time
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from app.backend import commands as c
+from app.backend.arbiter import Arbiter, ControlDenied
+from app.backend.arm import ArmState, Steppable
+from app.backend.engine_commands import CommandHandlers, CommandRejected
+from app.backend.engine_loop import ControlStep
+from app.backend.goals import Goal
+from app.backend.parts import PartsFactory, SessionParts
+from app.backend.sources import FeatureSample
+from app.backend.telemetry import EngineState, Phase, SessionEvent, StepRecord
+from app.control.config import ControllerConfig
+from app.control.phases import PhaseDetector
+
+log = logging.getLogger(__name__)
+
+
+@dataclasses.dataclass(frozen=True)
+class EngineConfig:
+    """Rates, timeouts and modes of the session engine."""
+
+    control_hz: float = 15.0
+    """Control-loop rate, Hz (the paper's 15 Hz)."""
+    camera_hz: float = 25.0
+    """Camera/tracking rate in real-time mode, Hz (the paper's 25 Hz)."""
+    tracking_timeout_s: float = 1.0
+    """Tracking lost longer than this while running -> FAULT, s (shorter losses only hold)."""
+    converged_resume_factor: float = 2.0
+    """In CONVERGED, control resumes only when EDE exceeds this many ε (hysteresis)."""
+    event_history: int = 500
+    """Events kept for ``recent_events`` (the API and GUI show them)."""
+    method: str = "paper"
+    """Controller preset name, stored with the session (``paper``, ``ddpmi``, ...)."""
+
+
+class CommandResult(NamedTuple):
+    """Outcome of one command."""
+
+    ok: bool
+    """True when the command was applied."""
+    message: str
+    """What happened, or why it was refused."""
+
+
+class SessionEngine(CommandHandlers, ControlStep):
+    """Runs one session; see the module docstring for the step sequence."""
+
+    def __init__(
+        self,
+        parts: SessionParts,
+        controller_config: ControllerConfig,
+        config: EngineConfig | None = None,
+        *,
+        factory: PartsFactory | None = None,
+        controller_factory: Callable[..., Any] | None = None,
+    ) -> None:
+        self.config = config or EngineConfig()
+        self.parts = parts
+        self.factory = factory
+        self.controller_config = controller_config
+        self.controller_factory = controller_factory
+        self.arbiter = Arbiter()
+        self.phase_detector = PhaseDetector()
+        self.sinks: list[Any] = []
+        self._queue: queue.Queue[tuple[c.Command, concurrent.futures.Future]] = queue.Queue()
+        self._arm_lock = threading.RLock()
+        self._estop = threading.Event()
+        self._events: collections.deque[SessionEvent] = collections.deque(
+            maxlen=self.config.event_history
+        )
+        self._pending_events: list[SessionEvent] = []
+        self._events_lock = threading.Lock()
+        self._latest: StepRecord | None = None
+        self._latest_sample: FeatureSample | None = None
+        self._sample_lock = threading.Lock()
+        self._source_lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+        self._camera_thread: threading.Thread | None = None
+        self._running = threading.Event()
+        self._t0 = time.monotonic()
+        self._loop_hz = 0.0
+        self._last_tick: float | None = None
+        self._reset_session_state()
+        self.state = EngineState.DISABLED
+        self._sync_state_from_arm()
+
+    # ------------------------------------------------------------------ session state
+    def _reset_session_state(self) -> None:
+        """Per-session fields (also after ChooseSession)."""
+        self.step_index = 0
+        self.mode = "autonomy"
+        self.goal: Goal | None = None
+        self.waypoints: list[Goal] = []
+        self.controller: Any = None
+        self.phase = Phase.IDLE
+        self.nogo: tuple[tuple[float, float, float, float], ...] = ()
+        self._jog_remaining = np.zeros(len(self.parts.arm.joint_names))
+        self._last_valid_t: float | None = None
+        self._last_sample_index = -1
+        self._prev_status = ""
+        self._fault_reason = ""
+        self._solver_fail_reported = False
+
+    def _sync_state_from_arm(self) -> None:
+        op = self.parts.arm.operating_state()
+        if op.state is ArmState.FAULT:
+            self.state = EngineState.FAULT
+        elif op.state is ArmState.ENABLED:
+            self.state = EngineState.HOMED if op.is_homed else EngineState.ENABLED
+        else:
+            self.state = EngineState.DISABLED
+
+    @property
+    def t_s(self) -> float:
+        """Session time: sim time in lockstep, else monotonic seconds since start."""
+        if self.parts.lockstep and self.parts.world is not None:
+            return float(self.parts.world.sim_time_s)
+        return time.monotonic() - self._t0
+
+    @property
+    def period_s(self) -> float:
+        """Control period, s."""
+        return 1.0 / self.config.control_hz
+
+    @property
+    def fault_reason(self) -> str:
+        """Why the engine is in FAULT ("" otherwise)."""
+        return self._fault_reason if self.state is EngineState.FAULT else ""
+
+    @property
+    def estopped(self) -> bool:
+        """True after an E-stop until the next Enable."""
+        return self._estop.is_set()
+
+    @property
+    def latest(self) -> StepRecord | None:
+        """The newest step record."""
+        return self._latest
+
+    def latest_sample(self) -> FeatureSample | None:
+        """The newest feature sample (with its frame), for viewers."""
+        with self._sample_lock:
+            return self._latest_sample
+
+    def recent_events(self, limit: int = 50) -> list[SessionEvent]:
+        """The newest events, oldest first."""
+        with self._events_lock:
+            return list(self._events)[-limit:]
+
+    # ------------------------------------------------------------------ events
+    def emit(self, kind: str, message: str, level: str = "info", **data: Any) -> SessionEvent:
+        """Record an event (it goes out with the next step record)."""
+        ev = SessionEvent(self.step_index, self.t_s, kind, level, message, dict(data))
+        with self._events_lock:
+            self._events.append(ev)
+            self._pending_events.append(ev)
+        (log.warning if level != "info" else log.info)("%s: %s", kind, message)
+        return ev
+
+    def fault(self, reason: str, **data: Any) -> None:
+        """Enter FAULT: hold the arm and say why."""
+        with self._arm_lock:
+            try:
+                self.parts.arm.hold()
+            except Exception as exc:  # noqa: BLE001 - a dead link must not hide the fault
+                log.error("hold failed during fault: %s", exc)
+        if self.state is not EngineState.FAULT:
+            self.state = EngineState.FAULT
+            self._fault_reason = reason
+            self.emit("fault", reason, "error", **data)
+
+    # ------------------------------------------------------------------ commands
+    def submit(self, cmd: c.Command) -> concurrent.futures.Future[CommandResult]:
+        """Queue a command; the returned future resolves once the loop applied it.
+
+        Validation that needs no loop state (control ownership, pixel ranges, finite
+        numbers) happens here, so a bad command is refused at once and changes nothing.
+        E-stop is applied immediately in the caller's thread as well as queued.
+        """
+        fut: concurrent.futures.Future[CommandResult] = concurrent.futures.Future()
+        try:
+            self.arbiter.check(cmd)
+            self.prevalidate(cmd)
+        except (ControlDenied, CommandRejected, ValueError) as exc:
+            fut.set_result(CommandResult(False, str(exc)))
+            return fut
+        if isinstance(cmd, c.EStop):
+            self._estop_now(cmd.source)
+        self._queue.put((cmd, fut))
+        return fut
+
+    def submit_wait(self, cmd: c.Command, timeout_s: float = 5.0) -> CommandResult:
+        """Submit and wait; in lockstep without a loop thread the command applies at once."""
+        fut = self.submit(cmd)
+        if fut.done():
+            return fut.result()
+        if self._thread is None:
+            self._drain_commands()
+        try:
+            return fut.result(timeout=timeout_s)
+        except concurrent.futures.TimeoutError:
+            return CommandResult(False, f"the engine did not answer within {timeout_s:g} s")
+
+    def _estop_now(self, source: str) -> None:
+        self._estop.set()
+        with self._arm_lock:
+            try:
+                self.parts.arm.hold()
+            except Exception as exc:  # noqa: BLE001
+                log.error("hold failed on E-stop: %s", exc)
+        self._jog_remaining[:] = 0.0
+
+    def _drain_commands(self) -> None:
+        while True:
+            try:
+                cmd, fut = self._queue.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                message = self.apply(cmd)
+                result = CommandResult(True, message)
+            except (CommandRejected, ControlDenied, ValueError) as exc:
+                result = CommandResult(False, str(exc))
+            except Exception as exc:  # noqa: BLE001 - a command must never kill the loop
+                log.exception("command %r failed", cmd)
+                result = CommandResult(False, f"{type(exc).__name__}: {exc}")
+            if not fut.done():
+                fut.set_result(result)
+
+    # ------------------------------------------------------------------ the step
+    def step(self) -> StepRecord:
+        """Run one control period (commands, measure, control, publish, advance)."""
+        self._drain_commands()
+        try:
+            rec = self._step_inner()
+        except Exception as exc:  # noqa: BLE001 - stop safely on any fault
+            log.exception("control step failed")
+            self.fault(f"internal error in the control step: {type(exc).__name__}: {exc}")
+            rec = self._hold_record()
+        self._publish(rec)
+        self._advance()
+        self.step_index += 1
+        return rec
+
+    def _advance(self) -> None:
+        arm = self.parts.arm
+        if self.parts.lockstep and isinstance(arm, Steppable):
+            arm.advance(self.period_s)
+
+    def _publish(self, rec: StepRecord) -> None:
+        self._latest = rec
+        for sink in list(self.sinks):
+            try:
+                sink.write(rec)
+            except Exception as exc:  # noqa: BLE001 - a sink must not stop control
+                log.error("sink %r failed: %s", sink, exc)
+
+    # ------------------------------------------------------------------ real time
+    def start_loop(self) -> None:
+        """Run the control loop (and, in real time, the camera loop) in threads."""
+        if self._thread is not None:
+            return
+        self._running.set()
+        if not self.parts.lockstep:
+            self._camera_thread = threading.Thread(
+                target=self._camera_loop, name="ddpmi-camera", daemon=True
+            )
+            self._camera_thread.start()
+        self._thread = threading.Thread(
+            target=self._control_loop, name="ddpmi-control", daemon=True
+        )
+        self._thread.start()
+
+    def stop_loop(self, timeout_s: float = 3.0) -> None:
+        """Stop the loop threads (the arm is held)."""
+        self._running.clear()
+        for t in (self._thread, self._camera_thread):
+            if t is not None:
+                t.join(timeout=timeout_s)
+        self._thread = self._camera_thread = None
+        with self._arm_lock:
+            try:
+                self.parts.arm.hold()
+            except Exception:  # noqa: BLE001
+                pass
+
+    def _control_loop(self) -> None:
+        period = self.period_s
+        deadline = time.monotonic()
+        while self._running.is_set():
+            self.step()
+            deadline += period
+            delay = deadline - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            elif delay < -5 * period:  # far behind (e.g. homing): re-base, do not burst
+                deadline = time.monotonic()
+
+    def _camera_loop(self) -> None:
+        period = 1.0 / self.config.camera_hz
+        deadline = time.monotonic()
+        while self._running.is_set():
+            try:
+                with self._source_lock:
+                    sample = self.parts.source.sample()
+            except Exception as exc:  # noqa: BLE001 - a camera error is reported, not fatal here
+                log.error("camera/tracker failed: %s", exc)
+                sample = None
+            if sample is not None:
+                with self._sample_lock:
+                    self._latest_sample = sample
+                for sink in list(self.sinks):
+                    write_frame = getattr(sink, "write_frame", None)
+                    if write_frame is not None:
+                        try:
+                            write_frame(sample)
+                        except Exception as exc:  # noqa: BLE001
+                            log.error("frame sink %r failed: %s", sink, exc)
+            deadline += period
+            delay = deadline - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            else:
+                deadline = time.monotonic()
+
+    def close(self) -> None:
+        """Stop threads, close sinks and parts; idempotent."""
+        self.stop_loop()
+        for sink in list(self.sinks):
+            close = getattr(sink, "close", None)
+            if close is not None:
+                try:
+                    close({"state": str(self.state), "steps": self.step_index})
+                except Exception as exc:  # noqa: BLE001
+                    log.error("closing sink %r failed: %s", sink, exc)
+        self.sinks.clear()
+        self.parts.close()

@@ -1,0 +1,87 @@
+"""Method presets: which controller configuration each ``--method`` means on each robot.
+
+``paper`` is the paper-faithful configuration (Ĵ(0) all ones, β = 0.7, Λ = 2 1/s,
+ε = 1 px, 15 Hz). ``ddpmi`` is our default: whatever ``ddpmi bench battery`` shows best
+(see README "Benchmarks"). Step bounds are per robot, in the arm's joint units, chosen well
+below the dVRK's tracking-error tolerance (0.5 rad / 0.6 rad on the discs).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import Any
+
+from app.control.config import ControllerConfig, J0Config, paper_config
+
+METHODS = ("paper", "ddpmi")
+
+#: Per-robot |Δθ| bound of one control step, in the order of the arm's controlled inputs.
+#: endowrist5: (wrist pitch rad, wrist yaw rad, roll rad); cm3: (tendon A m, tendon B m, roll rad).
+ROBOT_STEP_MAX: dict[str, tuple[float, ...]] = {
+    "endowrist5": (0.01, 0.01, 0.02),
+    "cm3": (5e-5, 5e-5, 0.02),
+}
+
+
+def step_max_for(robot: str, n_joints: int) -> tuple[float, ...]:
+    """The robot's per-step bound; a robot we do not know gets 0.01 per joint."""
+    bound = ROBOT_STEP_MAX.get(robot)
+    if bound is None or len(bound) != n_joints:
+        return (0.01,) * n_joints
+    return bound
+
+
+def method_config(
+    method: str, robot: str, n_joints: int, *, period_s: float = 1.0 / 15.0
+) -> ControllerConfig:
+    """The controller configuration of ``method`` on ``robot``.
+
+    Raises:
+        ValueError: for an unknown method.
+    """
+    step_max = step_max_for(robot, n_joints)
+    if method == "paper":
+        cfg = paper_config(n_joints, step_max)
+        return dataclasses.replace(cfg, period_s=period_s)
+    if method == "ddpmi":
+        return ControllerConfig(
+            beta=0.7,
+            j0=J0Config(mode="probe", probe_settle_calls=2),
+            eps=1.0,
+            filter_lambda=2.0,
+            period_s=period_s,
+            step_max=step_max,
+            min_update_step=min(step_max) * 1e-3,
+            gate_fraction=0.05,
+            stall_reprobe=True,
+        )
+    raise ValueError(f"unknown method {method!r}; one of {', '.join(METHODS)}")
+
+
+def config_to_dict(cfg: ControllerConfig) -> dict[str, Any]:
+    """JSON-serialisable form of a controller configuration (stored with every recording)."""
+    return dataclasses.asdict(cfg)
+
+
+def config_from_dict(d: dict[str, Any]) -> ControllerConfig:
+    """Inverse of :func:`config_to_dict` (tuples restored, so the result equals the original)."""
+    d = dict(d)
+    j0 = dict(d.pop("j0", {}))
+    if j0.get("matrix") is not None:
+        j0["matrix"] = tuple(tuple(float(x) for x in row) for row in j0["matrix"])
+    if j0.get("probe_delta") is not None:
+        j0["probe_delta"] = tuple(float(x) for x in j0["probe_delta"])
+    for key in ("step_max", "step_min"):
+        if d.get(key) is not None:
+            d[key] = tuple(float(x) for x in d[key])
+    known = {f.name for f in dataclasses.fields(ControllerConfig)}
+    unknown = set(d) - known
+    if unknown:
+        raise ValueError(f"unknown controller config keys: {sorted(unknown)}")
+    return ControllerConfig(j0=J0Config(**j0), **d)
+
+
+def tuple_of_floats(xs: Sequence[float]) -> tuple[float, ...]:
+    """Plain floats (JSON-friendly) from any sequence of numbers."""
+    return tuple(float(x) for x in xs)
