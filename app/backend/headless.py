@@ -1,0 +1,196 @@
+"""Headless sessions: build, enable, set the goal, run until converged or out of steps.
+
+This is what ``ddpmi run`` and the benchmark battery call. The result dictionary is the
+``ddpmi run --json`` contract (keys and types exactly as issue 4 specifies).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from typing import Any, Literal
+
+import numpy as np
+
+from app.backend import commands as c
+from app.backend.engine import EngineConfig, SessionEngine
+from app.backend.session_config import method_config
+from app.backend.session_factory import build_parts
+from app.backend.telemetry import EngineState, Phase, StepRecord
+from app.control.phase_scoring import intervals_from_flags
+
+SOURCE = "cli"
+
+
+@dataclasses.dataclass(frozen=True)
+class RunConfig:
+    """One headless session (the options of ``ddpmi run``)."""
+
+    robot: Literal["endowrist5", "cm3"] = "endowrist5"
+    """Which manipulator."""
+    scene: str = "free"
+    """Built-in scene name or path to a scene .toml file."""
+    target: str | None = None
+    """Overlay goal: ``U,V`` in px, or ``random`` (a reachable target sampled from the seed)."""
+    radius: float | None = None
+    """Shape goal: radius of curvature 1/κd, px (the paper uses 300)."""
+    method: str = "paper"
+    """Controller: ``paper`` (the paper's configuration) or ``ddpmi`` (our default)."""
+    arm: Literal["sim", "crtk"] = "sim"
+    """``sim``: the embedded MuJoCo robot; ``crtk``: a (simulated or real) dVRK over CRTK."""
+    seed: int = 0
+    """Random seed: camera perturbation, noise, sampled target."""
+    max_steps: int = 1500
+    """Control steps before giving up."""
+    record: str | None = None
+    """Write the session to this recording directory."""
+    render: bool = True
+    """Close the loop through the rendered camera and the tracker (``--no-render``: ground truth)."""
+    json: bool = False
+    """Print one JSON object on stdout."""
+
+
+class RunError(ValueError):
+    """Bad run arguments (exit code 2)."""
+
+
+def parse_target(text: str) -> tuple[float, float] | Literal["random"]:
+    """``"U,V"`` -> (u, v) px, or ``"random"``."""
+    if text.strip().lower() == "random":
+        return "random"
+    parts = text.split(",")
+    try:
+        u, v = (float(p) for p in parts)
+    except ValueError:
+        raise RunError(f"--target must be U,V in px or 'random', got {text!r}") from None
+    if not (np.isfinite(u) and np.isfinite(v)):
+        raise RunError(f"--target must be finite, got {text!r}")
+    return u, v
+
+
+def _goal_command(cfg: RunConfig, engine: SessionEngine) -> c.Command:
+    if (cfg.target is None) == (cfg.radius is None):
+        raise RunError("give exactly one goal: --target U,V | --target random | --radius PX")
+    world = engine.parts.world
+    rng = np.random.default_rng([cfg.seed, 11])
+    if cfg.radius is not None:
+        return c.SetCurvature(radius_px=float(cfg.radius), source=SOURCE)
+    target = parse_target(cfg.target or "")
+    if target == "random":
+        if world is None:
+            raise RunError(
+                "--target random needs the simulator (--arm sim) to know what is reachable"
+            )
+        u, v = world.sample_target(rng)
+        return c.SetTarget(u=float(u), v=float(v), source=SOURCE)
+    return c.SetTarget(u=target[0], v=target[1], source=SOURCE)
+
+
+def phase_intervals(records: list[StepRecord]) -> list[dict[str, Any]]:
+    """Consecutive runs of the same phase label as ``{"phase", "start", "end"}``."""
+    out: list[dict[str, Any]] = []
+    for r in records:
+        label = r.phase.value
+        if out and out[-1]["phase"] == label:
+            out[-1]["end"] = r.step
+        else:
+            out.append({"phase": label, "start": r.step, "end": r.step})
+    return [p for p in out if p["phase"] != Phase.IDLE.value]
+
+
+def run_session(
+    cfg: RunConfig,
+    *,
+    on_step: Callable[[StepRecord], None] | None = None,
+    keep_records: bool = False,
+    controller_config: Any = None,
+    sinks: tuple[Any, ...] = (),
+) -> tuple[dict[str, Any], list[StepRecord]]:
+    """Run one headless session; returns the ``ddpmi run --json`` dict (and the records).
+
+    Raises:
+        RunError: for bad arguments (unknown method, two goals, a target outside the image).
+    """
+    t0 = time.perf_counter()
+    parts, factory = build_parts(cfg.arm, cfg.robot, cfg.scene, cfg.seed, render=cfg.render)
+    n = len(parts.arm.joint_names)
+    try:
+        ctrl_cfg = controller_config or method_config(cfg.method, cfg.robot, n)
+    except ValueError as exc:
+        parts.close()
+        raise RunError(str(exc)) from None
+    engine = SessionEngine(parts, ctrl_cfg, EngineConfig(method=cfg.method), factory=factory)
+    for sink in sinks:
+        engine.sinks.append(sink)
+    records: list[StepRecord] = []
+    try:
+        goal = _goal_command(cfg, engine)
+        for cmd in (c.Enable(home=True, source=SOURCE), goal, c.Start(source=SOURCE)):
+            res = engine.submit_wait(cmd)
+            if not res.ok:
+                if isinstance(cmd, c.SetTarget | c.SetCurvature):
+                    raise RunError(res.message)
+                break
+        converged_at = None
+        if not parts.lockstep:
+            engine.start_loop()
+        for _ in range(cfg.max_steps):
+            rec = _next_record(engine)
+            records.append(rec)
+            if on_step is not None:
+                on_step(rec)
+            if rec.state is EngineState.CONVERGED:
+                converged_at = rec.step
+                break
+            if rec.state is EngineState.FAULT:
+                break
+        result = _result(cfg, engine, records, converged_at, time.perf_counter() - t0)
+    finally:
+        engine.close()
+    return result, (records if keep_records else [])
+
+
+def _next_record(engine: SessionEngine) -> StepRecord:
+    """Lockstep: run a step. Real time: wait for the loop thread's next record."""
+    if engine.parts.lockstep:
+        return engine.step()
+    last = engine.latest
+    deadline = time.monotonic() + 10 * engine.period_s + 1.0
+    while time.monotonic() < deadline:
+        rec = engine.latest
+        if rec is not None and rec is not last:
+            return rec
+        time.sleep(engine.period_s / 10)
+    raise TimeoutError("the control loop produced no step within its deadline")
+
+
+def _result(cfg, engine, records, converged_at, wall_s) -> dict[str, Any]:
+    last = records[-1] if records else None
+    sim = engine.parts.world is not None
+    contacts_true = (
+        [list(x) for x in intervals_from_flags(bool(r.contact_true) for r in records)]
+        if sim
+        else []
+    )
+    contacts_det = [
+        list(x) for x in intervals_from_flags(r.phase is Phase.CONTACT for r in records)
+    ]
+    final_ede = float(last.ede) if last is not None and np.isfinite(last.ede) else None
+    start = records[0].step if records else 0
+    return {
+        "converged": converged_at is not None,
+        "steps": int((converged_at - start) if converged_at is not None else len(records)),
+        "final_ede_px": final_ede,
+        "eps_px": float(engine.controller_config.eps),
+        "robot": cfg.robot,
+        "scene": cfg.scene,
+        "method": cfg.method,
+        "seed": int(cfg.seed),
+        "phases": phase_intervals(records),
+        "contacts_true": contacts_true,
+        "contacts_detected": contacts_det if sim else [],
+        "wall_s": round(float(wall_s), 3),
+        "recording": cfg.record,
+        "fault": engine.fault_reason or None,
+    }
