@@ -69,6 +69,9 @@ class CommandResult(NamedTuple):
     """True when the command was applied."""
     message: str
     """What happened, or why it was refused."""
+    code: str = "ok"
+    """``ok``; ``invalid`` (bad values), ``denied`` (another source holds control),
+    ``conflict`` (not allowed in the current state), ``timeout`` or ``error``."""
 
 
 class SessionEngine(CommandHandlers, ControlStep):
@@ -210,8 +213,11 @@ class SessionEngine(CommandHandlers, ControlStep):
         try:
             self.arbiter.check(cmd)
             self.prevalidate(cmd)
-        except (ControlDenied, CommandRejected, ValueError) as exc:
-            fut.set_result(CommandResult(False, str(exc)))
+        except ControlDenied as exc:
+            fut.set_result(CommandResult(False, str(exc), "denied"))
+            return fut
+        except (CommandRejected, ValueError) as exc:
+            fut.set_result(CommandResult(False, str(exc), "invalid"))
             return fut
         if isinstance(cmd, c.EStop):
             self._estop_now(cmd.source)
@@ -228,7 +234,9 @@ class SessionEngine(CommandHandlers, ControlStep):
         try:
             return fut.result(timeout=timeout_s)
         except concurrent.futures.TimeoutError:
-            return CommandResult(False, f"the engine did not answer within {timeout_s:g} s")
+            return CommandResult(
+                False, f"the engine did not answer within {timeout_s:g} s", "timeout"
+            )
 
     def _estop_now(self, source: str) -> None:
         self._estop.set()
@@ -248,11 +256,13 @@ class SessionEngine(CommandHandlers, ControlStep):
             try:
                 message = self.apply(cmd)
                 result = CommandResult(True, message)
-            except (CommandRejected, ControlDenied, ValueError) as exc:
-                result = CommandResult(False, str(exc))
+            except ControlDenied as exc:
+                result = CommandResult(False, str(exc), "denied")
+            except (CommandRejected, ValueError) as exc:
+                result = CommandResult(False, str(exc), "conflict")
             except Exception as exc:  # noqa: BLE001 - a command must never kill the loop
                 log.exception("command %r failed", cmd)
-                result = CommandResult(False, f"{type(exc).__name__}: {exc}")
+                result = CommandResult(False, f"{type(exc).__name__}: {exc}", "error")
             if not fut.done():
                 fut.set_result(result)
 
