@@ -1,0 +1,34 @@
+"""The DD-PMI algorithm alone: features, Jacobian estimation, the constrained step, filters,
+metrics and the controller that composes them (numpy + qpsolvers/DAQP; no I/O, no threads).
+
+Public names are re-exported here; each lives in its own module.
+"""
+
+from __future__ import annotations
+
+from app.control.config import ControllerConfig as ControllerConfig
+from app.control.config import J0Config as J0Config
+from app.control.config import paper_config as paper_config
+from app.control.config import robust_config as robust_config
+from app.control.constraints import KeepInRect as KeepInRect
+from app.control.constraints import LinearFeatureConstraint as LinearFeatureConstraint
+from app.control.constraints import NoGoRect as NoGoRect
+from app.control.controller import DDPMIController as DDPMIController
+from app.control.estimator import JacobianUpdate as JacobianUpdate
+from app.control.estimator import broyden_update as broyden_update
+from app.control.estimator import initial_jacobian as initial_jacobian
+from app.control.features import Curvature as Curvature
+from app.control.features import FeatureFunction as FeatureFunction
+from app.control.features import FeatureValue as FeatureValue
+from app.control.features import Overlay as Overlay
+from app.control.features import RadiusOfCurvature as RadiusOfCurvature
+from app.control.features import feature_error as feature_error
+from app.control.filters import LowPass as LowPass
+from app.control.metrics import ede as ede
+from app.control.metrics import prediction_residual as prediction_residual
+from app.control.metrics import ymm as ymm
+from app.control.protocol import Controller as Controller
+from app.control.protocol import ControllerState as ControllerState
+from app.control.protocol import StepOutput as StepOutput
+from app.control.step import StepResult as StepResult
+from app.control.step import constrained_step as constrained_step

@@ -1,0 +1,199 @@
+r"""The DD-PMI step: a constrained linear least-squares problem (paper eq. "optimmain").
+
+.. math::
+
+    Δθ^* = \arg\min_{Δθ}\ \|Ĵ Δθ + e\|^2 + λ\|Δθ\|^2
+    \quad \text{s.t.}\quad G Δθ \le h,\quad lb \le Δθ \le ub
+
+with ``e = Γ − Γd`` (so the requested feature change is ``−e``; in qpsolvers' terms
+``R = Ĵ``, ``s = −e``) and the paper's ``A Δθ <= b`` passed as ``G, h``. As a QP:
+``H = ĴᵀĴ + λI``, ``f = Ĵᵀe``.
+
+Backends: ``daqp`` calls ``daqp.solve`` directly (qpsolvers adds ~8 µs of conversion and
+checks per call; tests verify the direct call against ``qpsolvers.solve_ls(solver="daqp")``
+to 1e-6), ``piqp`` goes through ``qpsolvers.solve_ls``. For N < n and λ = 0 the minimiser is
+not unique (DAQP regularises the Hessian itself); backends then agree on the objective.
+
+:func:`constrained_step` never raises: any failure returns a zero step with a reason.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from typing import NamedTuple
+
+import daqp
+import numpy as np
+
+#: tolerated violation of G Δθ <= h after the solve, relative to max(1, |h|)
+_INEQ_TOL = 1e-6
+
+
+class StepResult(NamedTuple):
+    """Outcome of one constrained step."""
+
+    dtheta: np.ndarray
+    """Δθ, ``(n,)`` joint units; zeros unless ``status == "optimal"``."""
+    status: str
+    """``optimal``, ``infeasible`` (empty bounds), ``failed`` (the solver found no solution
+    or returned an infeasible one), ``invalid_input`` (non-finite or badly shaped data) or
+    ``error`` (the solver raised)."""
+    reason: str
+    """Human-readable explanation ("" when optimal)."""
+    solve_time_s: float
+    """Wall time spent in the solver, s."""
+
+
+def _fail(n: int, status: str, reason: str, t: float = 0.0) -> StepResult:
+    return StepResult(np.zeros(n), status, reason, t)
+
+
+def _solve_daqp(J, e, lb, ub, G, h, damping) -> tuple[np.ndarray | None, str]:
+    """DAQP on H = ĴᵀĴ + λI, f = Ĵᵀe; simple bounds first, then the rows of G (±inf allowed)."""
+    n = J.shape[1]
+    H = np.dot(J.T, J)
+    if damping > 0.0:
+        H.flat[:: n + 1] += damping
+    if G is None:
+        A, bu, bl = _no_rows(n), ub, lb
+    else:
+        A, bu = G, np.concatenate((ub, h))
+        bl = np.concatenate((lb, _minus_inf(h.shape[0])))
+    x, _, exitflag, _ = daqp.solve(H, np.dot(e, J), A, bu, bl)
+    if exitflag < 0:
+        return None, f"DAQP exitflag {exitflag}"
+    return x, ""
+
+
+@functools.cache
+def _no_rows(n: int) -> np.ndarray:
+    return np.zeros((0, n))
+
+
+@functools.cache
+def _minus_inf(m: int) -> np.ndarray:
+    a = np.full(m, -np.inf)
+    a.flags.writeable = False
+    return a
+
+
+def _solve_qpsolvers(J, e, lb, ub, G, h, damping, solver) -> tuple[np.ndarray | None, str]:
+    import qpsolvers
+
+    R, s = J, -e
+    if damping > 0.0:  # Tikhonov rows: ‖R x − s‖² gains λ‖x‖²
+        n = J.shape[1]
+        R = np.vstack([J, np.sqrt(damping) * np.eye(n)])
+        s = np.concatenate([-e, np.zeros(n)])
+    x = qpsolvers.solve_ls(R, s, G, h, lb=lb, ub=ub, solver=solver)
+    if x is None:
+        return None, f"{solver} found no solution"
+    return np.asarray(x, dtype=float), ""
+
+
+def _check_inputs(J, e, lb, ub, G, h) -> str:
+    N, n = J.shape if J.ndim == 2 else (-1, -1)
+    if n < 1 or e.shape != (N,) or lb.shape != (n,) or ub.shape != (n,):
+        return f"shape mismatch: J {J.shape}, e {e.shape}, lb {lb.shape}, ub {ub.shape}"
+    if (G is None) != (h is None):
+        return "G and h must be given together"
+    if G is not None and (G.ndim != 2 or G.shape[1] != n or h.shape != (G.shape[0],)):
+        return f"shape mismatch: G {G.shape}, h {h.shape} for n = {n}"
+    finite = np.isfinite(J).all() and np.isfinite(e).all()
+    if G is not None:
+        finite = finite and np.isfinite(G).all() and not np.isnan(h).any()
+    if not finite or np.isnan(lb).any() or np.isnan(ub).any():
+        return "non-finite J, e, G or h (or NaN bounds)"
+    return ""
+
+
+def constrained_step(
+    J: np.ndarray,
+    e: np.ndarray,
+    lb: np.ndarray | None,
+    ub: np.ndarray | None,
+    G: np.ndarray | None = None,
+    h: np.ndarray | None = None,
+    *,
+    backend: str = "daqp",
+    damping: float = 0.0,
+) -> StepResult:
+    """Solve the DD-PMI step; never raises.
+
+    Args:
+        J: Ĵ, ``(N, n)``, px per joint unit.
+        e: error Γ − Γd, ``(N,)``.
+        lb: lower bounds on Δθ, ``(n,)`` joint units (``-inf`` allowed; None: unbounded).
+        ub: upper bounds on Δθ, ``(n,)`` (``inf`` allowed; None: unbounded).
+        G: inequality matrix ``(m, n)`` of G Δθ <= h (the paper's A Δθ <= b), or None.
+        h: ``(m,)``, or None.
+        backend: ``"daqp"`` (direct) or ``"piqp"`` (qpsolvers.solve_ls).
+        damping: Tikhonov weight λ >= 0.
+
+    Returns:
+        :class:`StepResult`. A returned Δθ always satisfies ``lb <= Δθ <= ub`` exactly (it is
+        clipped after the solve) and G Δθ <= h within 1e-6·max(1, |h|).
+    """
+    try:
+        J = np.asarray(J, dtype=float)
+        e = np.asarray(e, dtype=float)
+        n = J.shape[1] if J.ndim == 2 else 0
+        lb = np.full(n, -np.inf) if lb is None else np.asarray(lb, dtype=float)
+        ub = np.full(n, np.inf) if ub is None else np.asarray(ub, dtype=float)
+        G = None if G is None or np.shape(G)[0] == 0 else np.asarray(G, dtype=float)
+        h = None if G is None else np.asarray(h, dtype=float)
+    except (TypeError, ValueError, IndexError) as exc:
+        return _fail(0, "invalid_input", f"bad step input: {exc}")
+    problem = _check_inputs(J, e, lb, ub, G, h)
+    if problem:
+        return _fail(max(n, 0), "invalid_input", problem)
+    if (lb > ub).any():
+        i = int(np.argmax(lb > ub))
+        return _fail(n, "infeasible", f"empty bounds on joint {i}: {lb[i]:.3g} > {ub[i]:.3g}")
+    if not (damping >= 0.0 and np.isfinite(damping)):
+        return _fail(n, "invalid_input", f"damping must be finite and >= 0, got {damping}")
+    if backend not in ("daqp", "piqp"):
+        return _fail(n, "invalid_input", f"unknown QP backend {backend!r} (daqp or piqp)")
+    return solve_validated(J, e, lb, ub, G, h, backend, damping)
+
+
+def solve_validated(
+    J: np.ndarray,
+    e: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    G: np.ndarray | None,
+    h: np.ndarray | None,
+    backend: str,
+    damping: float,
+) -> StepResult:
+    """The hot path of :func:`constrained_step` for inputs already known to be well formed:
+    float arrays of matching shapes, finite J, e and G, ``lb <= ub``, no NaN, ``G`` None or
+    with at least one row. The controller guarantees this; everyone else should call
+    :func:`constrained_step`. Never raises.
+    """
+    n = J.shape[1]
+    t0 = time.perf_counter()
+    try:
+        if backend == "daqp":
+            x, why = _solve_daqp(J, e, lb, ub, G, h, damping)
+        else:
+            x, why = _solve_qpsolvers(J, e, lb, ub, G, h, damping, backend)
+    except Exception as exc:  # a solver bug must not take the control loop down
+        return _fail(n, "error", f"{backend} raised {type(exc).__name__}: {exc}")
+    t = time.perf_counter() - t0
+    if x is None:
+        return _fail(n, "failed", why, t)
+    if x.shape != (n,) or not math.isfinite(np.dot(x, x)):
+        return _fail(n, "failed", f"{backend} returned a non-finite step", t)
+    x = np.minimum(np.maximum(x, lb), ub)  # exact bounds: DAQP's primal tolerance is 1e-6
+    if G is not None:
+        viol = np.dot(G, x) - h
+        if max(viol.tolist()) > _INEQ_TOL:
+            tol = _INEQ_TOL * np.maximum(1.0, np.abs(np.where(np.isfinite(h), h, 0.0)))
+            if (viol > tol).any():
+                worst = float(viol.max())
+                return _fail(n, "failed", f"{backend} step violates G Δθ <= h by {worst:.3g}", t)
+    return StepResult(x, "optimal", "", t)
