@@ -108,6 +108,7 @@ class LucasKanadeTracker:
         self.redetect = redetect
         self._m = num_points
         self._points = np.full((num_points, 2), np.nan)  # ours: pixel centres at i + 0.5
+        self._velocity = np.zeros((num_points, 2))  # last frame-to-frame displacement, px
         self._status = [PointStatus.UNINITIALISED] * num_points
         self._prev: np.ndarray | None = None
 
@@ -124,6 +125,7 @@ class LucasKanadeTracker:
         """
         pts = np.full((self._m, 2), np.nan) if points is None else check_points(points, self._m)
         self._points = pts
+        self._velocity = np.zeros((self._m, 2))
         self._status = [
             PointStatus.UNINITIALISED if np.isnan(p[0]) else PointStatus.OK for p in pts
         ]
@@ -190,12 +192,13 @@ class LucasKanadeTracker:
             inside = np.isfinite(u) and 0.0 <= u < width and 0.0 <= v < height
             good = st_f[k] and st_b[k] and fb[k] <= cfg.fb_max_px and err[k] <= cfg.max_error
             if good and inside:
+                self._velocity[i] = new[k] - self._points[i]
                 self._points[i] = new[k]
                 continue
-            # A failure with the window already over the edge is the point leaving the image.
-            pu, pv = self._points[i]
-            margin = cfg.win_px / 2
-            at_edge = min(pu, pv, width - pu, height - pv) < margin
+            # Failing with the window reaching the edge (at the point's last position moved on
+            # by its last displacement) is the point leaving the image.
+            pu, pv = self._points[i] + self._velocity[i]
+            at_edge = min(pu, pv, width - pu, height - pv) < cfg.win_px / 2
             leaving = (np.isfinite(u) and not inside) or at_edge
             self._status[i] = PointStatus.OUT_OF_FRAME if leaving else PointStatus.LOST
             self._points[i] = np.nan
@@ -212,4 +215,5 @@ class LucasKanadeTracker:
             u, v = found[i]
             if np.isfinite(u) and np.isfinite(v) and 0.0 <= u < width and 0.0 <= v < height:
                 self._points[i] = (u, v)
+                self._velocity[i] = 0.0
                 self._status[i] = PointStatus.OK

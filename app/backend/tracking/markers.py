@@ -48,8 +48,9 @@ class MarkerTrackerConfig:
     """Cap on the allowed jump after missed frames (``max_jump_px`` per frame since seen), px."""
     min_separation_px: float = 2.0
     """Two markers closer than this have merged: both are IMPLAUSIBLE, px."""
-    min_area_fraction: float = 0.3
-    """A blob smaller than this fraction of the marker's running area is partly OCCLUDED."""
+    min_area_fraction: float = 0.5
+    """A blob smaller than this fraction of the marker's running area is partly OCCLUDED
+    (a sudden partial cover biases the centroid; a slow one is followed by the running area)."""
     max_area_ratio: float = 4.0
     """A blob larger than this multiple of the running area has merged: IMPLAUSIBLE."""
     area_smoothing: float = 0.2
