@@ -1,0 +1,64 @@
+"""Settings of the Rerun logger and of the live web viewer, and the viewer's URL."""
+
+from __future__ import annotations
+
+import dataclasses
+import urllib.parse
+from typing import Literal
+
+
+@dataclasses.dataclass(frozen=True)
+class ViewerConfig:
+    """Where the live viewer is served.
+
+    The gRPC server honours ``bind``; rerun-sdk 0.41's web-viewer file server has no bind
+    parameter and listens on **all interfaces** (``0.0.0.0:web_port``). It serves only the
+    viewer's static files (the data stays on the gRPC port), but firewall the port on
+    shared networks.
+    """
+
+    web_port: int = 9090
+    """HTTP port of the web viewer (static files)."""
+    grpc_port: int = 9876
+    """gRPC port the viewer pulls the data from."""
+    bind: str = "127.0.0.1"
+    """Address the gRPC server binds (``0.0.0.0`` for remote operators)."""
+    host: str = "127.0.0.1"
+    """Host name written into the viewer URL (what the operator's browser can reach)."""
+    server_memory_limit: str = "256MiB"
+    """Memory the gRPC server keeps for late viewers; the oldest data goes first."""
+    cors_allow_origin: tuple[str, ...] = ()
+    """Extra origins allowed to pull data, e.g. ``("http://console-pc:*",)``."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RerunLogConfig:
+    """What is logged to Rerun and how the camera is encoded."""
+
+    video: Literal["h264", "jpeg"] = "h264"
+    """Camera encoding: H.264 ``VideoStream`` (~10x smaller) or JPEG ``EncodedImage``."""
+    jpeg_quality: int = 75
+    """JPEG quality 1-100 (used when ``video == "jpeg"``)."""
+    h264_crf: int = 23
+    """x264 constant rate factor (lower = better and bigger)."""
+    keyframe_interval: int = 25
+    """Frames between H.264 keyframes (scrubbing cost in the viewer)."""
+    trace_length: int = 300
+    """Tip positions kept in the trajectory trace."""
+    flush_tick_s: float = 0.2
+    """Rerun batcher tick, s (viewer latency vs. chunk overhead in the .rrd)."""
+    application_id: str = "ddpmi_console"
+    """Rerun application id (the viewer keys its layout by it)."""
+    log_truth: bool = True
+    """Also draw the simulator's ground-truth feature pixels when present."""
+
+
+def grpc_uri(cfg: ViewerConfig) -> str:
+    """``rerun+http://host:grpc_port/proxy``: what viewers and SDKs connect to."""
+    return f"rerun+http://{cfg.host}:{cfg.grpc_port}/proxy"
+
+
+def viewer_url(cfg: ViewerConfig) -> str:
+    """The web viewer URL with the live stream preselected, e.g.
+    ``http://127.0.0.1:9090/?url=rerun%2Bhttp://127.0.0.1:9876/proxy``."""
+    return f"http://{cfg.host}:{cfg.web_port}/?url={urllib.parse.quote(grpc_uri(cfg), safe=':/')}"
