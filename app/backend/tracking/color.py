@@ -111,15 +111,42 @@ class ColorMarker:
         )
 
     @classmethod
-    def from_spec(cls, spec: Any, **kwargs: Any) -> ColorMarker:
-        """Build from any object with ``name`` and ``rgb`` (the simulator's ``MarkerSpec``).
+    def from_hsv_ranges(cls, name: str, ranges: Sequence[Sequence[Sequence[int]]]) -> ColorMarker:
+        """From ``cv2.inRange`` windows ``((h, s, v) lower, (h, s, v) upper)``, OR-ed.
 
-        Keyword arguments are passed to :meth:`from_rgb`.
+        One window, or two that together wrap through hue 0 (``[0, hi]`` and ``[lo, 180]``).
+
+        Raises:
+            ValueError: windows that are not one hue interval.
+        """
+        windows = [(tuple(int(x) for x in lo), tuple(int(x) for x in hi)) for lo, hi in ranges]
+        if not 1 <= len(windows) <= 2 or any(len(lo) != 3 or len(hi) != 3 for lo, hi in windows):
+            raise ValueError(f"marker {name!r}: expected one or two (lower, upper) HSV triples")
+        sat_min = max(lo[1] for lo, _ in windows)
+        val_min = max(lo[2] for lo, _ in windows)
+        if len(windows) == 1:
+            ((lo, hi),) = windows
+            return cls(name, lo[0], min(hi[0], HUE_PERIOD - 1), sat_min, val_min)
+        low, high = sorted(windows, key=lambda w: w[0][0])
+        if low[0][0] != 0 or high[1][0] < HUE_PERIOD - 1:
+            raise ValueError(f"marker {name!r}: two HSV windows must wrap through hue 0")
+        return cls(name, high[0][0], low[1][0], sat_min, val_min)
+
+    @classmethod
+    def from_spec(cls, spec: Any, **kwargs: Any) -> ColorMarker:
+        """Build from an object with ``name`` and ``rgb`` (the simulator's ``MarkerSpec``).
+
+        If the spec also carries its own ``cv2.inRange`` windows as ``hsv`` and no keyword
+        arguments are given, those windows are used (the simulator knows its rendering);
+        otherwise the window is derived from ``rgb`` by :meth:`from_rgb` with ``kwargs``.
         """
         try:
             name, rgb = spec.name, spec.rgb
         except AttributeError as exc:
             raise TypeError(f"marker spec needs .name and .rgb attributes, got {spec!r}") from exc
+        ranges = getattr(spec, "hsv", None)
+        if ranges and not kwargs:
+            return cls.from_hsv_ranges(str(name), ranges)
         return cls.from_rgb(str(name), rgb, **kwargs)
 
     def mask(self, hsv: np.ndarray) -> np.ndarray:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import cv2
 import numpy as np
 import pytest
@@ -47,3 +49,18 @@ def test_bad_colours_and_windows_are_refused_with_reasons():
         ColorMarker("g", hue_lo=180, hue_hi=10)
     with pytest.raises(TypeError, match=r"\.name and \.rgb"):
         ColorMarker.from_spec(object())
+
+
+def test_a_specs_own_hsv_windows_are_used_when_present():
+    """Shaped like ``sim.MarkerSpec``: rgb plus its cv2.inRange windows (red wraps)."""
+    windows = (((0, 150, 60), (10, 255, 255)), ((170, 150, 60), (180, 255, 255)))
+    spec = SimpleNamespace(name="tip", rgb=(1.0, 0.0, 0.0), hsv=windows)
+    tip = ColorMarker.from_spec(spec)
+    assert (tip.hue_lo, tip.hue_hi, tip.sat_min, tip.val_min) == (170, 10, 150, 60)
+    assert ColorMarker.from_spec(spec, hue_tol=5).hue_lo == 175  # explicit options: from rgb
+    green = ColorMarker.from_hsv_ranges("m1", [((50, 150, 60), (70, 255, 255))])
+    assert (green.hue_lo, green.hue_hi) == (50, 70)
+    with pytest.raises(ValueError, match="wrap through hue 0"):
+        ColorMarker.from_hsv_ranges(
+            "x", [((0, 150, 60), (10, 255, 255)), ((100, 150, 60), (120, 255, 255))]
+        )
