@@ -2,7 +2,8 @@
 
 Four bands in the simulator's colours at 320x240 and 640x480, circling at about 2 px per
 frame (scaled with the resolution), so the marker tracker runs in its steady windowed mode
-after the first frame; LK follows five background points clear of the bands on the same
+after the first frame (``marker_full_frame_ms``: the full-frame search that acquisition and
+the fallback use, every frame); LK follows five background points clear of the bands on the same
 frames. ``ok_fraction`` says how many points were reported OK (a cost figure of a tracker
 that lost everything would mean nothing).
 """
@@ -16,7 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 import tyro
 
-from app.backend.arm import Frame, Tracker
+from app.backend.arm import Frame, Tracker, TrackResult
 from app.backend.tracking.color import ColorMarker
 from app.backend.tracking.cost import track_cost_ms
 from app.backend.tracking.lk import LucasKanadeTracker
@@ -45,7 +46,12 @@ def moving_band_frames(width: int, height: int, count: int, seed: int = 0) -> li
 
 def measure(resolutions: Sequence[tuple[int, int]], count: int) -> dict:
     """``{"marker_ms": {"320x240": ..}, "lk_ms": {..}, "ok_fraction": {..}}`` per resolution."""
-    out: dict[str, dict] = {"marker_ms": {}, "lk_ms": {}, "ok_fraction": {}}
+    out: dict[str, dict] = {
+        "marker_ms": {},
+        "marker_full_frame_ms": {},
+        "lk_ms": {},
+        "ok_fraction": {},
+    }
     markers = [ColorMarker.from_rgb(k, v) for k, v in MARKER_RGB.items()]
     for width, height in resolutions:
         key = f"{width}x{height}"
@@ -59,12 +65,29 @@ def measure(resolutions: Sequence[tuple[int, int]], count: int) -> dict:
             return lk
 
         out["marker_ms"][key] = round(track_cost_ms(MarkerTracker(markers), frames), 4)
+        acquire = _Acquiring(MarkerTracker(markers))
+        out["marker_full_frame_ms"][key] = round(track_cost_ms(acquire, frames), 4)
         out["lk_ms"][key] = round(track_cost_ms(lk_tracker(), frames), 4)
         out["ok_fraction"][key] = {
             "marker": _ok_fraction(MarkerTracker(markers), frames),
             "lk": _ok_fraction(lk_tracker(), frames),
         }
     return out
+
+
+class _Acquiring:
+    """A marker tracker that forgets its history before every frame: full-frame search only."""
+
+    def __init__(self, tracker: MarkerTracker) -> None:
+        self.tracker = tracker
+        self.num_points = tracker.num_points
+
+    def track(self, frame: Frame) -> TrackResult:
+        self.tracker.reset()
+        return self.tracker.track(frame)
+
+    def reset(self, points: np.ndarray | None = None) -> None:
+        self.tracker.reset(points)
 
 
 def _ok_fraction(tracker: Tracker, frames: Sequence[Frame]) -> float:
