@@ -115,8 +115,10 @@ class MarkerTracker:
     def from_specs(
         cls, specs: Iterable[Any], config: MarkerTrackerConfig | None = None, **color: Any
     ) -> MarkerTracker:
-        """From objects with ``name`` and ``rgb`` (``sim.SimWorld.markers``); ``color`` goes to
-        :meth:`ColorMarker.from_rgb` (``hue_tol``, ``sat_min``, ``val_min``)."""
+        """From objects with ``name`` and ``rgb`` (``sim.SimWorld.markers``), see
+        :meth:`ColorMarker.from_spec`: the specs' own ``hsv`` windows when they carry them and
+        ``color`` is empty, else windows from ``rgb`` with ``color`` (``hue_tol``, ``sat_min``,
+        ``val_min``)."""
         return cls([ColorMarker.from_spec(s, **color) for s in specs], config)
 
     @property
