@@ -30,8 +30,8 @@ class RecorderConfig:
     strip_frames_at: float = 0.5
     """Fraction of ``queue_size`` above which frames are dropped from new steps (counted)."""
     lossless: bool = False
-    """Block the caller (up to ``lossless_timeout_s``) instead of dropping when the queue is
-    full: for lockstep/headless runs whose time is simulated."""
+    """Block the caller (up to ``lossless_timeout_s``) instead of dropping steps or frames
+    when the queue is full: for lockstep/headless runs whose time is simulated."""
     lossless_timeout_s: float = 10.0
     """Longest wait in lossless mode before a step is dropped after all, s."""
     flush_interval_s: float = 1.0

@@ -134,6 +134,7 @@ def scan(
             if type(exc).__module__.split(".")[0] not in ("zstandard", "zstd", "lz4"):
                 raise
             out.problem = f"{path}: a compressed chunk is damaged ({exc}); kept what precedes it"
+    out.complete = out.complete and out.problem is None  # footer read, and the magic after it
     if not out.complete and out.problem is None:
         out.problem = f"{path} has no footer (the writer did not close it)"
     return out

@@ -106,7 +106,7 @@ class Recorder:
             viewer=c.viewer,
             flush_interval_s=c.flush_interval_s,
             jpeg_quality=c.jpeg_quality,
-            skip_frames_backlog=max(2, c.queue_size // 4),
+            skip_frames_backlog=c.queue_size + 1 if c.lossless else max(2, c.queue_size // 4),
             drain_timeout_s=2.0,
         )
         self._q = self._ctx.Queue(maxsize=c.queue_size)
@@ -219,7 +219,7 @@ class Recorder:
             return
         self._last_step = rec.step
         q = self._q
-        if rec.frame is not None and q.qsize() >= self._strip_at:
+        if rec.frame is not None and not self.config.lossless and q.qsize() >= self._strip_at:
             rec = dataclasses.replace(rec, frame=None)
             self._frames_dropped += 1
         item = (self._session_no, "step", rec, 0.0)

@@ -1,0 +1,52 @@
+"""A session process for the crash tests: records synthetic steps until it is killed.
+
+usage: session_child.py DIR [--handlers] [--fsize BYTES] [--steps N] [--hz HZ]
+Prints each written step number on stdout (flushed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import sys
+import time
+from pathlib import Path
+
+from app.backend.recording.config import RecorderConfig
+from app.backend.recording.recorder import Recorder
+from app.backend.recording.sink import install_signal_handlers
+from app.backend.recording.synthetic import synthetic_meta, synthetic_steps
+
+
+def main() -> int:
+    p = argparse.ArgumentParser()
+    p.add_argument("directory", type=Path)
+    p.add_argument("--handlers", action="store_true")
+    p.add_argument("--fsize", type=int, default=0)
+    p.add_argument("--steps", type=int, default=100_000)
+    p.add_argument("--hz", type=float, default=100.0)
+    a = p.parse_args()
+    if a.fsize:  # a full disk, as far as this process tree is concerned
+        resource.setrlimit(resource.RLIMIT_FSIZE, (a.fsize, resource.RLIM_INFINITY))
+    rec = Recorder(RecorderConfig(directory=a.directory, queue_size=32))
+    if a.handlers:
+        install_signal_handlers([rec])
+    rec.open(synthetic_meta())
+    print("open", flush=True)
+    try:
+        for s in synthetic_steps(a.steps, seed=1):
+            rec.write(s)
+            print(s.step, flush=True)
+            time.sleep(1.0 / a.hz)
+    except KeyboardInterrupt:
+        return 130
+    h = rec.health()
+    manifest = rec.close({"status": "done"})
+    print("health", dict(h._asdict(), directory=str(h.directory)), flush=True)
+    print("stats", manifest["stats"] if manifest else None, flush=True)
+    rec.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

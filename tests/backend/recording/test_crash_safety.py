@@ -1,0 +1,104 @@
+"""Crash safety: SIGKILL leaves a readable MCAP; SIGTERM / SIGINT close both files properly.
+
+The session runs in a subprocess (``session_child.py``) at 100 steps/s. Tests wait until
+the file on disk holds enough steps (the periodic flush), then signal the process.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+import rerun_bindings
+from mcap.reader import make_reader
+
+from app.backend.recording import msgdefs as md
+from app.backend.recording.mcap_read import scan
+from app.backend.recording.reader import load_recording
+
+QUEUE_SIZE = 32  # session_child's queue: what may still be in flight besides the last second
+
+
+def _steps_on_disk(path: Path) -> list[int]:
+    if not path.is_file() or path.stat().st_size == 0:
+        return []
+    try:
+        return [m.sequence for m in scan(path, [md.arm_topics("PSM1").measured_js]).messages]
+    except Exception:  # the header may not be complete yet
+        return []
+
+
+def _wait_for_steps(proc, mcap: Path, n: int, timeout_s: float = 60.0) -> list[int]:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        steps = _steps_on_disk(mcap)
+        if len(steps) >= n:
+            return steps
+        assert proc.poll() is None, f"session process ended early: {proc.stderr.read()}"
+        time.sleep(0.1)
+    raise AssertionError(f"the MCAP never held {n} steps: periodic flushing is broken")
+
+
+def _last_printed_step(proc) -> int:
+    out = proc.stdout.read()
+    return max(int(x) for x in out.split() if x.isdigit())
+
+
+def test_sigkill_of_the_whole_process_tree_leaves_a_readable_mcap(tmp_path, start_child):
+    d = tmp_path / "rec"
+    proc = start_child(d)
+    seen = _wait_for_steps(proc, d / "session.mcap", 60)
+    os.killpg(proc.pid, signal.SIGKILL)  # session and logger processes at once
+    proc.wait(10)
+    last_written = _last_printed_step(proc)
+    rec = load_recording(d)
+    steps = rec.steps["step"].tolist()
+    assert not rec.complete and rec.problems, "the reader says the file was cut short"
+    assert len(steps) >= len(seen), "everything flushed before the kill reads back"
+    assert steps == sorted(set(steps)) and steps[0] == 0
+    # at most one flush interval (1 s = 100 steps) plus the queue was in flight
+    assert last_written - steps[-1] <= 100 + QUEUE_SIZE + 10
+    assert rec.manifest["outcome"] is None  # the first manifest survives
+    assert rec.meta.robot == "synthetic" and len(rec.events) >= 1
+
+
+def test_sigkill_of_the_session_process_lets_the_logger_close_the_files(tmp_path, start_child):
+    d = tmp_path / "rec"
+    proc = start_child(d)
+    _wait_for_steps(proc, d / "session.mcap", 30)
+    os.kill(proc.pid, signal.SIGKILL)  # the logger survives its parent
+    proc.wait(10)
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        m = json.loads((d / "manifest.json").read_text())
+        if m["outcome"] is not None:
+            break
+        time.sleep(0.1)
+    assert m["outcome"]["status"] == "aborted" and "parent" in m["outcome"]["reason"]
+    with open(d / "session.mcap", "rb") as f:
+        assert make_reader(f).get_summary() is not None
+    assert rerun_bindings.check_for_rrd_footer(str(d / "session.rrd"))
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_sigterm_and_sigint_close_both_files_properly(tmp_path, start_child, sig):
+    d = tmp_path / "rec"
+    proc = start_child(d, "--handlers")
+    _wait_for_steps(proc, d / "session.mcap", 30)
+    os.kill(proc.pid, sig)
+    code = proc.wait(30)
+    assert code == (143 if sig == signal.SIGTERM else 130), proc.stderr.read()
+    m = json.loads((d / "manifest.json").read_text())
+    assert m["outcome"] == {"status": "interrupted", "signal": signal.Signals(sig).name}
+    assert m["stats"]["mcap_complete"] is True and m["stats"]["steps_never_received"] == 0
+    with open(d / "session.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and summary.statistics.message_count > 0
+    assert rerun_bindings.check_for_rrd_footer(str(d / "session.rrd"))
+    rec = load_recording(d)
+    assert rec.complete and rec.problems == []
+    assert len(rec.steps) == m["stats"]["steps_written"]

@@ -1,0 +1,134 @@
+"""session.mcap opens with the standard mcap reader, every ROS 2 message decodes, and the
+recorded values are the input values bit for bit."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from app.backend.recording import msgdefs as md
+from app.backend.recording.manifest import MCAP_FILE
+
+TOPICS = {
+    "/PSM1/measured_js",
+    "/PSM1/setpoint_js",
+    "/PSM1/servo_jp",
+    "/camera/image/compressed",
+    "/ddpmi/features",
+    "/ddpmi/target",
+    "/ddpmi/error",
+    "/ddpmi/jacobian",
+    "/ddpmi/phase",
+    "/ddpmi/events",
+}
+
+
+def _decoded(recorded) -> dict[str, list]:
+    out: dict[str, list] = {}
+    with open(recorded.directory / MCAP_FILE, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, message, ros in reader.iter_decoded_messages(log_time_order=False):
+            out.setdefault(channel.topic, []).append((message, ros))
+    return out
+
+
+def _same(a, b) -> bool:
+    """Bit-for-bit equality of float64 arrays (NaN payloads included)."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    return a.shape == b.shape and bool(np.all(a.view(np.uint64) == b.view(np.uint64)))
+
+
+def test_summary_has_exactly_the_contract_topics_and_counts(recorded) -> None:
+    with open(recorded.directory / MCAP_FILE, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None, "a cleanly closed MCAP has a summary"
+    topics = {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()}
+    assert set(topics) == TOPICS
+    assert topics["/PSM1/measured_js"] == "sensor_msgs/msg/JointState"
+    assert topics["/camera/image/compressed"] == "sensor_msgs/msg/CompressedImage"
+    counts = {
+        summary.channels[k].topic: v for k, v in summary.statistics.channel_message_counts.items()
+    }
+    assert all(counts[t] == 200 for t in TOPICS - {"/ddpmi/events"})
+    assert counts["/ddpmi/events"] == 2
+
+
+def test_ros2_messages_decode_to_the_input_bit_for_bit(recorded) -> None:
+    dec = _decoded(recorded)
+    steps = recorded.steps
+    for topic, field in (
+        ("/PSM1/measured_js", "theta"),
+        ("/PSM1/setpoint_js", "theta_ref"),
+        ("/PSM1/servo_jp", "theta_cmd"),
+    ):
+        assert [m.sequence for m, _ in dec[topic]] == [s.step for s in steps]
+        for (_, ros), s in zip(dec[topic], steps, strict=True):
+            assert list(ros.name) == list(recorded.meta.joint_names)
+            assert _same(ros.position, getattr(s, field))
+    for (_, jac), (_, feat), (_, err), s in zip(
+        dec["/ddpmi/jacobian"], dec["/ddpmi/features"], dec["/ddpmi/error"], steps, strict=True
+    ):
+        assert _same(np.reshape(jac.data, (jac.rows, jac.cols)), s.jacobian)
+        assert _same(jac.dtheta, s.dtheta) and jac.updated == s.jacobian_updated
+        assert _same(np.stack([feat.u, feat.v], 1), s.points)  # NaN where invalid
+        assert list(feat.valid) == s.points_valid.tolist()
+        assert _same(feat.gamma, s.gamma) and feat.step == s.step and feat.t_s == s.t_s
+        assert _same([err.ede, err.ymm], [s.ede, s.ymm])
+        assert _same(err.error, s.gamma - s.gamma_d)
+
+
+def test_stamps_are_capture_times_and_log_times_are_step_times(recorded) -> None:
+    dec = _decoded(recorded)
+    for (msg, img), s in zip(dec["/camera/image/compressed"], recorded.steps, strict=True):
+        assert img.format == "jpeg" and bytes(img.data[:2]) == b"\xff\xd8"
+        stamp = img.header.stamp.sec + img.header.stamp.nanosec * 1e-9
+        assert abs(stamp - s.frame.stamp_s) < 1e-9
+        assert msg.log_time == round(s.wall_time_s * 1e9) and msg.sequence == s.step
+
+
+def test_events_attachments_and_metadata(recorded) -> None:
+    dec = _decoded(recorded)
+    events = [ros for _, ros in dec["/ddpmi/events"]]
+    assert [e.kind for e in events] == ["goal", "params"]
+    assert json.loads(events[1].data_json)["beta"] == 0.8 + 1e-17 * 100  # exact float
+    with open(recorded.directory / MCAP_FILE, "rb") as f:
+        reader = make_reader(f)
+        attachments = {a.name: a.data for a in reader.iter_attachments()}
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert json.loads(attachments["config.json"]) == recorded.meta.config
+    assert attachments["scene.toml"].decode() == recorded.meta.scene_text
+    assert json.loads(attachments["session_meta.json"])["seed"] == recorded.meta.seed
+    assert metadata["session"]["robot"] == "synthetic"
+    assert json.loads(metadata["session"]["versions"])["rerun-sdk"] == "0.41.0"
+
+
+def test_manifest_describes_the_session(recorded) -> None:
+    m = json.loads((recorded.directory / "manifest.json").read_text())
+    assert (m["robot"], m["scene"], m["seed"], m["method"]) == ("synthetic", "free", 7, "ddpmi")
+    assert m["parameters"] == recorded.meta.config
+    assert m["outcome"] == {"status": "test", "converged": False}
+    assert m["end_time_s"] >= m["start_time_s"] and m["start_time"].endswith("Z")
+    assert m["software"]["mcap-ros2-support"] == "0.6.0"
+    st = m["stats"]
+    assert st["steps_written"] == 200 and st["frames_written"] == 200
+    assert st["steps_dropped"] == 0 and st["mcap_complete"] is True
+    assert recorded.directory.name.endswith("-synthetic-free")
+
+
+def test_message_definitions_are_complete_ros2_text() -> None:
+    """Every definition carries its dependencies (what other ROS 2 tools need to decode)."""
+    for typ in (
+        md.JOINT_STATE,
+        md.COMPRESSED_IMAGE,
+        md.FEATURES,
+        md.TARGET,
+        md.ERROR,
+        md.JACOBIAN,
+        md.PHASE,
+        md.EVENT,
+    ):
+        assert "MSG: std_msgs/Header" in typ.definition
+        assert "MSG: builtin_interfaces/Time" in typ.definition
