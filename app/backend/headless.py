@@ -15,7 +15,7 @@ import numpy as np
 
 from app.backend import commands as c
 from app.backend.engine import EngineConfig, SessionEngine
-from app.backend.session_config import method_config
+from app.backend.session_config import SIM_ONLY, controller_factory, method_config
 from app.backend.session_factory import build_parts
 from app.backend.telemetry import EngineState, Phase, StepRecord
 from app.control.phase_scoring import intervals_from_flags
@@ -36,7 +36,9 @@ class RunConfig:
     radius: float | None = None
     """Shape goal: radius of curvature 1/κd, px (the paper uses 300)."""
     method: str = "paper"
-    """Controller: ``paper`` (the paper's configuration) or ``ddpmi`` (our default)."""
+    """Controller: ``paper`` (the paper's configuration), ``ddpmi`` (our default), or a
+    baseline: ``yip2014`` (Yip & Camarillo), ``oracle`` (true Jacobian, sim only), ``pmd``
+    (nominal model + true camera, sim only)."""
     arm: Literal["sim", "crtk"] = "sim"
     """``sim``: the embedded MuJoCo robot; ``crtk``: a (simulated or real) dVRK over CRTK."""
     seed: int = 0
@@ -113,6 +115,8 @@ def run_session(
         RunError: for bad arguments (unknown method, two goals, a target outside the image).
     """
     t0 = time.perf_counter()
+    if cfg.method in SIM_ONLY and cfg.arm != "sim":
+        raise RunError(f"--method {cfg.method} needs the simulator (--arm sim)")
     parts, factory = build_parts(cfg.arm, cfg.robot, cfg.scene, cfg.seed, render=cfg.render)
     n = len(parts.arm.joint_names)
     try:
@@ -120,7 +124,8 @@ def run_session(
     except ValueError as exc:
         parts.close()
         raise RunError(str(exc)) from None
-    engine = SessionEngine(parts, ctrl_cfg, EngineConfig(method=cfg.method), factory=factory)
+    engine = SessionEngine(parts, ctrl_cfg, EngineConfig(method=cfg.method), factory=factory,
+                           controller_factory=controller_factory(cfg.method))  # fmt: skip
     for sink in sinks:
         engine.sinks.append(sink)
     records: list[StepRecord] = []

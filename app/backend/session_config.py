@@ -4,17 +4,26 @@
 ε = 1 px, 15 Hz). ``ddpmi`` is our default: whatever ``ddpmi bench battery`` shows best
 (see README "Benchmarks"). Step bounds are per robot, in the arm's joint units, chosen well
 below the dVRK's tracking-error tolerance (0.5 rad / 0.6 rad on the discs).
+
+The baselines ``yip2014``, ``oracle`` and ``pmd`` (:mod:`app.control.baselines`) share the
+paper's ε, filter and step box; :func:`controller_factory` builds them for the engine.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
+
+import numpy as np
 
 from app.control.config import ControllerConfig, J0Config, paper_config
 
-METHODS = ("paper", "ddpmi")
+#: Baselines of the benchmark: Yip & Camarillo 2014, the true Jacobian, a nominal model.
+BASELINES = ("yip2014", "oracle", "pmd")
+#: Baselines that need the simulator (ground truth or its true camera).
+SIM_ONLY = ("oracle", "pmd")
+METHODS = ("paper", "ddpmi", *BASELINES)
 
 #: Per-robot |Δθ| bound of one control step, in the order of the arm's controlled inputs.
 #: endowrist5: (wrist pitch rad, wrist yaw rad, roll rad); cm3: (tendon A m, tendon B m, roll rad).
@@ -41,7 +50,7 @@ def method_config(
         ValueError: for an unknown method.
     """
     step_max = step_max_for(robot, n_joints)
-    if method == "paper":
+    if method == "paper" or method in BASELINES:  # baselines: the paper's ε, filter, step box
         cfg = paper_config(n_joints, step_max)
         return dataclasses.replace(cfg, period_s=period_s)
     if method == "ddpmi":
@@ -57,6 +66,46 @@ def method_config(
             stall_reprobe=True,
         )
     raise ValueError(f"unknown method {method!r}; one of {', '.join(METHODS)}")
+
+
+def controller_factory(method: str) -> Callable[[Any, Any], Any] | None:
+    """``fn(engine, goal) -> Controller`` for a baseline; None for the DD-PMI methods.
+
+    ``oracle`` asks the simulator for the true Jacobian of the goal's feature every step;
+    ``pmd`` uses :mod:`sim.nominal` with the simulator's true camera. Both raise ValueError
+    without a simulator.
+    """
+    if method not in BASELINES:
+        return None
+
+    def build(engine: Any, goal: Any) -> Any:
+        from app.control import baselines as bl
+
+        parts, cfg, feature = engine.parts, engine.controller_config, goal.feature()
+        n = len(parts.arm.joint_names)
+        lim = parts.arm.joint_limits
+        limits = (np.asarray(lim.lower, float), np.asarray(lim.upper, float))
+        idx = list(parts.roles[goal.role])
+        if method == "yip2014":
+            ctrl = bl.YipCamarilloController(bl.yip_config_from(cfg), feature, n, limits)
+        elif parts.world is None:
+            raise ValueError(f"method {method!r} needs the simulator (--arm sim)")
+        elif method == "oracle":
+            world = parts.world
+
+            def true_jacobian(_theta: np.ndarray) -> np.ndarray:
+                return world.oracle_jacobian(lambda pts: feature(pts[idx]).gamma)
+
+            ctrl = bl.oracle_controller(cfg, feature, n, true_jacobian, limits)
+        else:
+            from sim.nominal import nominal_model
+
+            points = nominal_model(parts.world).points_fn(idx)
+            ctrl = bl.pmd_controller(cfg, feature, n, points, limits)
+        ctrl.set_goal(goal.gamma_d_array)
+        return ctrl
+
+    return build
 
 
 def config_to_dict(cfg: ControllerConfig) -> dict[str, Any]:
