@@ -4,14 +4,15 @@ Implements :class:`app.backend.arm.Camera`. In lockstep mode ``read()`` renders 
 the current simulation time; in real-time mode the physics thread keeps stepping and
 ``read()`` copies the scene under the world's lock, then renders outside it.
 
-An OpenGL context is current in one thread only (EGL raises ``EGL_BAD_ACCESS`` otherwise), so
-the renderer is created lazily by the first thread that reads, and a thread reading later gets
-its own renderer.
+An OpenGL context can be current in one thread only (EGL raises ``EGL_BAD_ACCESS`` when
+another thread tries), so every OpenGL call runs on one private worker thread: any thread may
+read, and ``close()`` works from any thread. The hand-off costs well under 0.1 ms per frame.
 """
 
 from __future__ import annotations
 
 import collections
+import concurrent.futures
 import threading
 from collections.abc import Callable
 
@@ -58,7 +59,8 @@ class SimCamera:
         self._resolution = (int(w), int(h))
         self._noise = noise
         self._rng = rng
-        self._renderers: dict[int, mujoco.Renderer] = {}
+        self._gl = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="sim-gl")
+        self._renderer: mujoco.Renderer | None = None
         self._option = mujoco.MjvOption()  # default groups: sites (group 4) stay hidden
         self._queue: collections.deque[Frame] = collections.deque()
         self._index = 0
@@ -69,43 +71,49 @@ class SimCamera:
         """``(width, height)`` in px."""
         return self._resolution
 
-    def _renderer(self) -> mujoco.Renderer:
+    def _on_gl(self, fn, *args):
+        """Run ``fn(renderer, *args)`` on the OpenGL thread (creating the renderer once)."""
         if self._closed:
             raise RuntimeError("SimCamera is closed")
-        tid = threading.get_ident()
-        r = self._renderers.get(tid)
-        if r is None:
+        return self._gl.submit(self._with_renderer, fn, *args).result()
+
+    def _with_renderer(self, fn, *args):
+        if self._renderer is None:
             w, h = self._resolution
             try:
-                r = mujoco.Renderer(self._model, height=h, width=w)
+                self._renderer = mujoco.Renderer(self._model, height=h, width=w)
             except Exception as exc:  # an EGL/OSMesa failure is not recoverable here
                 raise RuntimeError(
                     f"offscreen rendering failed ({exc}); install Mesa "
                     "(scripts/setup-system.sh rendering) or set MUJOCO_GL=osmesa"
                 ) from exc
-            self._renderers[tid] = r
-        return r
+        return fn(self._renderer, *args)
+
+    def _update(self, r: mujoco.Renderer) -> float:
+        r.update_scene(self._data, self._camera_id, self._option)
+        return float(self._data.time)
 
     def render_rgb(self) -> tuple[np.ndarray, float]:
         """Render now, without drops or latency: ``((H, W, 3) uint8 RGB, sim time s)``."""
-        r = self._renderer()
-        with self._lock:
-            r.update_scene(self._data, self._camera_id, self._option)
-            stamp = float(self._data.time)
-        return r.render(), stamp
+        with self._lock:  # the scene copy needs the data at rest; rendering does not
+            stamp = self._on_gl(self._update)
+        return self._on_gl(lambda r: r.render()), stamp
 
     def render_segmentation(self) -> np.ndarray:
         """``(H, W) int32`` geom id per pixel (-1: background), for tests and trackers."""
-        r = self._renderer()
-        r.enable_segmentation_rendering()
-        try:
-            with self._lock:
-                r.update_scene(self._data, self._camera_id, self._option)
-            seg = r.render()
-        finally:
-            r.disable_segmentation_rendering()
-        ids = seg[:, :, 0].copy()
-        ids[seg[:, :, 1] != int(mujoco.mjtObj.mjOBJ_GEOM)] = -1
+        with self._lock:
+            self._on_gl(self._update)
+
+        def seg(r: mujoco.Renderer) -> np.ndarray:
+            r.enable_segmentation_rendering()
+            try:
+                return r.render()
+            finally:
+                r.disable_segmentation_rendering()
+
+        out = self._on_gl(seg)
+        ids = out[:, :, 0].copy()
+        ids[out[:, :, 1] != int(mujoco.mjtObj.mjOBJ_GEOM)] = -1
         return ids
 
     def read(self) -> Frame | None:
@@ -126,11 +134,15 @@ class SimCamera:
         self._index = 0
 
     def close(self) -> None:
-        """Free the renderer of the calling thread (others are freed with their context); idempotent."""
+        """Free the renderer and its thread; idempotent, from any thread."""
         if self._closed:
             return
         self._closed = True
-        r = self._renderers.pop(threading.get_ident(), None)
-        if r is not None:
-            r.close()
-        self._renderers.clear()
+
+        def free() -> None:
+            if self._renderer is not None:
+                self._renderer.close()
+                self._renderer = None
+
+        self._gl.submit(free).result()
+        self._gl.shutdown(wait=True)

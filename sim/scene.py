@@ -10,9 +10,25 @@ override the common keys), so every scene works with both robots.
 from __future__ import annotations
 
 import dataclasses
+import pathlib
 from collections.abc import Mapping
 
 Vec3 = tuple[float, float, float]
+
+SCENES_DIR = pathlib.Path(__file__).parent / "scenes"
+"""Directory of the built-in scenes."""
+
+
+def scene_path(name_or_path: str | pathlib.Path) -> pathlib.Path:
+    """The file of a built-in scene name (``"free"``, ``"deformable_object:clamped"``) or a path.
+
+    A path (contains ``/`` or ends in ``.toml``) is returned as given; a name is not checked
+    for existence here (:func:`sim.scene_parse.load_scene` does that).
+    """
+    text = str(name_or_path)
+    if isinstance(name_or_path, pathlib.Path) or "/" in text or text.endswith(".toml"):
+        return pathlib.Path(text)
+    return SCENES_DIR / f"{text.split(':', 1)[0]}.toml"
 
 
 @dataclasses.dataclass(frozen=True)

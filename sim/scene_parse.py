@@ -9,6 +9,7 @@ import tomllib
 from sim._reader import Reader, SceneError, deep_merge
 from sim.robots import ROBOTS, get_design
 from sim.scene import (
+    SCENES_DIR,
     ActuationSpec,
     CameraSpec,
     EnvironmentSpec,
@@ -21,9 +22,6 @@ from sim.scene import (
     StiffnessSpec,
     TargetSpec,
 )
-
-SCENES_DIR = pathlib.Path(__file__).parent / "scenes"
-"""Directory of the built-in scenes."""
 
 SHAPE_SIZES = {
     "box": 3,
