@@ -1,0 +1,131 @@
+"""Drive the console in Debian's headless Chromium through Playwright (tests and ``bench gui``).
+
+Never downloads a browser: it launches ``/usr/bin/chromium`` with the flags from the team
+notes. :func:`pixel_to_page` finds where an image pixel appears on the page from the view
+pose the console set for that browser (not from the lagging ``client.camera`` state), after
+:func:`wait_view_settled` has seen the browser report that pose back.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from app.ui.layout import VIEW_FOV
+from app.ui.pixel import ViewerPose, project_to_screen
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_FLAGS = (
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+    "--disable-component-update", "--disable-sync", "--no-first-run",
+)  # fmt: skip
+VIEWPORT = {"width": 1400, "height": 900}
+
+
+def launch_browser(playwright: Any) -> Any:
+    """Headless Debian Chromium (no browser download, ever)."""
+    return playwright.chromium.launch(
+        executable_path=CHROMIUM, headless=True, args=list(CHROMIUM_FLAGS)
+    )
+
+
+def open_console(browser: Any, url: str, timeout_s: float = 30.0) -> Any:
+    """A new page (own context) on the console, connected, with viser's WebGL toast closed."""
+    ctx = browser.new_context(viewport=VIEWPORT)
+    page = ctx.new_page()
+    page.goto(url)
+    page.wait_for_function("() => !document.body.innerText.includes('Connecting...')",
+                           timeout=timeout_s * 1000)  # fmt: skip
+    close_notifications(page)
+    return page
+
+
+def close_notifications(page: Any) -> None:
+    """Close every notification (they sit over the canvas and would catch clicks)."""
+    for _ in range(20):
+        buttons = page.locator(".mantine-Notification-closeButton")
+        if buttons.count() == 0:
+            return
+        try:
+            buttons.first.click(timeout=1000)
+        except Exception:  # noqa: BLE001 - it may have closed itself meanwhile
+            pass
+        page.wait_for_timeout(50)
+
+
+def wait_for(predicate: Any, timeout_s: float, what: str, poll_s: float = 0.05) -> Any:
+    """Poll ``predicate()`` until truthy; returns its value.
+
+    Raises:
+        TimeoutError: naming ``what``.
+    """
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(poll_s)
+    raise TimeoutError(f"timed out after {timeout_s:g} s waiting for {what}")
+
+
+def session_for(console: Any, known: set[int], timeout_s: float = 10.0) -> Any:
+    """The console's session of the browser that connected last (not in ``known``)."""
+
+    def find() -> Any:
+        new = [s for s in console.all_sessions() if s.client.client_id not in known and s.panel]
+        return new[-1] if new else None
+
+    return wait_for(find, timeout_s, "the browser's session on the console")
+
+
+def canvas_box(page: Any) -> dict[str, float]:
+    """Page rectangle of the 3-D canvas (the largest ``<canvas>``)."""
+    boxes = page.evaluate(
+        "() => Array.from(document.querySelectorAll('canvas')).map(c => {"
+        "const r = c.getBoundingClientRect(); return {x: r.x, y: r.y, width: r.width, height: r.height}})"
+    )
+    return max(boxes, key=lambda b: b["width"] * b["height"])
+
+
+def wait_view_settled(session: Any, timeout_s: float = 10.0, quiet_s: float = 0.4) -> None:
+    """Until the browser reports the preset pose back and its camera has been still."""
+
+    def settled() -> bool:
+        cam = session.client.camera
+        if not session.view_pose:
+            return False
+        pos = session.view_pose[0]
+        try:
+            still = time.time() - cam.update_timestamp > quiet_s
+            return still and np.allclose(cam.position, pos, atol=1e-6)
+        except AssertionError:
+            return False
+
+    wait_for(settled, timeout_s, "the browser camera to settle on the preset view")
+
+
+def pixel_to_page(page: Any, session: Any, u: float, v: float) -> tuple[float, float]:
+    """Page coordinates (CSS px) where image pixel ``(u, v)`` is shown in this browser."""
+    box = canvas_box(page)
+    pos, look, up = session.view_pose
+    world = session.console.live.plane.pixel_to_world(u, v)
+    x, y = project_to_screen(
+        world, ViewerPose(pos, look, up), VIEW_FOV, (box["width"], box["height"])
+    )
+    return box["x"] + x, box["y"] + y
+
+
+def click_pixel(page: Any, session: Any, u: float, v: float) -> tuple[int, int]:
+    """Click image pixel ``(u, v)`` the way a mouse does; returns the page pixel clicked.
+
+    A mouse reports whole CSS pixels and viser casts the click ray through the centre of
+    the reported pixel (``+0.5``), so the click goes to the screen pixel that contains the
+    point: the ray then misses it by at most half a CSS pixel per axis.
+    """
+    x, y = pixel_to_page(page, session, u, v)
+    xi, yi = math.floor(x), math.floor(y)
+    page.mouse.click(xi, yi)
+    return xi, yi

@@ -1,0 +1,101 @@
+"""What a click on the camera image means, per click mode (pure logic, no GUI).
+
+* ``target``: the clicked pixel becomes the tip's target (``SetTarget``).
+* ``waypoints``: clicks collect a draft list; *Send waypoints* submits ``SetWaypoints``.
+* ``no-go``: two clicks give the opposite corners of a rectangle; it is added to the
+  engine's current regions and sent as ``SetNoGo``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Literal, NamedTuple
+
+from app.backend import commands as c
+from app.ui.pixel import PixelHit
+
+ClickMode = Literal["target", "waypoints", "no-go"]
+CLICK_MODES: tuple[ClickMode, ...] = ("target", "waypoints", "no-go")
+
+#: Most waypoints one draft may hold (the API accepts up to 1000; a GUI list stays short).
+MAX_WAYPOINTS = 50
+#: Most no-go rectangles (the API's limit).
+MAX_NOGO = 32
+
+
+class ClickOutcome(NamedTuple):
+    """What to do after a click."""
+
+    command: c.Command | None
+    """A command to submit, or None."""
+    notice: str | None
+    """A message for the operator (why nothing happened, what is pending), or None."""
+
+
+@dataclasses.dataclass
+class ClickTool:
+    """One client's click mode and its draft state."""
+
+    source: str
+    """Command source of the client, ``gui:<id>``."""
+    mode: ClickMode = "target"
+    """What the next click does."""
+    waypoints: list[tuple[float, float]] = dataclasses.field(default_factory=list)
+    """Draft waypoint list, px."""
+    corner: tuple[float, float] | None = None
+    """First corner of a no-go rectangle being drawn, px."""
+
+    def set_mode(self, mode: str) -> None:
+        """Switch mode; an unfinished rectangle is dropped, a waypoint draft is kept."""
+        if mode not in CLICK_MODES:
+            raise ValueError(f"click mode must be one of {CLICK_MODES}, got {mode!r}")
+        self.mode = mode  # type: ignore[assignment]
+        self.corner = None
+
+    def draft(self) -> tuple[tuple[float, float], ...]:
+        """Marks to draw: the waypoint draft, or the first no-go corner."""
+        if self.mode == "waypoints":
+            return tuple(self.waypoints)
+        if self.mode == "no-go" and self.corner is not None:
+            return (self.corner,)
+        return ()
+
+    def click(self, hit: PixelHit | None, nogo: tuple[tuple[float, ...], ...]) -> ClickOutcome:
+        """Handle one click.
+
+        Args:
+            hit: where the ray met the image plane (None: it missed the plane).
+            nogo: the engine's current no-go rectangles (a new one is added to them).
+        """
+        if hit is None or not hit.inside:
+            where = "" if hit is None else f" (at {hit.u:.1f}, {hit.v:.1f} px)"
+            return ClickOutcome(None, f"Click inside the camera image{where}: nothing was sent.")
+        p = (hit.u, hit.v)
+        if self.mode == "target":
+            return ClickOutcome(c.SetTarget(u=hit.u, v=hit.v, source=self.source), None)
+        if self.mode == "waypoints":
+            if len(self.waypoints) >= MAX_WAYPOINTS:
+                return ClickOutcome(None, f"At most {MAX_WAYPOINTS} waypoints: send or clear them.")
+            self.waypoints.append(p)
+            return ClickOutcome(
+                None, f"Waypoint {len(self.waypoints)} at ({hit.u:.1f}, {hit.v:.1f}) px: "
+                "click more, then Send waypoints.")  # fmt: skip
+        if self.corner is None:
+            self.corner = p
+            return ClickOutcome(None, "First corner set: click the opposite corner.")
+        (u0, v0), self.corner = self.corner, None
+        rect = (min(u0, p[0]), min(v0, p[1]), max(u0, p[0]), max(v0, p[1]))
+        if rect[2] - rect[0] < 1.0 or rect[3] - rect[1] < 1.0:
+            return ClickOutcome(None, "The rectangle is under 1 px wide or high: draw it again.")
+        if len(nogo) >= MAX_NOGO:
+            return ClickOutcome(None, f"At most {MAX_NOGO} no-go regions: clear some first.")
+        rects = tuple(tuple(float(x) for x in r) for r in nogo) + (rect,)
+        return ClickOutcome(c.SetNoGo(rects=rects, source=self.source), None)  # type: ignore[arg-type]
+
+    def send_waypoints(self) -> ClickOutcome:
+        """The ``SetWaypoints`` command of the draft (the draft is kept until it is accepted)."""
+        if not self.waypoints:
+            return ClickOutcome(
+                None, "No waypoints yet: choose the waypoints mode and click the image."
+            )
+        return ClickOutcome(c.SetWaypoints(points=tuple(self.waypoints), source=self.source), None)

@@ -1,0 +1,71 @@
+"""Options of ``ddpmi console`` and of the GUI it serves."""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+from typing import Literal
+
+
+@dataclasses.dataclass(frozen=True)
+class GuiConfig:
+    """How the viser GUI looks and how often it refreshes."""
+
+    image_hz: float = 25.0
+    """Live camera image refresh, Hz (the camera thread's rate)."""
+    status_hz: float = 10.0
+    """Status, plots and event log refresh, Hz."""
+    plot_points: int = 600
+    """Points kept in the rolling EDE and YMM plots (at 10 Hz: one minute)."""
+    trace_points: int = 300
+    """Tip positions kept in the trajectory trace."""
+    image_scale: int = 2
+    """Integer upscale of the camera image before overlays are drawn (legibility)."""
+    jpeg_quality: int = 80
+    """JPEG quality of the image sent to browsers, 1-100."""
+    events_shown: int = 12
+    """Event-log lines shown."""
+    rapid_click_s: float = 0.15
+    """Clicks closer together than this (s) raise a notice (the newest click still counts)."""
+    jog_step: float = 0.01
+    """Default teleop jog increment, in the joint's unit (rad or m)."""
+
+    def __post_init__(self) -> None:
+        if not (0 < self.image_hz <= 60 and 0 < self.status_hz <= 30):
+            raise ValueError("image_hz must be in (0, 60] and status_hz in (0, 30]")
+        if self.image_scale < 1 or not 1 <= self.jpeg_quality <= 100:
+            raise ValueError("image_scale must be >= 1 and jpeg_quality in 1..100")
+
+
+@dataclasses.dataclass(frozen=True)
+class ConsoleConfig:
+    """``ddpmi console``: engine, GUI, API and Rerun viewer in one process."""
+
+    robot: Literal["endowrist5", "cm3"] = "endowrist5"
+    """Which manipulator."""
+    scene: str = "free"
+    """Built-in scene name or path to a scene .toml file."""
+    arm: Literal["sim", "crtk"] = "sim"
+    """``sim``: the embedded MuJoCo robot (real time); ``crtk``: a dVRK over CRTK."""
+    method: str = "ddpmi"
+    """Controller preset: ``paper`` (the paper's configuration) or ``ddpmi`` (our default)."""
+    seed: int = 0
+    """Random seed (camera perturbation, noise)."""
+    host: str = "127.0.0.1"
+    """Address the GUI and the API bind; anything but loopback is reachable from the network."""
+    port: int = 8080
+    """GUI port (viser moves to the next free port when it is taken; the bound one is printed)."""
+    api_port: int = 8000
+    """FastAPI port (0 = any free port)."""
+    rerun_port: int = 9090
+    """Rerun web-viewer port."""
+    rerun_grpc_port: int = 9876
+    """Rerun gRPC data port (what the web viewer pulls from)."""
+    record: bool = True
+    """Record every session (MCAP + rrd) and serve the live Rerun viewer; ``--no-record``: neither."""
+    recordings: pathlib.Path = pathlib.Path("recordings")
+    """Folder of the recordings (one sub-folder per session); also what the GUI lists."""
+    control_hz: float = 15.0
+    """Control-loop rate, Hz."""
+    gui: GuiConfig = dataclasses.field(default_factory=GuiConfig)
+    """GUI refresh rates and looks."""

@@ -1,0 +1,127 @@
+"""Everything ``ddpmi console`` runs in one process, started and stopped in order.
+
+Start: session parts (real-time simulator by default) -> engine -> recorder with the live
+Rerun viewer -> engine loop -> FastAPI -> viser GUI. Stop, in reverse: GUI, API, engine
+(loop stopped, arm held, the open recording closed through its sink), recorder process.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from typing import Any
+
+from app.ui.config import ConsoleConfig
+
+log = logging.getLogger(__name__)
+
+
+@dataclasses.dataclass
+class ConsoleUrls:
+    """Where the operator finds each part."""
+
+    gui: str
+    """The viser console."""
+    api: str
+    """The FastAPI service (docs at ``/docs``)."""
+    rerun: str | None
+    """The live Rerun web viewer, or None."""
+    rerun_note: str
+    """Why there is no Rerun viewer (empty when there is one)."""
+
+
+class ConsoleApp:
+    """Engine, recorder, API and GUI of one console (see the module docstring)."""
+
+    def __init__(self, cfg: ConsoleConfig) -> None:
+        self.cfg = cfg
+        self.engine: Any = None
+        self.recorder: Any = None
+        self.recording: Any = None
+        self.api: Any = None
+        self.console: Any = None
+        self.urls: ConsoleUrls | None = None
+
+    def start(self) -> ConsoleUrls:
+        """Start every part; on failure what was started is stopped again.
+
+        Raises:
+            ValueError: bad options (unknown method, scene or robot).
+            RuntimeError: a server could not start.
+        """
+        try:
+            return self._start()
+        except BaseException:
+            self.stop()
+            raise
+
+    def _start(self) -> ConsoleUrls:
+        from app.backend.api import ApiServer, create_app
+        from app.backend.engine import EngineConfig, SessionEngine
+        from app.backend.session_config import method_config
+        from app.backend.session_factory import build_parts
+        from app.ui.console import Console
+
+        cfg = self.cfg
+        parts, factory = build_parts(cfg.arm, cfg.robot, cfg.scene, cfg.seed, render=True,
+                                     realtime=cfg.arm == "sim", control_hz=cfg.control_hz)  # fmt: skip
+        try:
+            ctrl = method_config(cfg.method, cfg.robot, len(parts.arm.joint_names),
+                                 period_s=1.0 / cfg.control_hz)  # fmt: skip
+        except ValueError:
+            parts.close()
+            raise
+        self.engine = SessionEngine(parts, ctrl, EngineConfig(control_hz=cfg.control_hz,
+                                                              method=cfg.method), factory=factory)  # fmt: skip
+        rerun_url, note = self._start_recording()
+        self.engine.start_loop()
+        self.api = ApiServer(create_app(self.engine, recordings_dir=cfg.recordings),
+                             host=cfg.host, port=cfg.api_port).start()  # fmt: skip
+        self.console = Console(self.engine, host=cfg.host, port=cfg.port, gui=cfg.gui,
+                               recordings_dir=cfg.recordings, rerun_url=rerun_url, rerun_note=note)  # fmt: skip
+        self.urls = ConsoleUrls(self.console.url, self.api.url, rerun_url, note)
+        return self.urls
+
+    def _start_recording(self) -> tuple[str | None, str]:
+        """Recorder + live viewer; a busy viewer port degrades to files only."""
+        if not self.cfg.record:
+            return None, "off (--no-record: no recording and no live viewer)"
+        from app.backend.recording import Recorder, RecorderConfig, RecordingError
+        from app.backend.rerun_log.config import ViewerConfig
+        from app.ui.session_recording import SessionRecording
+
+        cfg = self.cfg
+        viewer = ViewerConfig(web_port=cfg.rerun_port, grpc_port=cfg.rerun_grpc_port)
+        note = ""
+        try:
+            self.recorder = Recorder(RecorderConfig(root=cfg.recordings, viewer=viewer))
+            self.recorder.start()
+        except RecordingError as exc:
+            note = f"not available ({exc}); recording to files only"
+            log.warning("Rerun viewer: %s", note)
+            self.recorder = Recorder(RecorderConfig(root=cfg.recordings, viewer=None))
+            try:
+                self.recorder.start()
+            except RecordingError as exc2:
+                self.recorder = None
+                log.error("recording is off: %s", exc2)
+                return None, f"off: the recorder did not start ({exc2})"
+        self.recording = SessionRecording(self.engine, self.recorder)
+        self.recording.start()
+        return self.recorder.viewer_url, note
+
+    def stop(self) -> None:
+        """Stop everything that was started, in reverse order; idempotent, never raises."""
+        steps = [
+            ("GUI", lambda: self.console and self.console.stop()),
+            ("API", lambda: self.api and self.api.stop()),
+            ("recording watcher", lambda: self.recording and self.recording.stop()),
+            ("engine", lambda: self.engine and self.engine.close()),
+            ("recorder", lambda: self.recorder and self.recorder.shutdown()),
+        ]
+        for what, fn in steps:
+            try:
+                fn()
+            except Exception as exc:  # noqa: BLE001 - shutting down must go on
+                log.error("stopping the %s failed: %s", what, exc)
+        self.console = self.api = self.recording = self.engine = self.recorder = None

@@ -1,0 +1,1 @@
+"""Tabs of the console's control panel, one module per tab."""

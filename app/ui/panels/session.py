@@ -1,0 +1,74 @@
+"""The *Session* tab: robot, scene and seed (``ChooseSession``, refused while running)."""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+import viser
+
+from app.backend import commands as c
+from app.ui.client import ClientSession
+
+log = logging.getLogger(__name__)
+
+ROBOTS = ("endowrist5", "cm3")
+
+
+def builtin_scenes(current: str) -> tuple[str, ...]:
+    """The simulator's built-in scene names (plus ``current`` if it is not one of them)."""
+    try:
+        from sim.scene_parse import list_scenes
+
+        names = list(list_scenes())
+    except Exception as exc:  # noqa: BLE001 - hardware sessions have no simulator
+        log.debug("no scene list: %s", exc)
+        names = []
+    if current not in names:
+        names.append(current)
+    return tuple(names)
+
+
+def session_command(robot: str, scene: str, path: str, seed: Any, source: str) -> c.ChooseSession:
+    """``ChooseSession`` from the tab's values (a non-empty path wins over the dropdown).
+
+    Raises:
+        ValueError: for an unknown robot or a seed that is not a non-negative integer.
+    """
+    if robot not in ROBOTS:
+        raise ValueError(f"robot must be one of {ROBOTS}, got {robot!r}")
+    try:
+        seed_i = int(seed)
+    except (TypeError, ValueError):
+        raise ValueError(f"the seed must be an integer, got {seed!r}") from None
+    if seed_i != seed or not 0 <= seed_i < 2**31:
+        raise ValueError(f"the seed must be an integer in [0, 2^31), got {seed!r}")
+    chosen = path.strip() or scene
+    if len(chosen) > 512:
+        raise ValueError("the scene path is longer than 512 characters")
+    return c.ChooseSession(robot=robot, scene=chosen, seed=seed_i, source=source)
+
+
+def build_session_tab(gui: viser.GuiApi, s: ClientSession) -> None:
+    """Add the session chooser to ``gui``."""
+    parts = s.console.engine.parts
+    robot = gui.add_dropdown(
+        "Robot", ROBOTS, initial_value=parts.robot if parts.robot in ROBOTS else ROBOTS[0]
+    )
+    scenes = builtin_scenes(str(parts.scene))
+    scene = gui.add_dropdown("Scene", scenes, initial_value=str(parts.scene))
+    path = gui.add_text("…or scene file", "", hint="Path to a scene .toml (overrides the list)")
+    seed = gui.add_number("Seed", int(parts.seed), min=0, step=1)
+    load = gui.add_button("Load session", color="blue", hint="Rebuild the session (stop it first)")
+
+    def on_load(_: Any) -> None:
+        try:
+            cmd = session_command(robot.value, scene.value, path.value, seed.value, s.source)
+        except ValueError as exc:
+            s.notify("Session refused", str(exc), "error", 8)
+            return
+        s.notify("Loading session", f"{cmd.robot} in {cmd.scene}, seed {cmd.seed} …", "info", 3)
+        s.submit(cmd, ok="=")
+
+    load.on_click(on_load)
+    s.register(robot, scene, path, seed, load)

@@ -1,0 +1,174 @@
+"""One read of the engine's state per GUI tick, and its rendering as HTML.
+
+The status tick (~10 Hz) builds one :class:`StatusView` and every client's panel shows
+it, so the engine is read once per tick whatever the number of browsers.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from typing import Any, NamedTuple
+
+from app.backend.telemetry import SessionEvent
+
+#: Phase -> badge colour (the paper's phases; idle is grey).
+PHASE_COLOURS = {
+    "idle": "#868e96",
+    "learning": "#f08c00",
+    "converging": "#1c7ed6",
+    "contact": "#e03131",
+    "converged": "#2f9e44",
+}
+
+#: Engine state -> badge colour.
+STATE_COLOURS = {
+    "DISABLED": "#868e96",
+    "ENABLED": "#1098ad",
+    "HOMED": "#1c7ed6",
+    "RUNNING": "#2f9e44",
+    "PAUSED": "#f08c00",
+    "CONVERGED": "#2f9e44",
+    "FAULT": "#e03131",
+}
+
+
+class StatusView(NamedTuple):
+    """What the status panel shows, read from the engine at one instant."""
+
+    state: str
+    """Engine state (mirrors the arm's CRTK state: DISABLED, ENABLED, HOMED ...)."""
+    phase: str
+    """Phase label (idle, learning, converging, contact, converged)."""
+    mode: str
+    """``autonomy``, ``teleop`` or ``idle``."""
+    step: int
+    """Control step of the newest record."""
+    ede: float
+    """Euclidean distance error, px (NaN without a goal)."""
+    ymm: float
+    """Yoshikawa manipulability of Ĵ (NaN without a controller)."""
+    loop_hz: float
+    """Measured control-loop rate, Hz."""
+    t_s: float
+    """Session time of the newest record, s."""
+    goal: str
+    """Goal description, or ``"none"``."""
+    holder: str | None
+    """The command source holding control."""
+    estop: bool
+    """E-stop latched (needs Enable)."""
+    fault: str
+    """Why the engine is in FAULT, or ``""``."""
+    robot: str
+    """Robot name."""
+    scene: str
+    """Scene name."""
+    arm_kind: str
+    """``sim`` or ``crtk``."""
+    joint_names: tuple[str, ...]
+    """Names of the controlled inputs."""
+    theta: tuple[float, ...]
+    """Measured controlled inputs (rad or m)."""
+
+
+def read_status(engine: Any) -> StatusView:
+    """Read the engine once (no arm call: only the engine's published state)."""
+    rec = engine.latest
+    parts = engine.parts
+    goal = engine.goal
+    nan = float("nan")
+    return StatusView(
+        state=engine.state.value,
+        phase=engine.phase.value,
+        mode=engine.mode if rec is None else rec.mode,
+        step=0 if rec is None else int(rec.step),
+        ede=nan if rec is None else float(rec.ede),
+        ymm=nan if rec is None else float(rec.ymm),
+        loop_hz=0.0 if rec is None else float(rec.loop_hz),
+        t_s=0.0 if rec is None else float(rec.t_s),
+        goal="none" if goal is None else goal.describe(),
+        holder=engine.arbiter.holder,
+        estop=bool(engine.estopped),
+        fault=engine.fault_reason or "",
+        robot=parts.robot,
+        scene=str(parts.scene),
+        arm_kind=parts.arm_kind,
+        joint_names=tuple(parts.arm.joint_names),
+        theta=() if rec is None else tuple(float(x) for x in rec.theta),
+    )
+
+
+def _fmt(x: float, digits: int = 2) -> str:
+    return "–" if not math.isfinite(x) else f"{x:.{digits}f}"
+
+
+def _badge(text: str, colour: str, big: bool = False) -> str:
+    size = "1.05em" if big else "0.85em"
+    return (
+        f'<span style="background:{colour};color:white;border-radius:4px;'
+        f'padding:1px 7px;font-weight:600;font-size:{size}">{html.escape(text)}</span>'
+    )
+
+
+def status_html(s: StatusView, role: str) -> str:
+    """The live status block: phase with its colour, state, numbers, role line."""
+    phase = _badge(s.phase.upper(), PHASE_COLOURS.get(s.phase, "#868e96"), big=True)
+    state = _badge(s.state, STATE_COLOURS.get(s.state, "#868e96"))
+    rows = [
+        ("step", str(s.step)),
+        ("EDE", f"{_fmt(s.ede)} px"),
+        ("YMM", _fmt(s.ymm, 4)),
+        ("loop", f"{_fmt(s.loop_hz, 1)} Hz"),
+        ("mode", s.mode),
+        ("goal", s.goal),
+        ("arm", f"{s.arm_kind}: {s.robot} / {s.scene}"),
+    ]
+    if s.theta:
+        joints = ", ".join(
+            f"{html.escape(n)} {x:+.4f}" for n, x in zip(s.joint_names, s.theta, strict=False)
+        )
+        rows.append(("θ", joints))
+    table = "".join(
+        f'<tr><td style="color:#868e96;padding-right:8px">{k}</td>'
+        f'<td data-status="{k}">{html.escape(v)}</td></tr>'
+        for k, v in rows
+    )
+    alert = ""
+    if s.estop:
+        alert = f'<div style="color:#e03131;font-weight:700">E-STOP latched: {html.escape(s.fault or "holding")}; Enable to continue</div>'  # noqa: E501
+    elif s.fault:
+        alert = f'<div style="color:#e03131;font-weight:700">FAULT: {html.escape(s.fault)}</div>'
+    return (
+        f'<div style="font-size:0.9em" data-phase="{s.phase}" data-state="{s.state}">'
+        f'<div style="margin-bottom:4px">{phase} {state}</div>{alert}'
+        f"<table>{table}</table>"
+        f'<div style="margin-top:4px;color:#495057" data-role>{html.escape(role)}</div></div>'
+    )
+
+
+_LEVEL_COLOURS = {"error": "#e03131", "warning": "#f08c00", "info": "#495057"}
+
+
+def events_html(events: list[SessionEvent]) -> str:
+    """The event log, newest first."""
+    if not events:
+        return '<div style="font-size:0.8em;color:#868e96">no events yet</div>'
+    lines = []
+    for ev in reversed(events):
+        colour = _LEVEL_COLOURS.get(ev.level, "#495057")
+        lines.append(
+            f'<div style="color:{colour}">'
+            f'<span style="color:#868e96">#{ev.step} {html.escape(ev.kind)}</span> '
+            f"{html.escape(ev.message)}</div>"
+        )
+    return f'<div style="font-size:0.8em;line-height:1.3" data-events>{"".join(lines)}</div>'
+
+
+def role_text(source: str, holder: str | None) -> str:
+    """What a client is told about its role."""
+    if holder == source:
+        return "You have control."
+    if holder is None:
+        return "Nobody has control: take it to command the robot."
+    return f"Read-only: {holder} has control. E-STOP still works; take control to command."
