@@ -80,3 +80,17 @@ class LocalMaster:
 
     def __exit__(self, *exc: object) -> None:
         self.stop()
+
+
+_PROCESS_MASTER: list[LocalMaster] = []
+
+
+def process_master() -> LocalMaster:
+    """One in-process master for the whole process (rospy binds one master per process).
+
+    Test suites share it: every fixture that needs ROS asks for this one instead of starting
+    its own, so that tests in different folders can run in one pytest process.
+    """
+    if not _PROCESS_MASTER:
+        _PROCESS_MASTER.append(LocalMaster().start())
+    return _PROCESS_MASTER[0]

@@ -51,10 +51,6 @@ class PsmNodeConfig:
     """Throttle of repeated warnings (``servo_jp, arm not ready``), s."""
 
 
-def _throttle_key(text: str) -> str:
-    return text.split(",", maxsplit=1)[0]
-
-
 class PsmNode:
     """Serve ``arm`` as a dVRK PSM on this process's ROS 1 node.
 
@@ -139,7 +135,7 @@ class PsmNode:
 
     def _say(self, level: str, text: str, throttle: bool = False) -> None:
         if throttle:
-            key, now = f"{level}:{_throttle_key(text)}", time.monotonic()
+            key, now = f"{level}:{text}", time.monotonic()  # repeats of one text are throttled
             if now - self._last_warn.get(key, -1e9) < self.config.warning_every_s:
                 return
             self._last_warn[key] = now
