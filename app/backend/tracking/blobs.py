@@ -31,6 +31,8 @@ class Blob(NamedTuple):
     """Number of mask pixels."""
     touches_border: bool
     """The blob reaches the image's outermost row or column: it may be cut off (biased centroid)."""
+    extent: int
+    """Larger side of the blob's bounding box, px (sizes the next search window)."""
 
 
 class RoiResult(NamedTuple):
@@ -85,6 +87,8 @@ def find_in_roi(
     if area < min_area:
         return RoiResult(None, False)
     rows, cols = mask.any(axis=1), mask.any(axis=0)
+    r, c = np.flatnonzero(rows), np.flatnonzero(cols)
+    extent = int(max(r[-1] - r[0], c[-1] - c[0])) + 1
     spilled = bool(
         (rows[0] and y0 > 0)
         or (rows[-1] and y1 < height)
@@ -99,7 +103,7 @@ def find_in_roi(
     )
     u = x0 + moments["m10"] / moments["m00"] + PIXEL_CENTRE
     v = y0 + moments["m01"] / moments["m00"] + PIXEL_CENTRE
-    return RoiResult(Blob(float(u), float(v), area, touches), spilled)
+    return RoiResult(Blob(float(u), float(v), area, touches, extent), spilled)
 
 
 def find_components(mask: np.ndarray, *, min_area: int, max_area: int | None) -> list[Blob]:
@@ -123,6 +127,7 @@ def find_components(mask: np.ndarray, *, min_area: int, max_area: int | None) ->
             continue
         touches = x == 0 or y == 0 or x + w == width or y + h == height
         cu, cv = centroids[label]
-        blobs.append(Blob(float(cu) + PIXEL_CENTRE, float(cv) + PIXEL_CENTRE, area, touches))
+        u, v = float(cu) + PIXEL_CENTRE, float(cv) + PIXEL_CENTRE
+        blobs.append(Blob(u, v, area, touches, max(w, h)))
     blobs.sort(key=lambda b: -b.area)
     return blobs

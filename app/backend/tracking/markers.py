@@ -1,7 +1,7 @@
 """Coloured-marker tracker: HSV threshold, windowed centroid, per-point validity.
 
-Each frame, every marker is looked for in a ``roi_px`` window around its last
-detection; when that window is empty (or the blob spills out of it) the whole frame
+Each frame, every marker is looked for in a ``roi_px`` window (larger for large blobs)
+around its last detection; when that window is empty (or the blob spills out of it) the whole frame
 is labelled and the component nearest the last detection is taken. Gates then decide
 the status, so that a doubtful detection is reported, never passed on as a position:
 
@@ -37,7 +37,8 @@ class MarkerTrackerConfig:
     """Windows and gates of :class:`MarkerTracker`."""
 
     roi_px: int = 48
-    """Side of the search window around the last detection, px."""
+    """Side of the search window around the last detection, px; for a blob larger than half of
+    it, the window grows to the blob's extent plus ``roi_px / 2`` (room for motion)."""
     min_area_px: int = 3
     """Fewest mask pixels that count as a marker (stray pixels are ignored), px."""
     max_area_px: int | None = None
@@ -87,6 +88,8 @@ class _History:
     """Frames since the last detection."""
     area: float | None = None
     """Running mean area of OK detections, px."""
+    extent: int = 0
+    """Bounding-box side of the last detection, px."""
 
 
 def _distance(blob: Blob, point: tuple[float, float]) -> float:
@@ -172,7 +175,8 @@ class MarkerTracker:
         """The marker's blob (or None) and whether the choice was ambiguous."""
         cfg = self.config
         if hist.seen is not None:
-            roi = find_in_roi(rgb, marker, hist.seen, size=cfg.roi_px, min_area=cfg.min_area_px)
+            size = max(cfg.roi_px, hist.extent + cfg.roi_px // 2)
+            roi = find_in_roi(rgb, marker, hist.seen, size=size, min_area=cfg.min_area_px)
             too_big = (
                 roi.blob is not None
                 and cfg.max_area_px is not None
@@ -237,12 +241,13 @@ class MarkerTracker:
         if measured:
             assert blob is not None
             hist.seen, hist.at_border, hist.missed = (blob.u, blob.v), blob.touches_border, 0
+            hist.extent = blob.extent
             if status is PointStatus.OK:
                 a = self.config.area_smoothing
                 hist.area = blob.area if hist.area is None else (1 - a) * hist.area + a * blob.area
             return status
         hist.missed += 1
         if status is PointStatus.LOST or hist.missed >= self.config.lost_after_frames:
-            hist.seen, hist.at_border, hist.area, hist.missed = None, False, None, 0
+            hist.seen, hist.at_border, hist.area, hist.missed, hist.extent = None, False, None, 0, 0
             return PointStatus.LOST
         return status
