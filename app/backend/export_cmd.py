@@ -50,7 +50,9 @@ def read_table(path: str | Path) -> pd.DataFrame:
     if p.suffix == ".parquet":
         df = pd.read_parquet(p)
     else:
-        df = pd.read_csv(p, float_precision="round_trip", keep_default_na=True)
+        # pandas >= 3 parses floats round-trip by default (and deprecates the option)
+        exact = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+        df = pd.read_csv(p, keep_default_na=True, **exact)
     return coerce(df)
 
 

@@ -34,6 +34,8 @@ def session_config_dict(engine: Any) -> dict[str, Any]:
         "roles": {k: list(v) for k, v in parts.roles.items()},
         "resolution": list(parts.resolution),
         "arm_kind": parts.arm_kind,
+        # "TrackedSource" (rendered camera + tracker) or "TruthSource" (ground truth + noise)
+        "feature_source": type(parts.source).__name__,
         "lockstep": bool(parts.lockstep),
         "joint_limits": {
             "lower": np.asarray(limits.lower, float).tolist(),

@@ -92,7 +92,7 @@ class Recording:
             with open(self.mcap_path, "rb") as f:
                 reader = make_reader(f, decoder_factories=[DecoderFactory()])
                 for _, _, msg, ros in reader.iter_decoded_messages(
-                    topics=[md.CAMERA_TOPIC], start_time=t, end_time=t + 1
+                    topics=[md.CAMERA_TOPIC], starting_at=t, ending_before=t + 1
                 ):
                     if msg.sequence == (step & 0xFFFFFFFF):
                         return bytes(ros.data)

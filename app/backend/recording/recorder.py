@@ -169,7 +169,7 @@ class Recorder:
         if c.directory is not None and not self._first_dir_used:
             self._first_dir_used = True
             d = Path(c.directory)
-            if (d / MCAP_FILE).exists():
+            if (d / MCAP_FILE).is_file():
                 raise RecordingError(
                     f"{d} already holds a recording ({MCAP_FILE}); choose an empty or new folder"
                 )

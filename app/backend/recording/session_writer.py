@@ -70,7 +70,7 @@ class SessionWriter:
             RecordingError: the MCAP cannot be created (nothing is left open).
         """
         self.directory, self.meta, self.report = Path(directory), meta, report
-        self.jpeg_quality = jpeg_quality
+        self.jpeg_quality, self.rerun_cfg = jpeg_quality, rerun_cfg
         self.stats = SessionStats()
         self.arm = md.arm_topics(meta.arm_namespace)
         self.manifest = build_manifest(meta, rrd=rrd)
@@ -181,6 +181,25 @@ class SessionWriter:
                 self._mcap_error(exc)
 
     # -- closing ---------------------------------------------------------------------------
+    def _close_rerun(self) -> str | None:
+        """Flush and close the Rerun stream, then compact the file; returns a note."""
+        if self._rr is None:
+            return None
+        from app.backend.rerun_log.session_stream import close_session_stream, optimize_rrd
+
+        try:
+            close_session_stream(self._rr)
+        except Exception as exc:
+            self._rerun_error(exc)
+        self._rr = self._logger = None
+        path = self.directory / RRD_FILE
+        if not (self.rerun_cfg.optimize_rrd and path.is_file()):
+            return "written" if path.is_file() else None
+        problem = optimize_rrd(path)
+        if problem is not None:
+            self.report("warning", f"{path}: {problem}; kept as written")
+        return "optimized" if problem is None else problem
+
     def finish(self, outcome: dict[str, Any], extra_stats: dict[str, Any]) -> dict[str, Any]:
         """Close both files and write the final manifest; returns it. Never raises."""
         complete = self._mcap is not None
@@ -190,15 +209,13 @@ class SessionWriter:
             except OSError as exc:
                 complete = False
                 self._mcap_error(exc)
-        if self._rr is not None:
-            from app.backend.rerun_log.session_stream import close_session_stream
-
-            try:
-                close_session_stream(self._rr)
-            except Exception as exc:
-                self._rerun_error(exc)
-            self._rr = self._logger = None
-        stats = {**dataclasses.asdict(self.stats), **extra_stats, "mcap_complete": complete}
+        rrd_note = self._close_rerun()
+        stats = {
+            **dataclasses.asdict(self.stats),
+            **extra_stats,
+            "mcap_complete": complete,
+            "rrd": rrd_note,
+        }
         self.manifest = finish_manifest(
             self.manifest, end_time_s=time.time(), outcome=outcome, stats=stats
         )

@@ -47,6 +47,8 @@ class RerunLogConfig:
     """Tip positions kept in the trajectory trace."""
     flush_tick_s: float = 0.2
     """Rerun batcher tick, s (viewer latency vs. chunk overhead in the .rrd)."""
+    optimize_rrd: bool = True
+    """Compact the ``.rrd`` when the session closes (``rerun rrd optimize``; ~2-3x smaller)."""
     application_id: str = "ddpmi_console"
     """Rerun application id (the viewer keys its layout by it)."""
     log_truth: bool = True

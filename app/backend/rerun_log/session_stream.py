@@ -62,3 +62,38 @@ def close_session_stream(rec: rr.RecordingStream, timeout_s: float = 5.0) -> Non
         rec.flush(timeout_sec=timeout_s)
     finally:
         rec.disconnect()
+
+
+def optimize_rrd(path: Path, timeout_s: float = 300.0) -> str | None:
+    """Compact ``path`` in place with ``rerun rrd optimize`` (atomic: temp file + rename).
+
+    A live session writes many small chunks (one per batcher tick and entity); compaction
+    makes the file ~2-3x smaller and keeps every row, the blueprint and the footer.
+
+    Returns:
+        None on success, else why it was left as written (the file is still valid).
+    """
+    import os
+    import subprocess
+    import sys
+
+    tmp = path.with_name(path.name + ".optimizing")
+    cmd = [sys.executable, "-m", "rerun_cli", "rrd", "optimize", str(path), "-o", str(tmp)]
+    try:
+        res = subprocess.run(
+            cmd,
+            capture_output=True,
+            text=True,
+            timeout=timeout_s,
+            env={**os.environ, "RERUN_ANALYTICS": "0"},
+            check=False,
+        )
+        if res.returncode != 0 or not tmp.is_file() or tmp.stat().st_size == 0:
+            tail = (res.stderr or res.stdout).strip().splitlines()[-1:] or ["no output"]
+            return f"rerun rrd optimize failed (exit {res.returncode}): {tail[0]}"
+        os.replace(tmp, path)
+        return None
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return f"rerun rrd optimize failed: {exc}"
+    finally:
+        tmp.unlink(missing_ok=True)

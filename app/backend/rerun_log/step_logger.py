@@ -28,10 +28,28 @@ _LEVELS = {"info": "INFO", "warning": "WARN", "warn": "WARN", "error": "ERROR"}
 _SHAPE_GOALS = ("curvature", "radius")
 
 
+def _role(meta: SessionMeta, role: str) -> list[int] | None:
+    """Marker indices of ``role`` (``tip``, ``curvature``) recorded in ``config.roles``."""
+    roles = meta.config.get("roles") if isinstance(meta.config, dict) else None
+    idx = roles.get(role) if isinstance(roles, dict) else None
+    return [int(i) for i in idx] if idx else None
+
+
 def _tip_index(meta: SessionMeta, m: int) -> int:
-    """The tip marker: the one named ``tip``, else the last (markers run base to tip)."""
+    """The tip marker: its role, else the one named ``tip``, else the last (base to tip)."""
+    tip = _role(meta, "tip")
+    if tip and tip[0] < m:
+        return tip[0]
     names = list(meta.marker_names)
     return names.index("tip") if "tip" in names and names.index("tip") < m else m - 1
+
+
+def _shape_points(meta: SessionMeta, pts: np.ndarray) -> np.ndarray:
+    """The three points the curvature goal uses (their role, else first/middle/last)."""
+    idx = _role(meta, "curvature")
+    if idx and len(idx) == 3 and max(idx) < len(pts):
+        return pts[idx]
+    return shape_points(pts)
 
 
 class StepLogger:
@@ -183,7 +201,7 @@ class StepLogger:
         self._show(f"{bp.CAMERA}/target", target)
         circle = None
         if r.goal_kind in _SHAPE_GOALS and m >= 3:
-            sel = shape_points(np.where(valid[:, None], pts, np.nan))
+            sel = _shape_points(self.meta, np.where(valid[:, None], pts, np.nan))
             c = circumcircle(*sel) if np.isfinite(sel).all() else None
             if c is not None:
                 circle = rr.LineStrips2D(

@@ -1,12 +1,13 @@
 """A session process for the crash tests: records synthetic steps until it is killed.
 
-usage: session_child.py DIR [--handlers] [--fsize BYTES] [--steps N] [--hz HZ]
+usage: session_child.py DIR [--handlers] [--fsize BYTES] [--steps N] [--hz HZ] [--flush S]
 Prints each written step number on stdout (flushed).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import resource
 import sys
 import time
@@ -25,10 +26,11 @@ def main() -> int:
     p.add_argument("--fsize", type=int, default=0)
     p.add_argument("--steps", type=int, default=100_000)
     p.add_argument("--hz", type=float, default=100.0)
+    p.add_argument("--flush", type=float, default=1.0)
     a = p.parse_args()
     if a.fsize:  # a full disk, as far as this process tree is concerned
         resource.setrlimit(resource.RLIMIT_FSIZE, (a.fsize, resource.RLIM_INFINITY))
-    rec = Recorder(RecorderConfig(directory=a.directory, queue_size=32))
+    rec = Recorder(RecorderConfig(directory=a.directory, queue_size=32, flush_interval_s=a.flush))
     if a.handlers:
         install_signal_handlers([rec])
     rec.open(synthetic_meta())
@@ -42,8 +44,10 @@ def main() -> int:
         return 130
     h = rec.health()
     manifest = rec.close({"status": "done"})
-    print("health", dict(h._asdict(), directory=str(h.directory)), flush=True)
-    print("stats", manifest["stats"] if manifest else None, flush=True)
+    events = [(e.kind, e.level, e.message) for e in rec.drain_events()]
+    print("health", json.dumps(dict(h._asdict(), directory=str(h.directory))), flush=True)
+    print("events", json.dumps(events), flush=True)
+    print("stats", json.dumps(manifest["stats"] if manifest else None), flush=True)
     rec.shutdown()
     return 0
 

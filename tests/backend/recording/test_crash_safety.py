@@ -72,7 +72,7 @@ def test_sigkill_of_the_session_process_lets_the_logger_close_the_files(tmp_path
     _wait_for_steps(proc, d / "session.mcap", 30)
     os.kill(proc.pid, signal.SIGKILL)  # the logger survives its parent
     proc.wait(10)
-    deadline = time.monotonic() + 30
+    deadline = time.monotonic() + 120  # a wait, not a timing assertion (busy CI machines)
     while time.monotonic() < deadline:
         m = json.loads((d / "manifest.json").read_text())
         if m["outcome"] is not None:

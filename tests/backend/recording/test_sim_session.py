@@ -1,0 +1,85 @@
+"""A 200-step simulated session (real MuJoCo, rendered camera, tracker, real engine) is
+recorded; ``recompute`` reproduces its Δθ bit for bit; ``rerun-sim`` re-runs its goal."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.backend import commands as c
+from app.backend.engine import EngineConfig, SessionEngine
+from app.backend.recording.config import RecorderConfig
+from app.backend.recording.engine_meta import meta_from_engine
+from app.backend.recording.reader import load_recording
+from app.backend.recording.recompute import recompute
+from app.backend.recording.recorder import Recorder
+from app.backend.replay_cmd import main as replay_main
+from app.backend.session_config import method_config
+from app.backend.session_factory import build_parts
+
+N_STEPS = 200
+
+
+@pytest.fixture(scope="module")
+def sim_recording(tmp_path_factory):
+    """Record 200 lockstep steps of endowrist5 in the free scene towards a sampled target."""
+    directory = tmp_path_factory.mktemp("sim") / "session"
+    parts, factory = build_parts("sim", "endowrist5", "free", 3)
+    cfg = method_config("paper", "endowrist5", len(parts.arm.joint_names))
+    engine = SessionEngine(parts, cfg, EngineConfig(method="paper"), factory=factory)
+    recorder = Recorder(RecorderConfig(directory=directory, lossless=True))
+    records = []
+    try:
+        recorder.open(meta_from_engine(engine))
+        engine.sinks.append(recorder)
+        u, v = parts.world.sample_target(np.random.default_rng([3, 11]))
+        for cmd in (c.Enable(home=True), c.SetTarget(u=float(u), v=float(v)), c.Start()):
+            assert engine.submit_wait(cmd).ok
+        for _ in range(N_STEPS):
+            records.append(engine.step())
+    finally:
+        engine.close()  # closes the recorder's session with the engine's outcome
+        recorder.shutdown()
+    return directory, records
+
+
+def test_simulated_session_records_every_step(sim_recording):
+    directory, records = sim_recording
+    rec = load_recording(directory)
+    assert rec.complete and rec.problems == []
+    assert rec.steps["step"].tolist() == [r.step for r in records]
+    assert np.array_equal(rec.array("dtheta"), np.stack([r.dtheta for r in records]))
+    assert np.array_equal(rec.steps["ede"], [r.ede for r in records], equal_nan=True)
+    assert rec.manifest["robot"] == "endowrist5" and rec.manifest["outcome"]["steps"] == N_STEPS
+    assert rec.meta.config["controller"]["beta"] == 0.7
+    assert {e.kind for e in rec.events} >= {"goal", "state"}
+    frames = sum(1 for _ in rec.iter_frames())
+    assert frames == sum(r.frame is not None for r in records) > 100
+
+
+def test_recompute_reproduces_dtheta_bit_for_bit(sim_recording, capsys):
+    directory, records = sim_recording
+    res = recompute(load_recording(directory))
+    assert res.first is None, res.first
+    assert res.steps_compared >= 150
+    assert replay_main([str(directory), "--mode", "recompute"]) == 0
+    assert "bit for bit" in capsys.readouterr().out
+
+
+def test_recompute_reports_the_first_divergence(sim_recording):
+    directory, records = sim_recording
+    rec = load_recording(directory)
+    moving = [i for i, r in enumerate(records) if np.any(r.dtheta != 0)]
+    k = moving[len(moving) // 2]
+    rec.steps.loc[k, "dtheta_1"] = np.nextafter(rec.steps.loc[k, "dtheta_1"], np.inf)
+    res = recompute(rec)
+    assert res.first is not None and res.first.step == records[k].step
+    assert res.first.field == "dtheta" and res.divergences >= 1
+
+
+def test_rerun_sim_reproduces_the_recorded_outcome(sim_recording, capsys):
+    directory, records = sim_recording
+    code = replay_main([str(directory), "--mode", "rerun-sim"])
+    out = capsys.readouterr().out
+    assert "recorded:" in out and "re-run:" in out
+    assert code == 0, out
