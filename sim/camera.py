@@ -146,3 +146,10 @@ class SimCamera:
 
         self._gl.submit(free).result()
         self._gl.shutdown(wait=True)
+
+    def __del__(self) -> None:
+        # a renderer freed by the garbage collector on another thread hits EGL_BAD_ACCESS
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 - interpreter shutdown: nothing left to free
+            pass

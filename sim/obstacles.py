@@ -150,6 +150,9 @@ def _add_rod(spec: mujoco.MjSpec, o: ObstacleSpec) -> None:
             name1=parent.name,
             name2="world",
             solref=[0.004, 1.0],
+            # anchor at the body origin; zero relpose quaternion = keep the qpos0 pose;
+            # torquescale 1. (MjSpec's raw default puts the anchor 1 m away: a pin, not a clamp)
+            data=[0.0] * 10 + [1.0, 0.0],
         )
 
 

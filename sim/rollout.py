@@ -69,10 +69,8 @@ class Rollout:
         self.steps(n, self.drive.motor.copy(), every=5, on_step=on_step)
 
     def points(self) -> np.ndarray:
-        """``(M, 2)`` true pixels of the markers in this rollout."""
-        w = self.world
-        cam = pinhole(self.model, self.data, w.built.camera_id, *w.resolution)
-        return cam.project(w.marker_positions(self.data))
+        """``(M, 2)`` true pixels of the markers in this rollout (as ``world.true_points``)."""
+        return self.world.points_in(self.data)
 
     def depths(self) -> np.ndarray:
         """``(M,)`` depth of the markers in front of the camera, m."""

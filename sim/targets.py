@@ -10,7 +10,7 @@ least ``min_move_px``. Pixel sizes in the scene are for 320 x 240 and scale with
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -29,6 +29,17 @@ class TargetError(RuntimeError):
     """No goal satisfying the scene's sampler was found."""
 
 
+class TargetSample(NamedTuple):
+    """A sampled target and how it was reached."""
+
+    uv: tuple[float, float]
+    """Tip target, px."""
+    theta: np.ndarray | None
+    """Inputs ``(n,)`` whose slow move from the current pose reached it (None: fixed target)."""
+    touched: bool
+    """The robot touched an obstacle on the way."""
+
+
 def _scale(world: SimWorld) -> float:
     return world.resolution[0] / 320.0
 
@@ -40,19 +51,19 @@ def _in_view(world: SimWorld, r: Rollout, margin: float) -> bool:
     return bool(ok and np.all((p >= margin) & (p <= np.array([w, h]) - margin)))
 
 
-def _candidate(world: SimWorld, rng: np.random.Generator) -> tuple[Rollout, bool]:
-    """Simulate a move to a random pose; returns the rollout and whether contact occurred."""
+def _candidate(world: SimWorld, rng: np.random.Generator) -> tuple[Rollout, bool, np.ndarray]:
+    """Simulate a move to a random pose: the rollout, whether contact occurred, the pose."""
     q = rng.uniform(world.inputs.sample_lower, world.inputs.sample_upper)
     r = Rollout(world)
     touched = [False]
 
     def watch() -> None:
         if not touched[0]:
-            touched[0] = world.built.geom_owner is not None and _touching(world, r)
+            touched[0] = _touching(world, r)
 
     r.move(q, speed_fraction=RAMP_SPEED_FRACTION, on_step=watch)
     r.settle(SETTLE_S, on_step=watch)
-    return r, touched[0]
+    return r, touched[0], q
 
 
 def _touching(world: SimWorld, r: Rollout) -> bool:
@@ -62,7 +73,12 @@ def _touching(world: SimWorld, r: Rollout) -> bool:
 
 
 def sample_target(world: SimWorld, rng: np.random.Generator) -> tuple[float, float]:
-    """A reachable tip target ``(u, v)`` px for the world's scene (see the module docstring).
+    """A reachable tip target ``(u, v)`` px for the world's scene (see :func:`sample`)."""
+    return sample(world, rng).uv
+
+
+def sample(world: SimWorld, rng: np.random.Generator) -> TargetSample:
+    """A reachable tip target with the inputs that reached it (see the module docstring).
 
     Raises:
         TargetError: No candidate passed within ``target.tries``.
@@ -71,11 +87,11 @@ def sample_target(world: SimWorld, rng: np.random.Generator) -> tuple[float, flo
     s = _scale(world)
     if spec.mode == "fixed":
         u, v = spec.uv  # type: ignore[misc]
-        return (u * s, v * s)
+        return TargetSample((u * s, v * s), None, False)
     tip = world.feature_indices("tip")[0]
     start = world.true_points()[tip]
     for _ in range(spec.tries):
-        r, touched = _candidate(world, rng)
+        r, touched, q = _candidate(world, rng)
         if spec.contact == "required" and not touched:
             continue
         if spec.contact == "avoid" and touched:
@@ -85,7 +101,7 @@ def sample_target(world: SimWorld, rng: np.random.Generator) -> tuple[float, flo
         uv = r.points()[tip]
         if np.linalg.norm(uv - start) < spec.min_move_px * s:
             continue
-        return (float(uv[0]), float(uv[1]))
+        return TargetSample((float(uv[0]), float(uv[1])), q, touched)
     raise TargetError(
         f"{world.scene.name}/{world.robot}: no target with contact={spec.contact!r} in {spec.tries} tries"
     )
@@ -111,7 +127,7 @@ def sample_radius(world: SimWorld, rng: np.random.Generator) -> float:
     idx = list(world.feature_indices("curvature"))
     margin = world.config.target.margin_px * s
     for _ in range(world.config.target.tries):
-        r, _ = _candidate(world, rng)
+        r, _, _ = _candidate(world, rng)
         if not _in_view(world, r, margin):
             continue
         radius = circle_radius(r.points()[idx])

@@ -25,7 +25,7 @@ from sim.arm import SimArm, SimArmConfig
 from sim.build import build_model
 from sim.camera import SimCamera
 from sim.markers import MarkerSpec
-from sim.projection import PinholeCamera, pinhole
+from sim.projection import BandCentroids, PinholeCamera, pinhole
 from sim.robots import get_design
 from sim.scene import Scene
 from sim.scene_parse import load_scene
@@ -82,6 +82,9 @@ class SimWorld:
         self.drive = Drive(self.design, self.actuation, rest)
         self.markers: tuple[MarkerSpec, ...] = self.design.markers
         self._marker_sites = np.array([self.model.site(m.site).id for m in self.markers])
+        self._band_geoms = np.array([self.model.geom(f"band_{m.name}").id for m in self.markers])
+        band = self.model.geom_size[self._band_geoms[0]]
+        self._bands = BandCentroids(float(band[0]), float(band[1]), self.design.radius_m)
         self._cam_nominal = (
             self.model.cam_pos[built.camera_id].copy(),
             self.model.cam_quat[built.camera_id].copy(),
@@ -205,8 +208,26 @@ class SimWorld:
         """``(M, 3)`` world positions of the marker points, m."""
         return (data or self.data).site_xpos[self._marker_sites].copy()
 
+    def points_in(self, data: mujoco.MjData) -> np.ndarray:
+        """``(M, 2)`` true marker pixels for physics state ``data`` (see :meth:`true_points`)."""
+        cam = pinhole(self.model, data, self.built.camera_id, *self.resolution)
+        frames = data.geom_xmat[self._band_geoms].reshape(-1, 3, 3)
+        return self._bands(cam, data.geom_xpos[self._band_geoms], frames)
+
     def true_points(self) -> np.ndarray:
-        """``(M, 2)`` exact pixel projection of every marker (test and benchmark oracle only)."""
+        """``(M, 2)`` px: where each marker band appears, exactly (test and benchmark oracle only).
+
+        The centroid of the band's visible surface (:class:`sim.projection.BandCentroids`),
+        i.e. what an ideal colour tracker measures; it differs from the projection of the
+        band's axis point (:meth:`axis_points`) by the visible-surface bias (up to a few px
+        on the EndoWrist). The same points feed :meth:`noisy_points`, the target sampler and
+        the oracle, so headless and rendered runs share one feature definition.
+        """
+        with self.lock:
+            return self.points_in(self.data)
+
+    def axis_points(self) -> np.ndarray:
+        """``(M, 2)`` px: projection of each band's centre point on the robot axis."""
         with self.lock:
             return self.pinhole().project(self.marker_positions())
 
