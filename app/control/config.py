@@ -2,8 +2,8 @@
 
 :func:`paper_config` is the paper's exact setting (Alambeigi et al., "Method" and the free-space
 experiments): Ĵ(0) all ones, β = 0.7, Λ = diag(2, ...), ε = 1 px, 15 Hz, no extra guards.
-:func:`robust_config` adds what improved the algorithm in our toy experiments
-(../shared/notes/control.md): probing initialisation, informativeness gate, stall re-probe.
+:func:`robust_config` adds what improved the algorithm on our synthetic plants
+(../shared/notes/control.md and tests/control): probing initialisation and stall re-probe.
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ class ControllerConfig:
     (through qpsolvers.solve_ls). daqp is exact and fastest (``ddpmi bench step``)."""
     damping: float = 0.0
     """Tikhonov weight λ >= 0 on ‖Δθ‖² (px² per joint unit²); makes the step unique when
-    N < n. Avoid 0 < λ < 1e-6·‖Ĵ‖²: DAQP then fails often (control.md)."""
+    N < n (0: the paper; DAQP's proximal iterations then pick one minimiser)."""
     min_update_step: float = 1e-12
     """No Broyden update while ‖Δθ‖ (filtered, since the last update) is below this, joint
     units; the motion accumulates until it is large enough."""
@@ -173,11 +173,13 @@ def paper_config(n_joints: int, step_max: Sequence[float]) -> ControllerConfig:
 
 
 def robust_config(n_joints: int, step_max: Sequence[float]) -> ControllerConfig:
-    """The paper's loop plus probing, an informativeness gate (5 % of Δθmax) and stall re-probe.
+    """The paper's loop with Ĵ(0) from probing and stall-triggered re-probing.
 
-    These ranked first in our toy experiments (control.md: 200/200 targets vs 171/200).
+    On our synthetic plants (tests/control/test_closed_loop.py; 40 targets each, with and
+    without 0.3 px noise) this converged on every target, where the paper's configuration
+    missed up to 6/40 on the two-segment arm (deadlocks at a joint limit). The
+    informativeness gate (``gate_fraction``) is left off: with a dead band (backlash) it
+    converged on only 20/40.
     """
     base = paper_config(n_joints, step_max)
-    return dataclasses.replace(
-        base, j0=J0Config(mode="probe"), gate_fraction=0.05, stall_reprobe=True
-    )
+    return dataclasses.replace(base, j0=J0Config(mode="probe"), stall_reprobe=True)

@@ -7,7 +7,8 @@ One :meth:`DDPMIController.step` per control period:
 3. e = Γ_f − Γd; EDE <= ε → ``converged`` and a zero step (filtering continues, control
    resumes when the error grows; no learning while holding, as the paper's loop stops).
 4. Δθ = argmin ‖ĴΔθ + e‖² within the step box ∩ joint limits around ``theta_reference``
-   and the joint-space / feature-space inequalities.
+   and the joint-space / feature-space inequalities (the latter linearised at the latest
+   raw features, since the filtered ones lag).
 
 Invalid input (NaN, missing features, ``valid`` false) holds with a zero step, touches
 neither the filters nor Ĵ, and makes the next valid call re-base ΔΓ instead of producing a
@@ -307,11 +308,15 @@ class DDPMIController:
         if self._probe_pending or (self._cfg.stall_reprobe and self._stall.update(self._ede)):
             if (out := self._probe(theta, points, bounds)) is not None:
                 return out
-        return self._solve(e, bounds)
+        return self._solve(e, bounds, points)
 
-    def _solve(self, e: np.ndarray, bounds: Bounds) -> StepOutput:
+    def _solve(self, e: np.ndarray, bounds: Bounds, points: np.ndarray) -> StepOutput:
         parts = [] if self._joint_ineq is None else [self._joint_ineq]
-        parts += [c.inequality(self._gamma_f, self._J) for c in self._feature_constraints]
+        if self._feature_constraints:
+            # linearise at the latest raw features, not the filtered ones: Γ_f lags by
+            # ~1/Λ (0.5 s in the paper), and a keep-out region must hold for the real robot
+            gamma_now = self._feature(points).gamma
+            parts += [c.inequality(gamma_now, self._J) for c in self._feature_constraints]
         ineq = stack(parts)
         G, h = (None, None) if ineq is None else ineq
         cfg = self._cfg

@@ -11,6 +11,9 @@ squares fit of both differences:
 
 .. math:: Ĵ_{:,i} = \frac{a\,(Γ_+ - Γ_0) + b\,(Γ_+ - Γ_1)}{a^2 + b^2}
 
+after removing from each ΔΓ what the joints measured before moved meanwhile (Ĵ_known Δθ;
+a lagging robot may still be settling them).
+
 It uses raw (unfiltered) signals measured after the settle calls, so the low-pass lag does
 not bias it, and measured (not commanded) joint motion, so a robot that lags or stops short
 still gives a consistent column. The sign of ``s`` keeps the move inside the step bounds
@@ -54,6 +57,7 @@ class Prober:
         self._settle = int(settle_calls)
         self._min_motion = float(min_motion)
         self._n = self._J.shape[1]
+        self._measured = np.zeros(self._n)  # 1 for the columns probing has measured
         self._joint = 0
         self._phase = "push"
         self._wait = 0
@@ -80,7 +84,13 @@ class Prober:
         if max(abs(a), abs(b)) < self._min_motion * abs(self._s):
             self.notes.append(f"joint {i} moved {a:.3g}/{b:.3g} of {self._s:.3g}: prior kept")
         else:
-            self._J[:, i] = (a * (gp - g0) + b * (gp - gamma)) / (a * a + b * b)
+            # remove what the joints probed before still contributed (a lagging robot is
+            # still settling them): ΔΓ − Ĵ_known Δθ_others
+            known = self._J * self._measured
+            fwd = (gp - g0) - known @ (tp - t0)
+            bwd = (gp - gamma) - known @ (tp - theta)
+            self._J[:, i] = (a * fwd + b * bwd) / (a * a + b * b)
+            self._measured[i] = 1.0
         self._joint += 1
         self._base = self._out = None
 

@@ -27,6 +27,21 @@ from typing import NamedTuple
 import daqp
 import numpy as np
 
+#: DAQP's proximal-point weight. Its default (-1e-6: regularise only when H is detected
+#: singular) failed on 78 of 20 000 random steps with an ill-conditioned but non-singular
+#: ĴᵀĴ (exitflag -2, cycling); forcing the proximal iterations failed on none, at the same
+#: speed, with objectives within 7e-8 (relative) of the default's.
+_DAQP_EPS_PROX = 1e-6
+#: solver settings passed through qpsolvers: with PIQP's defaults (eps and duality-gap
+#: tolerances 1e-8 / 1e-9) the step is up to ~5e-6 off the reference on damped problems
+_SETTINGS: dict[str, dict[str, float]] = {
+    "piqp": {
+        "eps_abs": 1e-10,
+        "eps_rel": 1e-10,
+        "eps_duality_gap_abs": 1e-10,
+        "eps_duality_gap_rel": 1e-10,
+    }
+}
 #: tolerated violation of G Δθ <= h after the solve, relative to max(1, |h|)
 _INEQ_TOL = 1e-6
 
@@ -61,7 +76,7 @@ def _solve_daqp(J, e, lb, ub, G, h, damping) -> tuple[np.ndarray | None, str]:
     else:
         A, bu = G, np.concatenate((ub, h))
         bl = np.concatenate((lb, _minus_inf(h.shape[0])))
-    x, _, exitflag, _ = daqp.solve(H, np.dot(e, J), A, bu, bl)
+    x, _, exitflag, _ = daqp.solve(H, np.dot(e, J), A, bu, bl, eps_prox=_DAQP_EPS_PROX)
     if exitflag < 0:
         return None, f"DAQP exitflag {exitflag}"
     return x, ""
@@ -87,7 +102,7 @@ def _solve_qpsolvers(J, e, lb, ub, G, h, damping, solver) -> tuple[np.ndarray | 
         n = J.shape[1]
         R = np.vstack([J, np.sqrt(damping) * np.eye(n)])
         s = np.concatenate([-e, np.zeros(n)])
-    x = qpsolvers.solve_ls(R, s, G, h, lb=lb, ub=ub, solver=solver)
+    x = qpsolvers.solve_ls(R, s, G, h, lb=lb, ub=ub, solver=solver, **_SETTINGS.get(solver, {}))
     if x is None:
         return None, f"{solver} found no solution"
     return np.asarray(x, dtype=float), ""
