@@ -155,6 +155,13 @@ class ControlStep:
             self.emit("solver", f"solver failed, holding: {out.reason}", "warning")
         updated = bool(state.last_update is not None and state.last_update.applied)
         if out.status == "converged":
+            # ε holds for the filtered features; for a tip target converge only once the raw
+            # pixel agrees too (the low-pass lags a moving tip). A radius from three noisy
+            # points is too noisy for that (0.3 px noise is ~15 px of radius at 300 px).
+            if self.goal.kind == "target":
+                raw = self.goal.feature()(pts).gamma - self.goal.gamma_d_array
+                if float(np.linalg.norm(raw)) > self.controller_config.eps:
+                    return np.zeros(n), "settling", updated
             self._on_converged(state)
             return np.zeros(n), out.status, updated
         if self.state is EngineState.CONVERGED:

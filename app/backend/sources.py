@@ -80,7 +80,7 @@ class TruthSource:
     def sample(self) -> FeatureSample | None:
         """Noisy true points of the current simulation state; out-of-frame points are invalid."""
         pts = np.array(self.world.noisy_points(self.rng), dtype=float)
-        width, height = self.world.camera.resolution
+        width, height = self.world.resolution
         status = []
         for u, v in pts:
             inside = np.isfinite(u) and np.isfinite(v) and 0 <= u < width and 0 <= v < height
