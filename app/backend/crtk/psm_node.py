@@ -296,7 +296,12 @@ class PsmNode:
             self._published_state = state
         for event in events:
             level = event.level if event.level in ("error", "warning") else "status"
-            self._say(level, f"{self.name}: {event.message}", level == "warning")
+            text = (
+                event.message
+                if event.message.startswith(f"{self.name}:")
+                else f"{self.name}: {event.message}"
+            )
+            self._say(level, text, level == "warning")
 
     def close(self) -> None:
         """Stop publishing and unregister every topic; idempotent."""

@@ -75,7 +75,7 @@ def test_a_step_beyond_the_clip_is_never_sent(psm, bridge, arm_ns, wire) -> None
     sent = wire(f"/{arm_ns}/servo_jp")
     sent.wait_connected(b._pub["servo_jp"])
     start = b.setpoint_js_full().position
-    stream(b, [1.0, -1.0, 2.0], 30, hz=15.0)  # 1-2 rad requests, far beyond one step
+    stream(b, [5.0, -5.0, 2.0], 30, hz=15.0)  # far beyond one step, the wrist beyond its limits
     held = b.counters["held"]  # a loaded machine may delay feedback past 50 ms: then it holds
     assert b.counters["sent"] + held == 30 and b.counters["sent"] >= 20
     msgs = [np.array(m["position"]) for m in sent.wait_count(b.counters["sent"])]

@@ -23,20 +23,20 @@ def test_snake_names_in_both_dvrk_styles() -> None:
 
 
 @settings(deadline=None, max_examples=50)
-@given(st.lists(st.floats(-0.78, 0.78), min_size=3, max_size=3))
+@given(st.lists(st.floats(-1.29, 1.29), min_size=3, max_size=3))
 def test_snake_inputs_round_trip_and_pairs_are_equal(u: list[float]) -> None:
     jm = load_joint_map("snake5mm")
     q = jm.to_joints(np.array(u), jm.home)
     assert q[4] == q[7] and q[5] == q[6]
-    assert q[4] == pytest.approx(0.5 * u[0])  # each joint carries half the plane's bend
+    assert q[4] == pytest.approx(0.30208 * u[0])  # the map's scale of the pitch pair
     np.testing.assert_allclose(jm.to_inputs(q), u, atol=1e-12)
     np.testing.assert_array_equal(q[:3], jm.home[:3])  # yaw, pitch, insertion held
 
 
 def test_input_limits_and_steps_follow_the_scales() -> None:
     jm = load_joint_map("snake5mm")
-    np.testing.assert_allclose(jm.input_limits.upper, [0.7854, 0.7854, 4.538])
-    np.testing.assert_allclose(jm.input_max_step, [0.04, 0.04, 0.02])
+    np.testing.assert_allclose(jm.input_limits.upper, [0.3927 / 0.30208, 0.3927 / 0.30208, 4.538])
+    np.testing.assert_allclose(jm.input_max_step, [0.02 / 0.30208, 0.02 / 0.30208, 0.02])
     cm3 = load_joint_map("cm3_discs")
     np.testing.assert_allclose(cm3.input_limits.upper[:2], [0.002, 0.002])
     np.testing.assert_allclose(cm3.input_max_step[:2], [1e-4, 1e-4])

@@ -51,7 +51,7 @@ def test_a_jump_faults_and_enable_clears_homing() -> None:
     arm, clock = make()
     arm.enable()
     arm.home()
-    arm.servo_jp(np.array([0.5, 0.0, 0.0]))  # beyond the 0.3 rad tolerance of the total bend
+    arm.servo_jp(np.array([0.5, 0.0, 0.0]))  # beyond the map's 0.298 tolerance on the input
     state = arm.operating_state()
     assert state.state is ArmState.FAULT
     assert "tracking error" in arm.drain_events()[-1].message

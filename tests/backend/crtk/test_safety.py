@@ -51,10 +51,12 @@ def test_a_setpoint_beyond_a_limit_only_moves_back(target, setpoint) -> None:
 
 def test_a_one_radian_request_is_cut_to_one_step() -> None:
     sp = JM.home.copy()
-    target = JM.to_joints(np.array([1.0, -1.0, 1.0]), sp)
+    target = JM.to_joints(np.array([2.0, -2.0, 1.0]), sp)  # wrist beyond its limits too
     plan = plan_servo(target, sp, LO, HI, STEP)
     np.testing.assert_allclose(plan.command - sp, [0, 0, 0, 0.02, 0.02, -0.02, -0.02, 0.02])
-    assert plan.step_clipped[3:].all() and plan.limit_clipped[[4, 7]].all()
+    assert (
+        plan.step_clipped[3:].all() and plan.limit_clipped[4:].all() and not plan.limit_clipped[3]
+    )
 
 
 def test_no_overlap_of_the_step_boxes_means_hold() -> None:
