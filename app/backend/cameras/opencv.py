@@ -102,6 +102,7 @@ class OpenCVCamera:
         self._ended = False
         self._connected = True
         self._error: str | None = None
+        self._lost_reason = ""
         self._closed = False
         self._thread: threading.Thread | None = None
         if self.is_live or config.playback == "realtime":
@@ -286,7 +287,7 @@ class OpenCVCamera:
     def _lost(self, why: str) -> None:
         self._release()
         self._connected = False
-        self._error = f"{self.source.label}: {why}"
+        self._lost_reason = self._error = f"{self.source.label}: {why}"
         self._events.add(
             "error", f"{self._error}; reconnecting every {self.config.reconnect_interval_s:g} s"
         )
@@ -295,7 +296,7 @@ class OpenCVCamera:
         try:
             self._cap = self._open()
         except CameraError as exc:
-            self._error = str(exc)
+            self._error = f"{self._lost_reason}; reconnecting failed: {exc}"
             return
         self._connected, self._error = True, None
         self._events.add("info", f"{self.source.label}: reconnected")

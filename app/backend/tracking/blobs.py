@@ -119,10 +119,18 @@ def find_components(mask: np.ndarray, *, min_area: int, max_area: int | None) ->
         Blobs, largest first.
     """
     height, width = mask.shape
-    count, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    # Label only the bounding box of the mask pixels: labelling a whole, mostly empty
+    # 640x480 frame costs ~3 ms, the box a fraction of that.
+    x0, y0, box_w, box_h = cv2.boundingRect(mask)
+    if box_w == 0 or box_h == 0:
+        return []
+    box = np.ascontiguousarray(mask[y0 : y0 + box_h, x0 : x0 + box_w])
+    count, _, stats, centroids = cv2.connectedComponentsWithStats(box, connectivity=8)
+    centroids = centroids + (x0, y0)
     blobs = []
     for label in range(1, count):  # label 0 is the background
         x, y, w, h, area = (int(s) for s in stats[label])
+        x, y = x + x0, y + y0
         if area < min_area or (max_area is not None and area > max_area):
             continue
         touches = x == 0 or y == 0 or x + w == width or y + h == height

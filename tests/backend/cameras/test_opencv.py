@@ -42,19 +42,27 @@ def test_file_fast_playback_gives_every_frame_in_order_then_eof(clip):
 
 def test_file_realtime_playback_keeps_only_the_newest_frame(clip):
     with OpenCVCamera(str(clip.path)) as cam:
-        time.sleep(0.3)  # let the reader run ahead: older frames are replaced, not queued
-        first = wait_for(cam.read)
-        seen = [first]
+        # Read nothing until the reader has played the whole clip at its own rate ...
+        wait_for(lambda: any("end of file" in e.message for e in cam.drain_events()))
+        # ... then only the newest frame is there: nothing was queued.
+        last = cam.read()
+        assert last.index == clip.count - 1 and clip.number(last.image) == clip.count - 1
+        assert last.stamp_s == pytest.approx((clip.count - 1) / clip.fps)
+        assert cam.read() is None and cam.eof
+
+
+def test_file_realtime_reads_never_repeat_a_frame(clip):
+    with OpenCVCamera(str(clip.path)) as cam:
+        seen, deadline = [], time.monotonic() + 10.0
         while not cam.eof:
+            assert time.monotonic() < deadline, "the clip never ended"
             frame = cam.read()
             if frame is not None:
                 seen.append(frame)
             time.sleep(0.005)
         indices = [f.index for f in seen]
-        assert first.index >= 1  # 9 frames were due after 0.3 s at 30 frames/s; 0 was dropped
         assert indices == sorted(set(indices)) and indices[-1] == clip.count - 1
         assert all(clip.number(f.image) == f.index for f in seen)
-        assert cam.read() is None
 
 
 def test_file_loop_restarts_with_increasing_stamps(clip):
@@ -104,8 +112,9 @@ def test_stream_that_vanishes_is_reported_then_reconnected(mjpeg_server):
         mjpeg_server.stop()  # the camera disappears
         wait_for(lambda: not cam.connected)
         cam.read()  # at most one frame captured before the loss
-        assert cam.read() is None and cam.read() is None
-        assert "no frame" in cam.error
+        time.sleep(0.5)  # reopening fails meanwhile (every 0.2 s): still no frame, same reason
+        assert cam.read() is None and cam.read() is None and not cam.connected
+        assert "no frame" in cam.error and "reconnecting failed: cannot open stream" in cam.error
         events = cam.drain_events()
         assert any(e.level == "error" and "reconnecting every 0.2 s" in e.message for e in events)
 

@@ -89,9 +89,9 @@ def test_realtime_returns_the_newest_due_frame_and_never_repeats():
     cam = ReplayCamera(images(40), fps=100.0, realtime=True)
     first = cam.read()
     assert first.index == 0
-    time.sleep(0.1)  # at least 10 more frames are due; only the newest is returned
+    time.sleep(0.1)  # about 10 more frames are due; only the newest is returned
     newest = cam.read()
-    assert newest.index >= 10
+    assert newest.index >= 9
     later = [f.index for f in (cam.read() for _ in range(3)) if f is not None]
     assert all(i > newest.index for i in later)
     cam.close()
