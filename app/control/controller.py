@@ -17,7 +17,6 @@ jump update. Same inputs give bit-identical outputs.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Iterable
 
@@ -178,6 +177,12 @@ class DDPMIController:
         self._J = J.copy()
         self._probe_pending = False
 
+    def rebase(self) -> None:
+        """Start ΔΓ afresh at the next valid call (no Broyden update across a gap, e.g. a
+        pause or teleop moves); filters and Ĵ are kept."""
+        self._rebase = True
+        self._stall.reset()
+
     def start_probe(self) -> None:
         """Probe Ĵ again, starting at the next call that has valid input and a goal."""
         self._probe_pending = True
@@ -235,9 +240,9 @@ class DDPMIController:
     def _probe(self, theta: np.ndarray, points: np.ndarray, bounds: Bounds) -> StepOutput | None:
         """Run (or start) the probing sequence; None once it is done (control continues)."""
         if self._prober is None:
+            # columns that cannot be probed keep the current Ĵ (scale·ones before the first)
             cfg = self._cfg.j0
-            prior = initial_jacobian(dataclasses.replace(cfg, mode="ones"), self._N, self._n)
-            self._prober = Prober(prior, self._probe_deltas, cfg.probe_settle_calls,
+            self._prober = Prober(self._J, self._probe_deltas, cfg.probe_settle_calls,
                                   cfg.probe_min_motion)  # fmt: skip
             self._probe_pending = False
             self._stall.reset()

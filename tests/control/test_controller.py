@@ -108,6 +108,20 @@ def test_invalid_features_hold_without_touching_filter_or_jacobian():
     assert np.isfinite(ctrl.state.J).all()
 
 
+def test_rebase_skips_one_update_and_keeps_the_jacobian():
+    ctrl = make()
+    ctrl.set_goal(np.array([400.0, 200.0]))
+    theta, _ = drive(ctrl, np.zeros(3), 10)
+    J = ctrl.state.J
+    ctrl.rebase()
+    moved = theta + 0.04
+    ctrl.step(moved, tip(moved), theta_reference=moved)
+    assert ctrl.state.last_update is None and np.array_equal(ctrl.state.J, J)
+    again = moved + 0.04
+    ctrl.step(again, tip(again), theta_reference=again)
+    assert ctrl.state.last_update is not None and ctrl.state.last_update.applied
+
+
 def test_bad_shapes_raise_and_keep_the_state():
     ctrl = make()
     with pytest.raises(ValueError, match="theta"):
