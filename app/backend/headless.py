@@ -117,7 +117,10 @@ def run_session(
     t0 = time.perf_counter()
     if cfg.method in SIM_ONLY and cfg.arm != "sim":
         raise RunError(f"--method {cfg.method} needs the simulator (--arm sim)")
-    parts, factory = build_parts(cfg.arm, cfg.robot, cfg.scene, cfg.seed, render=cfg.render)
+    try:
+        parts, factory = build_parts(cfg.arm, cfg.robot, cfg.scene, cfg.seed, render=cfg.render)
+    except (ValueError, OSError) as exc:  # unknown or malformed scene, unreadable file
+        raise RunError(str(exc)) from None
     n = len(parts.arm.joint_names)
     try:
         ctrl_cfg = controller_config or method_config(cfg.method, cfg.robot, n)
