@@ -38,6 +38,8 @@ class SimCamera:
         resolution: tuple[int, int],
         noise: NoiseSpec,
         rng: Callable[[], np.random.Generator],
+        *,
+        enabled: bool = True,
     ):
         """Args:
         model: Compiled scene.
@@ -47,6 +49,7 @@ class SimCamera:
         resolution: ``(width, height)`` px; at most the model's offscreen buffer.
         noise: Frame-drop rate and latency.
         rng: Returns the world's current generator (replaced on ``reset(seed)``).
+        enabled: False: a headless world's camera; ``read()`` returns None, nothing renders.
         """
         w, h = resolution
         if w > model.vis.global_.offwidth or h > model.vis.global_.offheight:
@@ -59,6 +62,8 @@ class SimCamera:
         self._resolution = (int(w), int(h))
         self._noise = noise
         self._rng = rng
+        self.enabled = enabled
+        """False in a headless world: no frames, no OpenGL."""
         self._gl = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="sim-gl")
         self._renderer: mujoco.Renderer | None = None
         self._option = mujoco.MjvOption()  # default groups: sites (group 4) stay hidden
@@ -75,6 +80,8 @@ class SimCamera:
         """Run ``fn(renderer, *args)`` on the OpenGL thread (creating the renderer once)."""
         if self._closed:
             raise RuntimeError("SimCamera is closed")
+        if not self.enabled:
+            raise RuntimeError("rendering is disabled (SimWorld(render=False))")
         return self._gl.submit(self._with_renderer, fn, *args).result()
 
     def _with_renderer(self, fn, *args):
@@ -117,7 +124,9 @@ class SimCamera:
         return ids
 
     def read(self) -> Frame | None:
-        """The newest frame after latency, or None (dropped, or the delay line is filling)."""
+        """The newest frame after latency, or None (dropped, delay line filling, or headless)."""
+        if not self.enabled:
+            return None
         image, stamp = self.render_rgb()
         self._queue.append(Frame(image=image, stamp_s=stamp, index=self._index))
         self._index += 1
@@ -138,6 +147,10 @@ class SimCamera:
         if self._closed:
             return
         self._closed = True
+
+        if not self.enabled:
+            self._gl.shutdown(wait=True)
+            return
 
         def free() -> None:
             if self._renderer is not None:

@@ -54,7 +54,8 @@ class SimWorld:
         scene: A loaded scene, a built-in name (``"free"``, ``"deformable_object:clamped"``) or a path.
         robot: ``"endowrist5"`` or ``"cm3"``; None = the scene's default robot.
         seed: Seeds the camera perturbation and the frame drops.
-        render: Create :attr:`camera` (False: headless, :attr:`camera` is None, no OpenGL).
+        render: Render camera frames. False (headless): :attr:`camera` still reports its
+            resolution but ``read()`` returns None and no OpenGL context is ever created.
         realtime: Run physics in a thread at wall-clock pace instead of lockstep.
         control_period_s: Period of :meth:`step` and of the target sampler's moves, s.
         resolution: ``(width, height)`` px of camera and ground truth; None = the scene's.
@@ -92,12 +93,10 @@ class SimWorld:
         )
         self._settle_home()
         self.arm = SimArm(self, self.inputs, self.drive.rates, arm_config)
-        self.camera: SimCamera | None = None
-        if render:
-            self.camera = SimCamera(
-                self.model, self.data, self.lock, built.camera_id, self.resolution,
-                self.config.noise, lambda: self._drop_rng,
-            )  # fmt: skip
+        self.camera = SimCamera(
+            self.model, self.data, self.lock, built.camera_id, self.resolution,
+            self.config.noise, lambda: self._drop_rng, enabled=render,
+        )  # fmt: skip
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._closed = False
@@ -288,8 +287,7 @@ class SimWorld:
             self._carry = 0.0
             self.arm.reset()
             self._setpoint_fn = self.arm.target
-            if self.camera is not None:
-                self.camera.reset()
+            self.camera.reset()
 
     def _perturb_camera(self, rng: np.random.Generator) -> None:
         c, cam = self.built.camera_id, self.config.camera
@@ -311,8 +309,7 @@ class SimWorld:
         if self._thread is not None:
             self._thread.join(timeout=2.0)
         self.arm.close()
-        if self.camera is not None:
-            self.camera.close()
+        self.camera.close()
 
     def __enter__(self) -> SimWorld:
         return self

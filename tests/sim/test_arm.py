@@ -21,9 +21,8 @@ def test_implements_the_protocols():
         assert isinstance(world.camera, Camera)
         assert world.arm.joint_names == ("tendon_a", "tendon_b", "roll")
     with SimWorld("free", robot="endowrist5", render=False) as world:
-        assert (
-            world.arm.joint_names == ("wrist_pitch", "wrist_yaw", "roll") and world.camera is None
-        )
+        assert world.arm.joint_names == ("wrist_pitch", "wrist_yaw", "roll")
+        assert world.camera.resolution == (320, 240) and world.camera.read() is None  # headless
 
 
 def test_refuses_motion_until_enabled_and_homed():
