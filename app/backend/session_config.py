@@ -23,6 +23,9 @@ from app.control.config import ControllerConfig, J0Config, paper_config
 BASELINES = ("yip2014", "oracle", "pmd")
 #: Baselines that need the simulator (ground truth or its true camera).
 SIM_ONLY = ("oracle", "pmd")
+#: Settle time of the oracle's finite differences, s: 0.4 s matches 0.8 s to 1e-5 on
+#: endowrist5 at half the cost (cm3 creeps under tendon friction for longer at any setting).
+ORACLE_SETTLE_S = 0.4
 METHODS = ("paper", "ddpmi", *BASELINES)
 
 #: Per-robot |Δθ| bound of one control step, in the order of the arm's controlled inputs.
@@ -94,7 +97,8 @@ def controller_factory(method: str) -> Callable[[Any, Any], Any] | None:
             world = parts.world
 
             def true_jacobian(_theta: np.ndarray) -> np.ndarray:
-                return world.oracle_jacobian(lambda pts: feature(pts[idx]).gamma)
+                fn = lambda pts: feature(pts[idx]).gamma  # noqa: E731
+                return world.oracle_jacobian(fn, settle_s=ORACLE_SETTLE_S)
 
             ctrl = bl.oracle_controller(cfg, feature, n, true_jacobian, limits)
         else:

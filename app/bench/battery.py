@@ -1,0 +1,150 @@
+"""``ddpmi bench battery``: the paper's experiments x methods x seeds, the parameter studies,
+and a report (``report.md``, PNG figures, ``results.json``) in ``--out``.
+
+Runs are headless lockstep sessions (:func:`app.backend.headless.run_session`) with the
+simulator's ground-truth feature points plus the scene's pixel noise (``--no-render``)
+for the bulk, and a small rendered subset through the camera and the marker tracker.
+Each seed draws its own camera perturbation and a reachable target. Runs go to parallel
+worker processes (``--executor local``) or to a Ray cluster (``--executor ray``); a run
+that crashes is reported as such and the battery goes on.
+
+Phases: (1) main experiments, candidates for ``ddpmi``, the Ĵ(0) and radius studies and
+the rendered subset; (2) the β study with the best Ĵ(0) scale of phase 1.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import json
+import pathlib
+import sys
+import time
+from typing import Literal
+
+import tyro
+
+from app.bench import battery_specs as bs
+from app.bench.battery_exec import run_specs
+
+
+@dataclasses.dataclass(frozen=True)
+class BatteryConfig:
+    """Options of ``ddpmi bench battery``."""
+
+    quick: bool = False
+    """A smoke-test battery (three scenes, one seed, short studies; a few minutes on 2 cores)."""
+    seeds: int = 3
+    """Seeds per experiment and method (each: a camera perturbation and a target)."""
+    study_seeds: int | None = None
+    """Seeds of the parameter studies and the candidates; None: the same as ``seeds``."""
+    executor: Literal["local", "ray"] = "local"
+    """``local``: worker processes on this machine; ``ray``: Ray tasks."""
+    ray_address: str | None = None
+    """Ray cluster to join (``auto``, ``ray://host:10001``); None: start a local instance."""
+    workers: int = 2
+    """Parallel runs (local processes, or CPUs of a local Ray instance)."""
+    out: pathlib.Path = pathlib.Path("bench-report")
+    """Directory for report.md, the PNG figures and results.json."""
+    methods: tuple[str, ...] = ("paper", "ddpmi", "yip2014", "oracle", "pmd")
+    """Methods of the main experiments."""
+    robots: tuple[str, ...] = bs.ROBOTS
+    """Robots of the main experiments."""
+    scenes: tuple[str, ...] | None = None
+    """Scenes of the main experiments; None: all eight (three with ``--quick``)."""
+    max_steps: int = 1500
+    """Step budget of one run (success = EDE <= ε within it)."""
+    rendered_seeds: int = 2
+    """Seeds of the rendered subset (0: none)."""
+    candidates: bool = True
+    """Also run the candidate defaults for ``ddpmi`` (probe, re-probe, gate, damping, J0 x100)."""
+    json: bool = False
+    """Print a JSON summary on stdout (otherwise the path of the report)."""
+
+
+def plan(cfg: BatteryConfig) -> list[bs.RunSpec]:
+    """The runs of phase 1."""
+    methods = bs.check_methods(cfg.methods)
+    if cfg.quick:
+        scenes = cfg.scenes or bs.QUICK_SCENES
+        short = min(cfg.max_steps, bs.QUICK_MAX_STEPS)
+        specs = bs.main_specs(cfg.robots, scenes, methods, 1, max_steps=short)
+        specs += [s for s in bs.j0_specs(1, max_steps=short) if s.variant in ("J0 x1", "J0 x100")]
+        specs += [s for s in bs.radius_specs(1, max_steps=short) if s.method == "ddpmi"][:2]
+        return specs
+    scenes = cfg.scenes or bs.SCENES
+    ss = cfg.study_seeds if cfg.study_seeds is not None else cfg.seeds
+    specs = bs.main_specs(cfg.robots, scenes, methods, cfg.seeds, max_steps=cfg.max_steps)
+    specs += bs.j0_specs(ss, max_steps=cfg.max_steps)
+    specs += bs.radius_specs(ss, max_steps=cfg.max_steps)
+    if cfg.candidates:
+        specs += bs.candidate_specs(cfg.robots, scenes, ss, max_steps=cfg.max_steps)
+    if cfg.rendered_seeds > 0:
+        specs += bs.rendered_specs(cfg.robots, cfg.rendered_seeds, max_steps=cfg.max_steps)
+    return specs
+
+
+def _machine() -> str:
+    from app.bench.step import _machine as machine
+
+    return machine()
+
+
+def run(cfg: BatteryConfig, argv: list[str]) -> tuple[pathlib.Path, list[dict]]:
+    """Run the battery and write the report; returns (report path, rows)."""
+    from app.bench.report import write_report
+    from app.bench.report.stats import best_j0_scale
+
+    t0 = time.perf_counter()
+    specs = plan(cfg)
+    rows = run_specs(specs, cfg.executor, cfg.workers, address=cfg.ray_address, desc="phase 1")
+    best = best_j0_scale(rows)
+    ss = 1 if cfg.quick else (cfg.study_seeds if cfg.study_seeds is not None else cfg.seeds)
+    beta = bs.beta_specs(
+        best, ss, max_steps=min(cfg.max_steps, 600) if cfg.quick else cfg.max_steps
+    )
+    if cfg.quick:
+        beta = [s for s in beta if s.variant in ("beta 0.5", "beta 1")]
+    rows += run_specs(beta, cfg.executor, cfg.workers, address=cfg.ray_address, desc="phase 2")
+    wall = time.perf_counter() - t0
+    meta = {
+        "command": "ddpmi bench battery " + " ".join(argv),
+        "machine": _machine(),
+        "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "wall_s": round(wall, 1),
+        "executor": cfg.executor,
+        "workers": cfg.workers,
+        "max_steps": min(cfg.max_steps, bs.QUICK_MAX_STEPS) if cfg.quick else cfg.max_steps,
+        "best_j0_scale": best,
+        "render_note": "Main experiments, studies and candidates ran with `--no-render` "
+        "(ground-truth marker pixels + the scene's Gaussian pixel noise); the rendered subset "
+        "closes the loop through the MuJoCo camera and the HSV marker tracker.",
+    }
+    orders = {
+        "j0": [f"J0 x{s:g}" for s in bs.J0_SCALES],
+        "beta": [f"beta {b:g}" for b in bs.BETAS],
+        "radius": [f"{m} R{r:g}" for m in bs.RADIUS_METHODS for r in bs.RADII_PX],
+    }
+    return write_report(rows, cfg.out, meta, orders), rows
+
+
+def main(argv: list[str]) -> int:
+    """Parse ``argv`` and run the battery."""
+    cfg = tyro.cli(BatteryConfig, args=argv, prog="ddpmi bench battery", description=__doc__)
+    try:
+        bs.check_methods(cfg.methods)
+    except ValueError as exc:
+        print(f"ddpmi bench battery: {exc}", file=sys.stderr)
+        return 2
+    if cfg.seeds < 1 or cfg.workers < 1 or cfg.max_steps < 1:
+        print(
+            "ddpmi bench battery: --seeds, --workers and --max-steps must be >= 1", file=sys.stderr
+        )
+        return 2
+    report, rows = run(cfg, argv)
+    if cfg.json:
+        errors = sum(1 for r in rows if r.get("error"))
+        print(json.dumps({"report": str(report), "runs": len(rows), "errors": errors}))
+    else:
+        print(report)
+    return 0

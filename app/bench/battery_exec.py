@@ -1,0 +1,120 @@
+"""Executors for the battery: local worker processes, or a Ray cluster.
+
+Both yield one row per spec as runs finish, under a tqdm progress bar on stderr. A run
+that raises is a row with ``error`` (see :func:`app.bench.battery_worker.execute`); a
+worker that dies outright (a segfault, the OOM killer) is retried once in a fresh worker
+and then reported as ``crashed``; either way the battery goes on.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import sys
+from collections.abc import Iterator, Sequence
+from typing import Any
+
+from app.bench.battery_specs import RunSpec
+from app.bench.battery_worker import execute
+
+
+def crashed_row(spec: RunSpec, why: str) -> dict[str, Any]:
+    """The row of a run whose worker died."""
+    return {
+        "group": spec.group, "experiment": spec.experiment, "label": spec.label,
+        "variant": spec.variant, "robot": spec.robot, "scene": spec.scene,
+        "method": spec.method, "seed": spec.seed, "goal": spec.goal, "render": spec.render,
+        "max_steps": spec.max_steps, "converged": False, "steps": spec.max_steps,
+        "final_ede_px": None, "error": f"crashed: {why}",
+    }  # fmt: skip
+
+
+def _bar(total: int, desc: str):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, file=sys.stderr, unit="run", dynamic_ncols=True)
+
+
+def run_local(specs: Sequence[RunSpec], workers: int, desc: str = "battery") -> Iterator[dict]:
+    """Run ``specs`` in ``workers`` spawned processes (1: in this process)."""
+    bar = _bar(len(specs), desc)
+    try:
+        if workers <= 1:
+            for spec in specs:
+                yield execute(spec)
+                bar.update(1)
+            return
+        pending, tries = list(specs), {i: 0 for i in range(len(specs))}
+        todo = list(range(len(specs)))
+        while todo:
+            ctx = multiprocessing.get_context("spawn")
+            with cf.ProcessPoolExecutor(workers, mp_context=ctx) as pool:
+                futures = {pool.submit(execute, pending[i]): i for i in todo}
+                todo = []
+                for fut in cf.as_completed(futures):
+                    i = futures[fut]
+                    try:
+                        row = fut.result()
+                    except cf.process.BrokenProcessPool:
+                        tries[i] += 1
+                        if tries[i] < 2:
+                            todo.append(i)  # retry in a fresh pool
+                            continue
+                        row = crashed_row(pending[i], "worker process died twice")
+                    except Exception as exc:  # noqa: BLE001 - e.g. a result that cannot be pickled
+                        row = crashed_row(pending[i], f"{type(exc).__name__}: {exc}")
+                    yield row
+                    bar.update(1)
+    finally:
+        bar.close()
+
+
+def run_ray(
+    specs: Sequence[RunSpec], workers: int, address: str | None, desc: str = "battery"
+) -> Iterator[dict]:
+    """Run ``specs`` as Ray tasks: on the cluster at ``address``, or a local instance with
+    ``workers`` CPUs (``address`` None). Needs ``pip install "ray[default]"``."""
+    try:
+        import ray
+    except ImportError as exc:
+        raise RuntimeError('--executor ray needs Ray: pip install "ray[default]"') from exc
+    started = not ray.is_initialized()
+    if started:
+        if address:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+    task = ray.remote(num_cpus=1, max_retries=1)(execute)
+    bar = _bar(len(specs), desc + " (ray)")
+    try:
+        refs = {task.remote(s): s for s in specs}
+        waiting = list(refs)
+        while waiting:
+            done, waiting = ray.wait(waiting, num_returns=1)
+            for ref in done:
+                try:
+                    row = ray.get(ref)
+                except Exception as exc:  # noqa: BLE001 - WorkerCrashedError, RayTaskError, ...
+                    row = crashed_row(refs[ref], f"{type(exc).__name__}: {exc}"[:500])
+                yield row
+                bar.update(1)
+    finally:
+        bar.close()
+        if started:
+            ray.shutdown()
+
+
+def run_specs(
+    specs: Sequence[RunSpec],
+    executor: str,
+    workers: int,
+    *,
+    address: str | None = None,
+    desc: str = "battery",
+) -> list[dict]:
+    """All rows of ``specs`` (in completion order) with the chosen executor."""
+    if executor == "ray":
+        return list(run_ray(specs, workers, address, desc))
+    if executor == "local":
+        return list(run_local(specs, workers, desc))
+    raise ValueError(f"executor must be 'local' or 'ray', got {executor!r}")

@@ -1,0 +1,117 @@
+"""Run one :class:`~app.bench.battery_specs.RunSpec` in the current process (any executor).
+
+:func:`execute` never raises: a run that fails (bad scene, no reachable target, a bug) is
+returned as a row with ``error`` set, so the battery goes on. The row is the ``ddpmi run``
+JSON plus the battery's keys (``group``, ``experiment``, ``label``, ``variant``, ``render``,
+``max_steps``, ``error``); traced runs also carry ``trace`` (per-step EDE, YMM, phase, the
+tip or curvature points, the true contact flag) and ``frame`` (the first camera image).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+import traceback
+from typing import Any
+
+import numpy as np
+
+from app.bench.battery_specs import RunSpec
+
+
+def controller_config(spec: RunSpec, n_joints: int):
+    """``method_config(spec.method)`` with the spec's overrides (``j0.<field>`` for Ĵ(0))."""
+    from app.backend.session_config import method_config
+
+    cfg = method_config(spec.method, spec.robot, n_joints)
+    top = {k: v for k, v in spec.overrides if not k.startswith("j0.")}
+    j0 = {k[3:]: v for k, v in spec.overrides if k.startswith("j0.")}
+    if j0:
+        fields = {**dataclasses.asdict(cfg.j0), **j0}
+        if fields.get("matrix") is not None:
+            fields["matrix"] = tuple(tuple(r) for r in fields["matrix"])
+        if fields.get("probe_delta") is not None:
+            fields["probe_delta"] = tuple(fields["probe_delta"])
+        top["j0"] = type(cfg.j0)(**fields)
+    return dataclasses.replace(cfg, **top)
+
+
+def _world(spec: RunSpec, render: bool):
+    from sim import SimWorld
+
+    return SimWorld(spec.scene, robot=spec.robot, seed=spec.seed, render=render)
+
+
+def _radius(spec: RunSpec) -> float:
+    if spec.radius_px is not None:
+        return float(spec.radius_px)
+    world = _world(spec, render=False)
+    try:  # the same stream ddpmi run uses for a sampled target
+        return float(world.sample_radius(np.random.default_rng([spec.seed, 11])))
+    finally:
+        world.close()
+
+
+def _first_frame(spec: RunSpec) -> tuple[np.ndarray | None, list[int]]:
+    """The first camera image of this seed's world and the goal's marker indices."""
+    world = _world(spec, render=True)
+    try:
+        role = "curvature" if spec.goal == "radius" else "tip"
+        idx = list(world.feature_indices(role))
+        image, _ = world.camera.render_rgb()
+        return np.asarray(image), idx
+    except Exception:  # noqa: BLE001 - a figure without a background is still a figure
+        return None, []
+    finally:
+        world.close()
+
+
+def _trace(records, idx: list[int]) -> dict[str, Any]:
+    def pts(r):
+        p = r.true_points if r.true_points is not None else r.points
+        return np.asarray(p)[idx].tolist() if idx else []
+
+    return {
+        "step": [int(r.step) for r in records],
+        "ede": [float(r.ede) for r in records],
+        "ymm": [float(r.ymm) for r in records],
+        "phase": [r.phase.value for r in records],
+        "contact": [bool(r.contact_true) for r in records],
+        "points": [pts(r) for r in records],
+        "gamma_d": [float(x) for x in records[-1].gamma_d] if records else [],
+        "status": [r.controller_status for r in records],
+    }
+
+
+def execute(spec: RunSpec) -> dict[str, Any]:
+    """Run ``spec``; returns its row (never raises)."""
+    from app.backend.headless import RunConfig, run_session
+
+    t0 = time.perf_counter()
+    row: dict[str, Any] = {
+        "group": spec.group, "experiment": spec.experiment, "label": spec.label,
+        "variant": spec.variant, "render": spec.render, "max_steps": spec.max_steps,
+        "robot": spec.robot, "scene": spec.scene, "method": spec.method, "seed": spec.seed,
+        "goal": spec.goal, "overrides": [list(o) for o in spec.overrides], "error": None,
+    }  # fmt: skip
+    try:
+        goal = {"radius": _radius(spec)} if spec.goal == "radius" else {"target": "random"}
+        cfg = RunConfig(robot=spec.robot, scene=spec.scene, method=spec.method, seed=spec.seed,
+                        max_steps=spec.max_steps, render=spec.render, **goal)  # type: ignore[arg-type]  # fmt: skip
+        n = 3  # both robots have three controlled inputs (sim.actuation.input_spec)
+        result, records = run_session(
+            cfg, keep_records=spec.trace, controller_config=controller_config(spec, n)
+        )
+        row.update(result)
+        row["radius_px"] = goal.get("radius")
+        if spec.trace and records:
+            frame, idx = _first_frame(spec)
+            row["trace"] = _trace(records, idx)
+            row["frame"] = frame
+    except Exception as exc:  # noqa: BLE001 - a crashed run is reported, the battery goes on
+        row.update(converged=False, steps=spec.max_steps, final_ede_px=None,
+                   error=f"{type(exc).__name__}: {exc}",
+                   traceback=traceback.format_exc(limit=6))  # fmt: skip
+    row["method"], row["label"] = spec.method, spec.label
+    row["battery_wall_s"] = round(time.perf_counter() - t0, 3)
+    return row
