@@ -16,13 +16,12 @@ The controller speaks in its ``n`` inputs (the joint map's ``[[input]]`` list); 
 
 from __future__ import annotations
 
-import threading
 import time
-from collections.abc import Callable
 
 import numpy as np
 
 from app.backend.arm import ArmEvent, ArmFault, ArmState, JointLimits, JointState, OperatingState
+from app.backend.crtk import state_request
 from app.backend.crtk import transport as tp
 from app.backend.crtk.config import CrtkConfig
 from app.backend.crtk.eventlog import EventLog
@@ -30,7 +29,8 @@ from app.backend.crtk.feedback import FeedbackStore, FullJointState
 from app.backend.crtk.jointmap import JointMap, load_joint_map
 from app.backend.crtk.move import CrtkMoveHandle
 from app.backend.crtk.msgconv import stamp_to_dict
-from app.backend.crtk.safety import check_finite, plan_servo, tracking_excess
+from app.backend.crtk.safety import check_finite
+from app.backend.crtk.streamer import ServoStreamer
 
 
 class CrtkArm:
@@ -59,12 +59,10 @@ class CrtkArm:
         self._name = self.config.arm.strip("/").split("/")[-1]
         self.events = EventLog()
         self.fb = FeedbackStore(self._name, self.map, self.config.joint_names, self.events)
-        self._send_lock = threading.Lock()
-        self._last_sent: np.ndarray | None = None
-        self._last_sent_s = -np.inf
-        self._holding = ""
-        self.counters = {"sent": 0, "held": 0, "ignored": 0, "step_clipped": 0, "limit_clipped": 0}
-        """Commands sent, held by the safety layer, ignored by the state gate, clipped."""
+        self.streamer = ServoStreamer(
+            self._name, self.map, self.config.safety, self.fb, self.events,
+            send_hold=lambda: self._pub["hold"].publish({}),
+        )  # fmt: skip
         self._closed = False
         self._owns_transport = transport is None
         self._transport = transport or tp.make_transport(
@@ -209,28 +207,10 @@ class CrtkArm:
         return self.events.drain()
 
     # --- Arm protocol: streaming ---------------------------------------------------------------
-    def _gate(self) -> str:
-        """Why the arm may not be commanded now ("" when it may)."""
-        fb = self.fb
-        if not fb.names_ok:
-            return "joint names do not match the joint map"
-        if fb.fault_latched:
-            return "FAULT since the last enable; call enable()"
-        if fb.state is None or fb.measured is None or fb.setpoint is None:
-            return "no feedback yet"
-        if not fb.state.ready:
-            s = fb.state
-            return f"arm not ready ({s.state.value}, homed={s.is_homed}, busy={s.is_busy})"
-        return ""
-
-    def _hold(self, reason: str) -> None:
-        self.counters["held"] += 1
-        if self._holding != reason:
-            self.events.add("warning", f"{self._name}: holding: {reason}")
-            if not self._holding and self.config.safety.send_hold:
-                self._pub["hold"].publish({})
-            self._holding = reason
-        self._last_sent = None
+    @property
+    def counters(self) -> dict[str, int]:
+        """Commands sent, held by the safety layer, ignored by the state gate, clipped."""
+        return self.streamer.counters
 
     def servo_jp(self, q: np.ndarray) -> None:
         """Stream an absolute goal for the ``n`` inputs; ignored unless ready (see module doc).
@@ -239,73 +219,10 @@ class CrtkArm:
             ValueError: on a wrong shape or a non-finite value (nothing is sent).
         """
         u = check_finite(q, len(self.joint_names))
-        safety, fb = self.config.safety, self.fb
-        with self._send_lock:
-            reason = self._gate()
-            if reason:
-                self.counters["ignored"] += 1
-                self.events.add(
-                    "warning",
-                    f"{self._name}: servo_jp ignored: {reason}",
-                    key=f"gate:{reason}",
-                    every_s=2.0,
-                )
-                return
-            now = time.monotonic()
-            measured, setpoint = fb.measured, fb.setpoint
-            assert measured is not None and setpoint is not None
-            age = now - min(measured.received_s, setpoint.received_s)
-            if age > safety.feedback_timeout_s:
-                self._hold(
-                    f"stale feedback ({age * 1e3:.0f} ms > {safety.feedback_timeout_s * 1e3:.0f} ms)"
-                )
-                return
-            excess = tracking_excess(
-                setpoint.position, measured.position, self.map.tolerance, safety.tracking_fraction
-            )
-            if np.any(excess):
-                names = [n for n, e in zip(self.full_joint_names, excess, strict=True) if e]
-                self._hold(
-                    f"tracking error on {names} above {safety.tracking_fraction:g} x tolerance"
-                )
-                return
-            recent = now - self._last_sent_s < safety.echo_window_s
-            plan = plan_servo(
-                self.map.to_joints(u, setpoint.position),
-                setpoint.position,
-                self.map.lower,
-                self.map.upper,
-                self.map.max_step,
-                self._last_sent if recent else None,
-            )
-            if plan.command is None:
-                self._hold(plan.reason)
-                return
-            if self._holding:
-                self.events.add("info", f"{self._name}: streaming resumed")
-                self._holding = ""
-            self._count_clips(plan.step_clipped, plan.limit_clipped)
-            self._last_sent, self._last_sent_s = plan.command, now
-            self._publish_js("servo_jp", plan.command)
-            self.counters["sent"] += 1
-
-    def _count_clips(self, step: np.ndarray, limit: np.ndarray) -> None:
-        if np.any(step):
-            self.counters["step_clipped"] += 1
-            self.events.add(
-                "info",
-                f"{self._name}: servo_jp step clipped to max_step",
-                key="step_clip",
-                every_s=5.0,
-            )
-        if np.any(limit):
-            self.counters["limit_clipped"] += 1
-            self.events.add(
-                "warning",
-                f"{self._name}: servo_jp clipped to the joint limits",
-                key="limit_clip",
-                every_s=5.0,
-            )
+        with self.streamer.lock:
+            command = self.streamer.plan(u, self.full_joint_names)
+            if command is not None:
+                self._publish_js("servo_jp", command)
 
     def _publish_js(self, topic: str, q: np.ndarray) -> None:
         self._pub[topic].publish(
@@ -317,8 +234,8 @@ class CrtkArm:
         )
 
     def hold(self) -> None:
-        with self._send_lock:
-            self._last_sent = None
+        with self.streamer.lock:
+            self.streamer.forget()
         self._pub["hold"].publish({})
 
     def move_jp(self, q: np.ndarray) -> CrtkMoveHandle:
@@ -328,8 +245,8 @@ class CrtkArm:
             ValueError: bad ``q``. ArmFault: the arm is not ready.
         """
         u = check_finite(q, len(self.joint_names), "move_jp")
-        with self._send_lock:
-            reason = self._gate()
+        with self.streamer.lock:
+            reason = self.streamer.gate()
             if reason:
                 raise ArmFault(f"{self._name}: move_jp refused: {reason}")
             assert self.fb.setpoint is not None
@@ -339,7 +256,7 @@ class CrtkArm:
             handle = CrtkMoveHandle(
                 self.fb, goal, self.map.max_step, resend=lambda: self._publish_js("move_jp", goal)
             )
-            self._last_sent = None
+            self.streamer.forget()
             self._publish_js("move_jp", goal)
         return handle
 
@@ -349,74 +266,31 @@ class CrtkArm:
             {"header": {"stamp": stamp_to_dict(time.time()), "frame_id": ""}, "string": command}
         )
 
-    def _request(self, command: str, done: Callable[[int, float], bool], timeout_s: float) -> None:
-        """Send ``command`` until ``done(seq0, t0)`` holds or ``timeout_s`` passes.
-
-        The command is re-sent every 0.5 s while the arm shows no reaction at all: ROS 1 drops
-        what a new publisher sends before its subscribers connect, rosbridge may drop anything.
-
-        Raises:
-            ArmFault: on timeout or when the arm ends up in FAULT (unless that was asked for).
-        """
-        fb = self.fb
-        seq0, t0 = fb.state_seq, time.monotonic()
-        deadline = t0 + timeout_s
-        self._command(command)
-        while not fb.wait_for(
-            lambda: done(seq0, t0), min(0.5, max(0.0, deadline - time.monotonic()))
-        ):
-            if time.monotonic() >= deadline:
-                raise ArmFault(
-                    f"{self._name}: {command} failed: state {fb.state} after {timeout_s:g} s"
-                )
-            if fb.state_seq == seq0:
-                self._command(command)
-        state = fb.state
-        if state is not None and state.state is ArmState.FAULT:
-            raise ArmFault(f"{self._name}: {command} failed: the arm is in FAULT")
-
-    def _reached(self, want: ArmState) -> Callable[[int, float], bool]:
-        fb = self.fb
-
-        def done(seq0: int, _t0: float) -> bool:
-            s = fb.state
-            return s is not None and (
-                s.state is want or (fb.state_seq > seq0 and s.state is ArmState.FAULT)
-            )
-
-        return done
+    def _request(self, command: str, done: state_request.Done, timeout_s: float) -> None:
+        state_request.request(self.fb, lambda: self._command(command), command, done, timeout_s)
 
     def enable(self) -> None:
         """Request ENABLED (also from FAULT: the only way the bridge resumes after a fault)."""
-        with self._send_lock:
+        with self.streamer.lock:
             self.fb.fault_latched = False
-            self._last_sent, self._holding = None, ""
-        self._request("enable", self._reached(ArmState.ENABLED), self.config.enable_timeout_s)
+            self.streamer.forget()
+        done = state_request.reached(self.fb, ArmState.ENABLED)
+        self._request("enable", done, self.config.enable_timeout_s)
 
     def disable(self) -> None:
-        with self._send_lock:
-            self._last_sent = None
-        self._request("disable", self._reached(ArmState.DISABLED), self.config.enable_timeout_s)
+        with self.streamer.lock:
+            self.streamer.forget()
+        done = state_request.reached(self.fb, ArmState.DISABLED)
+        self._request("disable", done, self.config.enable_timeout_s)
 
     def home(self) -> None:
         """Home and wait until ENABLED, homed and not busy (``config.home_timeout_s``)."""
         state = self.operating_state()
         if state.state is not ArmState.ENABLED or self.fb.fault_latched:
             raise ArmFault(f"{self._name}: home needs ENABLED (now {state.state.value})")
-        fb = self.fb
-
-        def homed(seq0: int, t0: float) -> bool:
-            s = fb.state
-            if s is None:
-                return False
-            if fb.state_seq > seq0 and s.state is not ArmState.ENABLED:
-                return True  # disabled or faulted while homing: reported below
-            # re-homing a homed arm may change nothing: accept it once no change came for 0.5 s
-            return s.ready and (fb.state_seq > seq0 or time.monotonic() - t0 > 0.5)
-
-        self._request("home", homed, self.config.home_timeout_s)
+        self._request("home", state_request.homed(self.fb), self.config.home_timeout_s)
         if not self.operating_state().ready:
-            raise ArmFault(f"{self._name}: home failed: state {fb.state}")
+            raise ArmFault(f"{self._name}: home failed: state {self.fb.state}")
 
     def close(self) -> None:
         if self._closed:
