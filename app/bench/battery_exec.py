@@ -11,7 +11,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from app.bench.battery_specs import RunSpec
@@ -35,13 +35,19 @@ def _bar(total: int, desc: str):
     return tqdm(total=total, desc=desc, file=sys.stderr, unit="run", dynamic_ncols=True)
 
 
-def run_local(specs: Sequence[RunSpec], workers: int, desc: str = "battery") -> Iterator[dict]:
+Worker = Callable[[RunSpec], dict]
+"""What runs one spec (:func:`execute`; tests pass others). Must be importable by name."""
+
+
+def run_local(
+    specs: Sequence[RunSpec], workers: int, desc: str = "battery", fn: Worker = execute
+) -> Iterator[dict]:
     """Run ``specs`` in ``workers`` spawned processes (1: in this process)."""
     bar = _bar(len(specs), desc)
     try:
         if workers <= 1:
             for spec in specs:
-                yield execute(spec)
+                yield fn(spec)
                 bar.update(1)
             return
         pending, tries = list(specs), {i: 0 for i in range(len(specs))}
@@ -49,7 +55,7 @@ def run_local(specs: Sequence[RunSpec], workers: int, desc: str = "battery") -> 
         while todo:
             ctx = multiprocessing.get_context("spawn")
             with cf.ProcessPoolExecutor(workers, mp_context=ctx) as pool:
-                futures = {pool.submit(execute, pending[i]): i for i in todo}
+                futures = {pool.submit(fn, pending[i]): i for i in todo}
                 todo = []
                 for fut in cf.as_completed(futures):
                     i = futures[fut]
@@ -70,7 +76,11 @@ def run_local(specs: Sequence[RunSpec], workers: int, desc: str = "battery") -> 
 
 
 def run_ray(
-    specs: Sequence[RunSpec], workers: int, address: str | None, desc: str = "battery"
+    specs: Sequence[RunSpec],
+    workers: int,
+    address: str | None,
+    desc: str = "battery",
+    fn: Worker = execute,
 ) -> Iterator[dict]:
     """Run ``specs`` as Ray tasks: on the cluster at ``address``, or a local instance with
     ``workers`` CPUs (``address`` None). Needs ``pip install "ray[default]"``."""
@@ -84,7 +94,7 @@ def run_ray(
             ray.init(address=address, log_to_driver=False)
         else:
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-    task = ray.remote(num_cpus=1, max_retries=1)(execute)
+    task = ray.remote(num_cpus=1, max_retries=1)(fn)
     bar = _bar(len(specs), desc + " (ray)")
     try:
         refs = {task.remote(s): s for s in specs}
