@@ -150,3 +150,29 @@ class Reader:
         if v is None or not isinstance(v, list) or not all(isinstance(x, str) for x in v):
             raise self.error(name, "a list of strings", v)
         return tuple(v)
+
+
+def apply_override(base: dict, over: Reader) -> dict:
+    """``base`` with an override table applied: tables merge; ``obstacles`` given as a table
+    (``obstacles.<name>``) patches the named obstacles, given as an array replaces them."""
+    data = dict(over.data)
+    obstacles = data.pop("obstacles", None)
+    merged = deep_merge(base, data)
+    if isinstance(obstacles, dict):
+        return merge_obstacles(merged, over.table("obstacles"))
+    if obstacles is not None:
+        merged["obstacles"] = obstacles
+    return merged
+
+
+def merge_obstacles(merged: dict, table: Reader) -> dict:
+    """``obstacles.<name>`` tables update the obstacle with that name."""
+    obstacles = [dict(o) for o in merged.get("obstacles", [])]
+    by_name = {o.get("name"): o for o in obstacles}
+    for name, patch in table.data.items():
+        if name not in by_name or not isinstance(patch, dict):
+            raise table.error(
+                name, f"a table updating an obstacle named in [[obstacles]] ({list(by_name)})"
+            )
+        by_name[name].update(deep_merge(by_name[name], patch))
+    return {**merged, "obstacles": obstacles}

@@ -80,6 +80,13 @@ def default_actuation(robot: str) -> ActuationConfig:
     return ActuationConfig(slack_m=0.0, hysteresis_m=0.0, pretension_m=0.0002)
 
 
+def resolve_actuation(robot: str, overrides) -> ActuationConfig:
+    """The robot's default drive with a scene's ``[actuation]`` overrides (None = keep)."""
+    base = default_actuation(robot)
+    fields = {k: getattr(overrides, k) for k in ("slack_m", "hysteresis_m", "pretension_m")}
+    return dataclasses.replace(base, **{k: v for k, v in fields.items() if v is not None})
+
+
 def friction_for_width(design: RobotDesign, width_m: float) -> float:
     """Cable ``frictionloss`` (N) that gives an input-space loop of ``width_m``.
 

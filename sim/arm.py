@@ -15,34 +15,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import threading
 import time
-from typing import Protocol
 
 import numpy as np
 
 from app.backend.arm import ArmEvent, ArmState, JointLimits, JointState, OperatingState
 from sim.actuation import InputSpec
-
-
-class Plant(Protocol):
-    """What the arm needs from the world: its clock, lock, motors and a way to let time pass."""
-
-    lock: threading.RLock
-    realtime: bool
-
-    @property
-    def time_s(self) -> float:
-        """Simulation time, s."""
-        ...
-
-    def motor_position(self) -> np.ndarray:
-        """Motor positions in input units ``(n,)``."""
-        ...
-
-    def run(self, duration_s: float) -> None:
-        """Lockstep: step physics for ``duration_s``; real time: wait until that much sim time passed."""
-        ...
+from sim.moves import JointMove, MoveHandle, Plant
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,49 +38,6 @@ class SimArmConfig:
     """Per-input tracking tolerance of ``servo_jp`` (m or rad); None = the robot's default."""
     home_timeout_s: float = 30.0
     """Homing gives up (FAULT) after this much simulation time, s."""
-
-
-class _Move:
-    """A cosine-profile joint trajectory from ``q0`` to ``q1`` starting at ``t0``."""
-
-    def __init__(self, q0: np.ndarray, q1: np.ndarray, t0: float, duration: float):
-        self.q0, self.q1, self.t0, self.duration = q0, q1, t0, duration
-        self.active = True
-        self.reached = False
-        self.done = threading.Event()
-
-    def point(self, t: float) -> np.ndarray:
-        tau = min(max((t - self.t0) / self.duration, 0.0), 1.0)
-        return self.q0 + (self.q1 - self.q0) * (0.5 - 0.5 * math.cos(math.pi * tau))
-
-    def finish(self, reached: bool) -> None:
-        self.active, self.reached = False, reached
-        self.done.set()
-
-
-class MoveHandle:
-    """Handle of a ``move_jp``: ``wait()`` blocks (lockstep: advances the simulation)."""
-
-    def __init__(self, arm: SimArm, move: _Move | None):
-        self._arm, self._move = arm, move
-
-    def wait(self, timeout_s: float | None = None) -> bool:
-        """True if the goal was reached; False on timeout (sim time in lockstep), hold or fault."""
-        m = self._move
-        if m is None:
-            return False
-        plant = self._arm._plant
-        if plant.realtime:
-            m.done.wait(timeout_s)
-        else:
-            t_end = plant.time_s + (timeout_s if timeout_s is not None else 1e9)
-            while m.active and plant.time_s < t_end:
-                plant.run(0.02)
-        return m.reached
-
-    def is_busy(self) -> bool:
-        """True while the trajectory runs."""
-        return self._move is not None and self._move.active
 
 
 class SimArm:
@@ -128,7 +64,7 @@ class SimArm:
         self._homed = False
         self._homing = False
         self._setpoint = plant.motor_position().copy()
-        self._move: _Move | None = None
+        self._move: JointMove | None = None
         self._events: list[ArmEvent] = []
         self._closed = False
 
@@ -228,12 +164,12 @@ class SimArm:
             self._cancel_move()
             self._setpoint = self._plant.motor_position().copy()
 
-    def _start_move(self, q: np.ndarray) -> _Move:
+    def _start_move(self, q: np.ndarray) -> JointMove:
         start = self._setpoint.copy()
         duration = float(
             np.max(np.abs(q - start) / (self.config.move_speed_fraction * self._rates))
         )
-        move = _Move(start, q, self._plant.time_s, max(duration, self.config.min_move_s))
+        move = JointMove(start, q, self._plant.time_s, max(duration, self.config.min_move_s))
         self._cancel_move()
         self._move = move
         return move

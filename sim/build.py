@@ -42,6 +42,36 @@ def look_at_quat(pos: np.ndarray, lookat: np.ndarray, up: np.ndarray) -> np.ndar
     return quat
 
 
+def perturb_camera(
+    model: mujoco.MjModel,
+    cam_id: int,
+    nominal: tuple[np.ndarray, np.ndarray, float],
+    cam: CameraSpec,
+    rng: np.random.Generator,
+) -> None:
+    """Write a seeded random perturbation of the camera into ``model`` (no result may
+    depend on one calibration): position + N(0, pos_sigma), rotation by a rotation vector
+    drawn from N(0, rot_sigma) per axis, fovy + N(0, fovy_sigma).
+
+    Args:
+        model: Compiled scene (``cam_pos``, ``cam_quat``, ``cam_fovy`` are overwritten).
+        cam_id: Camera id.
+        nominal: ``(pos, quat, fovy_deg)`` of the unperturbed camera.
+        cam: The scene's camera (the sigmas).
+        rng: Generator drawn from.
+    """
+    pos, quat, fovy = nominal
+    model.cam_pos[cam_id] = pos + rng.normal(0.0, cam.pos_sigma_m, 3)
+    rotvec = rng.normal(0.0, np.radians(cam.rot_sigma_deg), 3)
+    angle = float(np.linalg.norm(rotvec))
+    axis = rotvec / angle if angle > 0 else np.array([1.0, 0.0, 0.0])
+    dq, q = np.zeros(4), np.zeros(4)
+    mujoco.mju_axisAngle2Quat(dq, axis, angle)
+    mujoco.mju_mulQuat(q, quat, dq)
+    model.cam_quat[cam_id] = q
+    model.cam_fovy[cam_id] = fovy + rng.normal(0.0, cam.fovy_sigma_deg)
+
+
 def euler_quat(euler_deg: tuple[float, float, float]) -> np.ndarray:
     """Quaternion of extrinsic x-y-z Euler angles in degrees."""
     quat = np.zeros(4)

@@ -6,7 +6,7 @@ import math
 import pathlib
 import tomllib
 
-from sim._reader import Reader, SceneError, deep_merge
+from sim._reader import Reader, SceneError, apply_override
 from sim.robots import ROBOTS, get_design
 from sim.scene import (
     SCENES_DIR,
@@ -278,7 +278,7 @@ def load_scene(name_or_path: str | pathlib.Path, variant: str | None = None) -> 
         v.check_keys(("description", *RESOLVED_KEYS))
         if v.has("description"):
             description = f"{description} [{v.string('description')}]"
-        raw = _apply(
+        raw = apply_override(
             raw, Reader({k: x for k, x in v.data.items() if k != "description"}, file, v.path)
         )
     default_robot = top.string("robot", "cm3", ROBOTS)
@@ -289,7 +289,7 @@ def load_scene(name_or_path: str | pathlib.Path, variant: str | None = None) -> 
     for robot in ROBOTS:
         over = per_robot.table(robot)
         over.check_keys(RESOLVED_KEYS[1:])
-        configs[robot] = _config(Reader(_apply(base, over), file), robot, path.parent)
+        configs[robot] = _config(Reader(apply_override(base, over), file), robot, path.parent)
     stem = path.stem
     return Scene(
         name=f"{stem}:{chosen}" if chosen else stem,
@@ -300,29 +300,3 @@ def load_scene(name_or_path: str | pathlib.Path, variant: str | None = None) -> 
         variants=names,
         configs=configs,
     )
-
-
-def _apply(base: dict, over: Reader) -> dict:
-    """``base`` with an override table applied: tables merge; ``obstacles`` given as a table
-    (``obstacles.<name>``) patches the named obstacles, given as an array replaces them."""
-    data = dict(over.data)
-    obstacles = data.pop("obstacles", None)
-    merged = deep_merge(base, data)
-    if isinstance(obstacles, dict):
-        return _merge_obstacles(merged, over.table("obstacles"))
-    if obstacles is not None:
-        merged["obstacles"] = obstacles
-    return merged
-
-
-def _merge_obstacles(merged: dict, table: Reader) -> dict:
-    """``obstacles.<name>`` tables update the obstacle with that name."""
-    obstacles = [dict(o) for o in merged.get("obstacles", [])]
-    by_name = {o.get("name"): o for o in obstacles}
-    for name, patch in table.data.items():
-        if name not in by_name or not isinstance(patch, dict):
-            raise table.error(
-                name, f"a table updating an obstacle named in [[obstacles]] ({list(by_name)})"
-            )
-        by_name[name].update(deep_merge(by_name[name], patch))
-    return {**merged, "obstacles": obstacles}

@@ -11,7 +11,6 @@ their own child of ``np.random.SeedSequence(seed)``, so neither depends on the o
 
 from __future__ import annotations
 
-import dataclasses
 import pathlib
 import threading
 import time
@@ -20,9 +19,9 @@ import mujoco
 import numpy as np
 
 from sim import oracle, sensing, targets
-from sim.actuation import ActuationConfig, Drive, default_actuation, friction_for_width, input_spec
+from sim.actuation import ActuationConfig, Drive, friction_for_width, input_spec, resolve_actuation
 from sim.arm import SimArm, SimArmConfig
-from sim.build import build_model
+from sim.build import build_model, perturb_camera
 from sim.camera import SimCamera
 from sim.markers import MarkerSpec
 from sim.projection import BandCentroids, PinholeCamera, pinhole
@@ -75,7 +74,7 @@ class SimWorld:
         self.model, self.data = built.model, mujoco.MjData(built.model)
         self.lock = threading.RLock()
         self.realtime = bool(realtime)
-        self.actuation = actuation or _scene_actuation(self.robot, self.config.actuation)
+        self.actuation = actuation or resolve_actuation(self.robot, self.config.actuation)
         self._apply_actuation()
         self.inputs = input_spec(self.robot, self.config.home)
         mujoco.mj_forward(self.model, self.data)
@@ -278,7 +277,13 @@ class SimWorld:
                 self.seed = int(seed)
             cam_seq, drop_seq = np.random.SeedSequence(self.seed).spawn(2)
             self._drop_rng = np.random.default_rng(drop_seq)
-            self._perturb_camera(np.random.default_rng(cam_seq))
+            perturb_camera(
+                self.model,
+                self.built.camera_id,
+                self._cam_nominal,
+                self.config.camera,
+                np.random.default_rng(cam_seq),
+            )
             mujoco.mj_setState(
                 self.model, self.data, self._home_state, mujoco.mjtState.mjSTATE_INTEGRATION
             )
@@ -288,17 +293,6 @@ class SimWorld:
             self.arm.reset()
             self._setpoint_fn = self.arm.target
             self.camera.reset()
-
-    def _perturb_camera(self, rng: np.random.Generator) -> None:
-        c, cam = self.built.camera_id, self.config.camera
-        pos, quat, fovy = self._cam_nominal
-        self.model.cam_pos[c] = pos + rng.normal(0.0, cam.pos_sigma_m, 3)
-        dq = np.zeros(4)
-        mujoco.mju_axisAngle2Quat(dq, *_rotvec(rng.normal(0.0, np.radians(cam.rot_sigma_deg), 3)))
-        q = np.zeros(4)
-        mujoco.mju_mulQuat(q, quat, dq)
-        self.model.cam_quat[c] = q
-        self.model.cam_fovy[c] = fovy + rng.normal(0.0, cam.fovy_sigma_deg)
 
     def close(self) -> None:
         """Stop the physics thread, free the renderer; idempotent."""
@@ -316,14 +310,3 @@ class SimWorld:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def _rotvec(v: np.ndarray) -> tuple[np.ndarray, float]:
-    angle = float(np.linalg.norm(v))
-    return (v / angle if angle > 0 else np.array([1.0, 0.0, 0.0])), angle
-
-
-def _scene_actuation(robot: str, over) -> ActuationConfig:
-    base = default_actuation(robot)
-    fields = {k: getattr(over, k) for k in ("slack_m", "hysteresis_m", "pretension_m")}
-    return dataclasses.replace(base, **{k: v for k, v in fields.items() if v is not None})
