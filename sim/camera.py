@@ -66,6 +66,7 @@ class SimCamera:
         """False in a headless world: no frames, no OpenGL."""
         self._gl = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="sim-gl")
         self._renderer: mujoco.Renderer | None = None
+        self._gl_ident: int | None = None
         self._option = mujoco.MjvOption()  # default groups: sites (group 4) stay hidden
         self._queue: collections.deque[Frame] = collections.deque()
         self._index = 0
@@ -85,6 +86,7 @@ class SimCamera:
         return self._gl.submit(self._with_renderer, fn, *args).result()
 
     def _with_renderer(self, fn, *args):
+        self._gl_ident = threading.get_ident()
         if self._renderer is None:
             w, h = self._resolution
             try:
@@ -157,6 +159,10 @@ class SimCamera:
                 self._renderer.close()
                 self._renderer = None
 
+        if threading.get_ident() == self._gl_ident:  # the garbage collector ran on the GL thread
+            free()
+            self._gl.shutdown(wait=False)
+            return
         self._gl.submit(free).result()
         self._gl.shutdown(wait=True)
 
