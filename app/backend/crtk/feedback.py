@@ -91,6 +91,14 @@ class FeedbackStore:
                 every_s=5.0,
             )
             return
+        if not np.all(np.isfinite(position)):
+            self._events.add(
+                "error",
+                f"{self.arm}: {kind}_js with non-finite positions (ignored)",
+                key=f"nan:{kind}",
+                every_s=5.0,
+            )
+            return
         style = self._match(names)
         with self.cond:
             if style is None or position.shape != (len(names),):

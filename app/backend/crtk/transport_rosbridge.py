@@ -17,6 +17,9 @@ from typing import Any, Literal
 from app.backend.crtk._rospy import RosUnavailable
 from app.backend.crtk.transport import Callback, Message
 
+#: Longest wait between reconnection attempts after the WebSocket dropped, s.
+RECONNECT_MAX_DELAY_S = 2.0
+
 
 def _ros2_type(msg_type: str) -> str:
     parts = msg_type.strip("/").split("/")
@@ -120,6 +123,9 @@ class RosbridgeTransport:
             is_secure=parsed.scheme == "wss",
             transport=backend,
         )
+        # reconnect after a drop within ~2 s (roslibpy backs off up to an hour by default);
+        # a class-level setting of the backend's factory, the same for every connection
+        type(self._ros.factory).set_max_delay(RECONNECT_MAX_DELAY_S)
         try:
             self._ros.run(timeout=connect_timeout_s)
         except Exception as exc:

@@ -130,3 +130,33 @@ def test_crtk_arm_through_rosbridge(psm, rosbridge, arm_ns, wire, wait_until) ->
         b.disable()
     finally:
         b.close()
+
+
+def test_a_dropped_rosbridge_holds_then_resumes(psm, ros_node, arm_ns, wait_until) -> None:
+    from app.backend.crtk.master import free_port
+    from app.backend.crtk.rosbridge_server import RosbridgeServer
+
+    psm()
+    port = free_port()
+    server = RosbridgeServer(port=port).start()
+    b = CrtkArm(CrtkConfig(arm=arm_ns, transport="rosbridge", rosbridge_url=server.url))
+    try:
+        b.enable()
+        b.home()
+        server.close()  # the server (or the network) goes away
+        time.sleep(0.2)
+        b.servo_jp(b.setpoint_js().position)
+        assert b.counters["held"] == 1 and b.counters["sent"] == 0
+        server = RosbridgeServer(port=port).start()
+        fresh = lambda: time.monotonic() - b.measured_js_full().received_s < 0.05  # noqa: E731
+        assert wait_until(fresh, timeout_s=15.0)  # roslibpy reconnects and re-subscribes
+        assert wait_until(
+            lambda: b.servo_jp(b.setpoint_js().position) or b.counters["sent"] > 0, 5.0
+        )
+        messages = [e.message for e in b.drain_events()]
+        assert any("stale feedback" in m for m in messages) and any(
+            "streaming resumed" in m for m in messages
+        )
+    finally:
+        b.close()
+        server.close()
