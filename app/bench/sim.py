@@ -9,10 +9,12 @@
 * ``physics_rtf``: simulated seconds per CPU second (``time.process_time``, robust under load)
   while the arm streams random servo goals; physics only.
 * ``render_ms``: wall time of one ``camera.read()`` (scene update + render + read-back),
-  min and median; ``track_ms``: one ``MarkerTracker.track`` (windowed steady state) and the
-  first, full-frame acquisition.
-* ``headless_steps_per_s``: DD-PMI (``app.control``) on ground-truth points + servo + one control
-  period of physics, wall clock; ``rendered_steps_per_s``: the same with render + track.
+  min and median, and the median CPU time of this process per frame (llvmpipe's threads
+  included; robust under load); ``track_ms``: one ``MarkerTracker.track`` (windowed steady
+  state) and the first, full-frame acquisition.
+* ``headless_steps_per_s``: DD-PMI (``app.control``) on ground-truth points (with the scene's
+  pixel noise) + servo + one control period of physics, wall clock;
+  ``rendered_steps_per_s``: the same with render + track; ``*_per_cpu_s``: per CPU second.
 * ``--demo`` adds the sanity demonstration: DD-PMI on ground-truth points towards a sampled
   target in every scene for both robots (steps to EDE < 1 px, contact on the way).
 
@@ -48,6 +50,8 @@ class SimBenchConfig:
     """Fewer frames and steps (about a quarter of the time)."""
     demo: bool = False
     """Also run DD-PMI to a sampled target in every scene for both robots."""
+    demo_seeds: int = 3
+    """Targets (seeds) per scene and robot in ``--demo``."""
     seed: int = 0
     """Seed of worlds, targets and random commands."""
 
@@ -99,21 +103,23 @@ def render_and_track(resolution: tuple[int, int], frames: int, seed: int) -> tup
     t0 = time.perf_counter()
     tracker.track(frame)
     acquire_ms = (time.perf_counter() - t0) * 1e3
-    render, track = [], []
+    render, track, cpu = [], [], []
     q = arm.setpoint_js().position
     for k in range(frames):
         arm.servo_jp(q + np.array([0.0004 * np.sin(k / 8), -0.0004 * np.sin(k / 8), 0.0]))
         arm.advance(world.control_period_s)
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         frame = cam.read()
         t1 = time.perf_counter()
+        cpu.append((time.process_time() - c0) * 1e3)
         if frame is None:
             continue
         tracker.track(frame)
         render.append((t1 - t0) * 1e3)
         track.append((time.perf_counter() - t1) * 1e3)
     world.close()
-    return _stats(render), {**_stats(track), "first_acquire": round(acquire_ms, 3)}
+    render_stats = {**_stats(render), "cpu_median": round(float(np.median(cpu)), 3)}
+    return render_stats, {**_stats(track), "first_acquire": round(acquire_ms, 3)}
 
 
 def _controller(world: SimWorld):
@@ -125,8 +131,9 @@ def _controller(world: SimWorld):
     )
 
 
-def closed_loop_rate(robot: str, steps: int, rendered: bool, seed: int) -> float:
-    """Control steps per wall second: features -> DD-PMI -> servo_jp -> one period of physics."""
+def closed_loop_rate(robot: str, steps: int, rendered: bool, seed: int) -> tuple[float, float]:
+    """Control steps per wall second and per CPU second (this process, incl. llvmpipe threads):
+    features -> DD-PMI -> servo_jp -> one period of physics."""
     from app.backend.tracking import MarkerTracker
 
     world = _ready("free", robot, seed=seed, render=rendered)
@@ -137,7 +144,7 @@ def closed_loop_rate(robot: str, steps: int, rendered: bool, seed: int) -> float
     tracker = MarkerTracker.from_specs([world.markers[i] for i in tip]) if rendered else None
     g = 0
     ctrl.set_goal(goals[g])
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(steps):
         if rendered:
             frame = world.camera.read()
@@ -151,7 +158,7 @@ def closed_loop_rate(robot: str, steps: int, rendered: bool, seed: int) -> float
             ctrl.set_goal(goals[g])
         arm.servo_jp(arm.setpoint_js().position + out.dtheta)
         arm.advance(world.control_period_s)
-    rate = steps / (time.perf_counter() - t0)
+    rate = steps / (time.perf_counter() - t0), steps / max(time.process_time() - c0, 1e-9)
     world.close()
     return rate
 
@@ -184,6 +191,11 @@ def demo(scene: str, robot: str, seed: int, max_steps: int = 900) -> dict:
     }
 
 
+def _demo_runs(scene: str, robot: str, cfg: SimBenchConfig) -> dict:
+    runs = [demo(scene, robot, cfg.seed + k) for k in range(cfg.demo_seeds)]
+    return {"reached": f"{sum(r['reached'] for r in runs)}/{len(runs)}", "runs": runs}
+
+
 def run(cfg: SimBenchConfig) -> dict:
     """Every measurement; returns the JSON-ready result."""
     sim_s, frames, steps = (1.0, 20, 150) if cfg.quick else (4.0, 80, 600)
@@ -194,8 +206,10 @@ def run(cfg: SimBenchConfig) -> dict:
     for res in ((320, 240), (640, 480)):
         key = f"{res[0]}x{res[1]}"
         render_ms[key], track_ms[key] = render_and_track(res, frames, cfg.seed)
-    headless = {r: round(closed_loop_rate(r, steps, False, cfg.seed), 1) for r in ROBOTS}
-    rendered = {r: round(closed_loop_rate(r, steps // 3, True, cfg.seed), 1) for r in ROBOTS}
+    headless_both = {r: closed_loop_rate(r, steps, False, cfg.seed) for r in ROBOTS}
+    rendered_both = {r: closed_loop_rate(r, steps // 3, True, cfg.seed) for r in ROBOTS}
+    headless = {r: round(x[0], 1) for r, x in headless_both.items()}
+    rendered = {r: round(x[0], 1) for r, x in rendered_both.items()}
     rt_320 = render_ms["320x240"]["median"] + track_ms["320x240"]["median"]
     out = {
         "machine": _machine(),
@@ -205,6 +219,8 @@ def run(cfg: SimBenchConfig) -> dict:
         "track_ms": track_ms,
         "headless_steps_per_s": headless,
         "rendered_steps_per_s": rendered,
+        "headless_steps_per_cpu_s": {r: round(x[1], 1) for r, x in headless_both.items()},
+        "rendered_steps_per_cpu_s": {r: round(x[1], 1) for r, x in rendered_both.items()},
         "targets": {
             "render_plus_track_ms_320x240": round(rt_320, 3),
             "render_plus_track_le_12ms": rt_320 <= 12.0,
@@ -212,7 +228,7 @@ def run(cfg: SimBenchConfig) -> dict:
         },
     }
     if cfg.demo:
-        out["closed_loop"] = {s: {r: demo(s, r, cfg.seed) for r in ROBOTS} for s in list_scenes()}
+        out["closed_loop"] = {s: {r: _demo_runs(s, r, cfg) for r in ROBOTS} for s in list_scenes()}
     return out
 
 
@@ -234,5 +250,6 @@ def main(argv: list[str]) -> int:
     print(f"targets {result['targets']}")
     for scene, per in result.get("closed_loop", {}).items():
         for robot, r in per.items():
-            print(f"demo {scene:18s} {robot:10s} {r}")
+            steps = [x["steps"] for x in r["runs"] if x["reached"]]
+            print(f"demo {scene:18s} {robot:10s} reached {r['reached']}, steps {steps}")
     return 0
