@@ -2,11 +2,24 @@
 
 Public API::
 
-    from sim import list_scenes, load_scene, SimWorld, SceneError, ROBOTS
-    world = SimWorld("free", robot="cm3", seed=0)
+    from sim import list_scenes, load_scene, SimWorld, SceneError, ROBOTS  # ("endowrist5", "cm3")
+    world = SimWorld("free", robot="cm3", seed=0, render=True, realtime=False,
+                     control_period_s=1 / 15, resolution=(320, 240))
+    world.arm                      # app.backend.arm.Arm + Steppable (advance(dt) steps physics)
+    world.camera                   # app.backend.arm.Camera (headless: resolution, read() -> None)
+    world.markers                  # MarkerSpec per band (colour, HSV windows), feature-point order
+    world.feature_indices(role)    # "tip" (1), "curvature" (3), "s_shape" (5, cm3)
+    world.true_points()            # (M, 2) px where each band appears (visible-band centroid)
+    world.axis_points()            # (M, 2) px projection of each band's axis point
+    world.noisy_points(rng)        # true points + the scene's pixel noise
+    world.contact(), world.contact_info()
+    world.sample_target(rng), world.sample_radius(rng)
+    world.oracle_jacobian(feature_fn)   # (N, n) FD-settle on a private copy of the physics
+    world.home_position, world.geometry(), world.sim_time_s, world.reset(seed), world.close()
 
 Importing :mod:`sim` chooses the OpenGL backend (``MUJOCO_GL``) before MuJoCo is imported, so
-import ``sim`` before ``mujoco`` (or set ``MUJOCO_GL`` yourself).
+import ``sim`` before ``mujoco`` (or set ``MUJOCO_GL`` yourself). Scene schema:
+``sim/scenes/README.md``; robot models and every constant: ``sim/models/README.md``.
 """
 
 from __future__ import annotations
