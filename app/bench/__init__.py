@@ -31,6 +31,8 @@ def main(argv: list[str]) -> int:
         return 0
     name, rest = argv[0], argv[1:]
     if name not in BENCHES:
-        print(f"ddpmi bench: unknown benchmark {name!r}; one of {', '.join(BENCHES)}", file=sys.stderr)
+        print(
+            f"ddpmi bench: unknown benchmark {name!r}; one of {', '.join(BENCHES)}", file=sys.stderr
+        )
         return 2
     return int(importlib.import_module(BENCHES[name][0]).main(rest) or 0)

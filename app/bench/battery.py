@@ -25,7 +25,7 @@ from typing import Literal
 import tyro
 
 from app.bench import battery_specs as bs
-from app.bench.battery_exec import run_specs
+from app.bench.battery_exec import run_specs, with_shared_goals
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,7 +37,10 @@ class BatteryConfig:
     seeds: int = 3
     """Seeds per experiment and method (each: a camera perturbation and a target)."""
     study_seeds: int | None = None
-    """Seeds of the parameter studies and the candidates; None: the same as ``seeds``."""
+    """Seeds of the parameter studies and the candidates; None: min(seeds, 5)."""
+    oracle_seeds: int | None = 10
+    """Seeds of the oracle in the main experiments (its finite-difference Jacobian costs
+    ~50 steps' worth per step); None: all seeds."""
     executor: Literal["local", "ray"] = "local"
     """``local``: worker processes on this machine; ``ray``: Ray tasks."""
     ray_address: str | None = None
@@ -73,8 +76,9 @@ def plan(cfg: BatteryConfig) -> list[bs.RunSpec]:
         specs += [s for s in bs.radius_specs(1, max_steps=short) if s.method == "ddpmi"][:2]
         return specs
     scenes = cfg.scenes or bs.SCENES
-    ss = cfg.study_seeds if cfg.study_seeds is not None else cfg.seeds
-    specs = bs.main_specs(cfg.robots, scenes, methods, cfg.seeds, max_steps=cfg.max_steps)
+    ss = _study_seeds(cfg)
+    specs = bs.main_specs(cfg.robots, scenes, methods, cfg.seeds, max_steps=cfg.max_steps,
+                          oracle_seeds=cfg.oracle_seeds)  # fmt: skip
     specs += bs.j0_specs(ss, max_steps=cfg.max_steps)
     specs += bs.radius_specs(ss, max_steps=cfg.max_steps)
     if cfg.candidates:
@@ -82,6 +86,10 @@ def plan(cfg: BatteryConfig) -> list[bs.RunSpec]:
     if cfg.rendered_seeds > 0:
         specs += bs.rendered_specs(cfg.robots, cfg.rendered_seeds, max_steps=cfg.max_steps)
     return specs
+
+
+def _study_seeds(cfg: BatteryConfig) -> int:
+    return cfg.study_seeds if cfg.study_seeds is not None else min(cfg.seeds, 5)
 
 
 def _machine() -> str:
@@ -96,16 +104,18 @@ def run(cfg: BatteryConfig, argv: list[str]) -> tuple[pathlib.Path, list[dict]]:
     from app.bench.report.stats import best_j0_scale
 
     t0 = time.perf_counter()
-    specs = plan(cfg)
-    rows = run_specs(specs, cfg.executor, cfg.workers, address=cfg.ray_address, desc="phase 1")
+    ex = {"executor": cfg.executor, "workers": cfg.workers, "address": cfg.ray_address}
+    specs, rows = with_shared_goals(plan(cfg), **ex)
+    rows += run_specs(specs, desc="phase 1", **ex)
     best = best_j0_scale(rows)
-    ss = 1 if cfg.quick else (cfg.study_seeds if cfg.study_seeds is not None else cfg.seeds)
+    ss = 1 if cfg.quick else _study_seeds(cfg)
     beta = bs.beta_specs(
         best, ss, max_steps=min(cfg.max_steps, 600) if cfg.quick else cfg.max_steps
     )
     if cfg.quick:
         beta = [s for s in beta if s.variant in ("beta 0.5", "beta 1")]
-    rows += run_specs(beta, cfg.executor, cfg.workers, address=cfg.ray_address, desc="phase 2")
+    beta, failed = with_shared_goals(beta, **ex)
+    rows += failed + run_specs(beta, desc="phase 2", **ex)
     wall = time.perf_counter() - t0
     meta = {
         "command": "ddpmi bench battery " + " ".join(argv),

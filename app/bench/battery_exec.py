@@ -9,6 +9,7 @@ and then reported as ``crashed``; either way the battery goes on.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import dataclasses
 import multiprocessing
 import sys
 from collections.abc import Callable, Iterator, Sequence
@@ -121,10 +122,48 @@ def run_specs(
     *,
     address: str | None = None,
     desc: str = "battery",
+    fn: Worker = execute,
 ) -> list[dict]:
-    """All rows of ``specs`` (in completion order) with the chosen executor."""
+    """All rows of ``fn`` over ``specs`` (in completion order) with the chosen executor."""
     if executor == "ray":
-        return list(run_ray(specs, workers, address, desc))
+        return list(run_ray(specs, workers, address, desc, fn))
     if executor == "local":
-        return list(run_local(specs, workers, desc))
+        return list(run_local(specs, workers, desc, fn))
     raise ValueError(f"executor must be 'local' or 'ray', got {executor!r}")
+
+
+def with_shared_goals(
+    specs: Sequence[RunSpec], executor: str, workers: int, *, address: str | None = None
+) -> tuple[list[RunSpec], list[dict]]:
+    """Sample each (robot, scene, seed, goal kind) once and give it to every method's spec.
+
+    Returns the specs to run and the error rows of specs whose goal could not be sampled
+    (e.g. no reachable target with contact in a scene).
+    """
+    from app.bench.battery_worker import goal_key, sample_goal
+
+    need = {}
+    for s in specs:
+        if (s.goal == "target" and s.target_px is None) or (
+            s.goal == "radius" and s.radius_px is None
+        ):
+            need.setdefault(goal_key(s), s)
+    found = run_specs(list(need.values()), executor, workers, address=address, desc="goals",
+                      fn=sample_goal)  # fmt: skip
+    goals = {tuple(r["key"]): r for r in found}
+    runnable, failed = [], []
+    for s in specs:
+        g = goals.get(goal_key(s))
+        if g is None:
+            runnable.append(s)
+        elif g["error"]:
+            row = crashed_row(s, "")
+            row["error"] = f"goal: {g['error']}"
+            failed.append(row)
+        elif s.goal == "target" and s.target_px is None:
+            runnable.append(dataclasses.replace(s, target_px=tuple(g["target_px"])))
+        elif s.goal == "radius" and s.radius_px is None:
+            runnable.append(dataclasses.replace(s, radius_px=g["radius_px"]))
+        else:
+            runnable.append(s)
+    return runnable, failed

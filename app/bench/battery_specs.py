@@ -58,6 +58,9 @@ class RunSpec:
     """``target`` (a reachable tip target sampled from the seed) or ``radius``."""
     radius_px: float | None = None
     """Radius goal, px; None with ``goal == "radius"``: sampled from the seed."""
+    target_px: tuple[float, float] | None = None
+    """Tip target, px; None: sampled from the seed in the run (``--target random``). The
+    battery samples each (robot, scene, seed) once and fills this in for every method."""
     variant: str = ""
     """Label of a configuration change (``j0x100``, ``beta0.5``, a candidate name)."""
     overrides: tuple[tuple[str, Any], ...] = ()
@@ -75,18 +78,28 @@ class RunSpec:
         return self.variant or self.method
 
 
-def main_specs(robots, scenes, methods, seeds: int, *, max_steps: int = 1500) -> list[RunSpec]:
-    """Both robots x scenes x methods x seeds with sampled targets, plus cm3 shape control."""
+def main_specs(
+    robots, scenes, methods, seeds: int, *, max_steps: int = 1500, oracle_seeds: int | None = None
+) -> list[RunSpec]:
+    """Both robots x scenes x methods x seeds with sampled targets, plus cm3 shape control.
+
+    The oracle (one finite-difference Jacobian per step, ~50x the cost of a step) runs on
+    the first ``oracle_seeds`` seeds only (None: all).
+    """
+
+    def n_seeds(method: str) -> int:
+        return min(seeds, oracle_seeds) if method == "oracle" and oracle_seeds else seeds
+
     out = []
     for robot in robots:
         for scene in scenes:
             for method in methods:
-                for seed in range(seeds):
+                for seed in range(n_seeds(method)):
                     out.append(RunSpec("main", f"{robot}/{scene}", robot, scene, method, seed,
                                        max_steps=max_steps, trace=seed == 0))  # fmt: skip
     if "cm3" in robots and "free" in scenes:
         for method in methods:
-            for seed in range(seeds):
+            for seed in range(n_seeds(method)):
                 out.append(RunSpec("main", "cm3/free shape", "cm3", "free", method, seed,
                                    goal="radius", max_steps=max_steps, trace=seed == 0))  # fmt: skip
     return out

@@ -52,6 +52,31 @@ def _radius(spec: RunSpec) -> float:
         world.close()
 
 
+def sample_goal(spec: RunSpec) -> dict[str, Any]:
+    """The goal ``ddpmi run --seed S`` would sample for ``spec`` (``--target random``, or a
+    radius), computed once so that every method shares it. Never raises."""
+    row: dict[str, Any] = {"key": goal_key(spec), "target_px": None, "radius_px": None,
+                           "error": None}  # fmt: skip
+    try:
+        rng = np.random.default_rng([spec.seed, 11])  # the stream headless.run_session uses
+        world = _world(spec, render=False)
+        try:
+            if spec.goal == "radius":
+                row["radius_px"] = float(world.sample_radius(rng))
+            else:
+                row["target_px"] = tuple(float(x) for x in world.sample_target(rng))
+        finally:
+            world.close()
+    except Exception as exc:  # noqa: BLE001 - reported on every run that needed this goal
+        row["error"] = f"{type(exc).__name__}: {exc}"
+    return row
+
+
+def goal_key(spec: RunSpec) -> tuple[str, str, int, str]:
+    """What a sampled goal depends on: robot, scene, seed and goal kind."""
+    return (spec.robot, spec.scene, spec.seed, spec.goal)
+
+
 def _first_frame(spec: RunSpec) -> tuple[np.ndarray | None, list[int]]:
     """The first camera image of this seed's world and the goal's marker indices."""
     world = _world(spec, render=True)
@@ -95,7 +120,12 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         "goal": spec.goal, "overrides": [list(o) for o in spec.overrides], "error": None,
     }  # fmt: skip
     try:
-        goal = {"radius": _radius(spec)} if spec.goal == "radius" else {"target": "random"}
+        if spec.goal == "radius":
+            goal: dict[str, Any] = {"radius": _radius(spec)}
+        elif spec.target_px is not None:
+            goal = {"target": f"{spec.target_px[0]!r},{spec.target_px[1]!r}"}
+        else:
+            goal = {"target": "random"}
         cfg = RunConfig(robot=spec.robot, scene=spec.scene, method=spec.method, seed=spec.seed,
                         max_steps=spec.max_steps, render=spec.render, **goal)  # type: ignore[arg-type]  # fmt: skip
         n = 3  # both robots have three controlled inputs (sim.actuation.input_spec)
@@ -104,6 +134,7 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         )
         row.update(result)
         row["radius_px"] = goal.get("radius")
+        row["target_px"] = list(spec.target_px) if spec.target_px else None
         if spec.trace and records:
             frame, idx = _first_frame(spec)
             row["trace"] = _trace(records, idx)

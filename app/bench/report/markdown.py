@@ -33,8 +33,8 @@ def cell_table(stats: Sequence[MethodStats], *, detection: bool = True) -> list[
     head = "| method | runs | success | median steps | p90 steps | final EDE px | × oracle |"
     sep = "|---|---|---|---|---|---|---|"
     if detection:
-        head += " contacts | precision | recall | delay (median) | FA / 1000 |"
-        sep += "---|---|---|---|---|"
+        head += " contacts | precision | recall | recall (armed) | delay (median) | FA / 1000 |"
+        sep += "---|---|---|---|---|---|"
     out = [head, sep]
     for s in sorted(stats, key=lambda s: _order(s.label)):
         err = f" ({s.errors} err)" if s.errors else ""
@@ -42,8 +42,10 @@ def cell_table(stats: Sequence[MethodStats], *, detection: bool = True) -> list[
                 f"{_f(s.p90_steps)} | {_f(s.median_final_ede, 2)} | {_f(s.rel_oracle, 2)} |")  # fmt: skip
         if detection:
             d = s.detection
+            a = s.detection_armed
             line += (f" {d.true_contacts} | {_pct(d.precision)} | {_pct(d.recall)} | "
-                     f"{_f(s.median_delay)} | {_f(d.false_alarms_per_1000, 2)} |")  # fmt: skip
+                     f"{_pct(a.recall)} of {a.true_contacts} | {_f(s.median_delay)} | "
+                     f"{_f(d.false_alarms_per_1000, 2)} |")  # fmt: skip
         out.append(line)
     return out
 
@@ -127,8 +129,9 @@ def write_report(rows: Sequence[dict], out: pathlib.Path, meta: dict[str, Any],
         "in medians and p90; final EDE is the last step's filtered EDE; contact detection is "
         "the online phase detector (`app/control/phases.py`) scored against the simulator's "
         f"contact truth (intervals closer than {MERGE_GAP} steps merged, pooled over runs); "
-        "FA / 1000 = false alarms per 1000 contact-free steps; × oracle = median steps / the "
-        "oracle's median steps on the same experiment. "
+        "recall (armed) counts only contacts that began after the detector left its learning "
+        "phase; FA / 1000 = false alarms per 1000 contact-free steps; × oracle = median steps / "
+        "the oracle's median steps on the same experiment, over the seeds the oracle ran. "
         f"{meta.get('render_note', '')}", "",
         "## Main table (success rate / median steps to ε)", "", *main_table(main), "",
         *targets_section(main), "",

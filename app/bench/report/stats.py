@@ -9,7 +9,7 @@ Conventions (stated in the report):
   intervals closer than :data:`MERGE_GAP` steps (a chattering contact is one contact), and
   pooled over all runs of a cell;
 * steps relative to the oracle = this cell's median steps / the oracle's median steps on
-  the same experiment.
+  the same experiment, both over the seeds the oracle ran (it may run on fewer seeds).
 """
 
 from __future__ import annotations
@@ -48,6 +48,9 @@ class MethodStats(NamedTuple):
     """Median final EDE, px (NaN when no run reported one)."""
     detection: DetectionScore
     """Contact detection pooled over the cell's runs."""
+    detection_armed: DetectionScore
+    """The same, counting only true contacts that began after the detector armed (left
+    its learning phase): contacts made while Ĵ is still being learned cannot be told apart."""
     rel_oracle: float
     """median_steps / the oracle's median_steps on this experiment (NaN without oracle)."""
 
@@ -65,9 +68,21 @@ def steps_of(row: dict[str, Any]) -> int:
     return int(row.get("max_steps", 1500))
 
 
-def detection_of(row: dict[str, Any]) -> DetectionScore:
-    """Contact detection of one run against the simulator's truth."""
+def armed_at(row: dict[str, Any]) -> int | None:
+    """First step labelled anything but ``learning`` (the detector armed), or None."""
+    for p in row.get("phases") or []:
+        if p.get("phase") != "learning":
+            return int(p["start"])
+    return None
+
+
+def detection_of(row: dict[str, Any], *, armed_only: bool = False) -> DetectionScore:
+    """Contact detection of one run against the simulator's truth (``armed_only``: true
+    contacts that began before the detector armed are left out)."""
     truth = merge_close([tuple(x) for x in row.get("contacts_true") or []], MERGE_GAP)
+    if armed_only:
+        start = armed_at(row)
+        truth = [] if start is None else [t for t in truth if t[0] >= start]
     det = merge_close([tuple(x) for x in row.get("contacts_detected") or []], MERGE_GAP)
     return score_detection(truth, det, int(row.get("steps") or 0))
 
@@ -88,6 +103,7 @@ def _cell(experiment: str, label: str, rows: Sequence[dict]) -> MethodStats:
         p90_steps=float(np.percentile(steps, 90)),
         median_final_ede=float(np.median(ede)) if ede else math.nan,
         detection=pool(detection_of(r) for r in ok),
+        detection_armed=pool(detection_of(r, armed_only=True) for r in ok),
         rel_oracle=math.nan,
     )
 
@@ -99,11 +115,14 @@ def summarize(rows: Iterable[dict], group: str = "main") -> list[MethodStats]:
         if r.get("group") == group:
             cells[(r["experiment"], r["label"])].append(r)
     stats = [_cell(e, m, rs) for (e, m), rs in cells.items()]
-    oracle = {s.experiment: s.median_steps for s in stats if s.label == "oracle"}
     out = []
     for s in stats:
-        ref = oracle.get(s.experiment)
-        out.append(s._replace(rel_oracle=s.median_steps / ref if ref else math.nan))
+        oracle = cells.get((s.experiment, "oracle"), [])
+        seeds = {r["seed"] for r in oracle}
+        mine = [steps_of(r) for r in cells[(s.experiment, s.label)] if r["seed"] in seeds]
+        ref = float(np.median([steps_of(r) for r in oracle])) if oracle else 0.0
+        rel = float(np.median(mine)) / ref if mine and ref > 0 else math.nan
+        out.append(s._replace(rel_oracle=rel))
     return sorted(out, key=lambda s: (s.experiment, s.label))
 
 

@@ -45,6 +45,7 @@ def targets_section(stats: Sequence[MethodStats], method: str = "ddpmi") -> list
             if ratios_p[-1] > 0.5:
                 short_p.append(f"{s.experiment} {ratios_p[-1]:.2f}")
     det = pool(s.detection for s in mine)
+    armed = pool(s.detection_armed for s in mine)
     delay = float(np.median(det.delays)) if det.delays else math.nan
     rows = [
         ("success", f"{sum(s.success == 1 for s in mine)}/{len(mine)} experiments at 100 %",
@@ -53,7 +54,8 @@ def targets_section(stats: Sequence[MethodStats], method: str = "ddpmi") -> list
          bool(ratios_o) and not short_o, short_o),
         ("paper", f"median ratio {np.median(ratios_p):.2f}" if ratios_p else "no paper runs",
          bool(ratios_p) and not short_p, short_p),
-        ("recall", f"{100 * det.recall:.0f} % of {det.true_contacts} contacts",
+        ("recall", f"{100 * det.recall:.0f} % of {det.true_contacts} contacts "
+         f"({100 * armed.recall:.0f} % of the {armed.true_contacts} made after arming)",
          det.true_contacts > 0 and det.recall >= 0.9, []),
         ("delay", f"{delay:g} steps", math.isfinite(delay) and delay <= 3, []),
         ("fa", f"{det.false_alarms_per_1000:.2f} (precision {100 * det.precision:.0f} %)",
