@@ -128,6 +128,9 @@ class _Loop:
             if self.session is not None:
                 self.session.tick()
             return
+        except (EOFError, OSError):  # the parent died, possibly in the middle of a message
+            self.stop_reason = "parent process died (data pipe closed)"
+            return
         if no != self.session_no or self.session is None:
             return  # left over from a closed session
         self.received += 1
@@ -158,6 +161,9 @@ def logger_main(
     settings: LoggerSettings, data_q: Any, ctrl: Any, reports: Any, counters: Any
 ) -> None:
     """Entry point of the logger process."""
+    # Close our copy of the queue's write end: if the parent dies in the middle of sending
+    # a record, reading then ends with EOF instead of waiting forever for the rest.
+    data_q._writer.close()
     loop = _Loop(settings, data_q, ctrl, reports, counters)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
@@ -191,8 +197,11 @@ def logger_main(
         reason = loop.stop_reason or "logger shut down"
         status = "aborted" if "died" in reason or "pipe" in reason else "terminated"
         deadline = time.monotonic() + settings.drain_timeout_s
+        before = loop.stop_reason
         while loop.q.qsize() > 0 and time.monotonic() < deadline:  # keep what was queued
             loop.pump(timeout=0.01)
+            if loop.stop_reason != before:
+                break  # the data pipe ended
         loop.finish({"status": status, "reason": reason}, {})
     if loop.live is not None:
         loop.live.close()

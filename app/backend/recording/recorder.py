@@ -12,16 +12,16 @@ from __future__ import annotations
 import atexit
 import dataclasses
 import logging
-import multiprocessing as mp
 import queue
 import time
 import weakref
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 from app.backend.recording import logger_process as lp
 from app.backend.recording.config import RecorderConfig
 from app.backend.recording.errors import RecordingError
+from app.backend.recording.logger_client import LoggerClient
 from app.backend.recording.manifest import (
     MCAP_FILE,
     build_manifest,
@@ -77,16 +77,14 @@ class Recorder:
     def __init__(self, config: RecorderConfig | None = None) -> None:
         """Nothing starts until :meth:`start` or the first :meth:`open`."""
         self.config = config or RecorderConfig()
-        self._ctx = mp.get_context("spawn")
-        self._proc: Any = None
-        self._url: str | None = None
+        c = self.config
+        self._strip_at = max(1, int(c.strip_frames_at * c.queue_size))
+        self._client: LoggerClient | None = None
         self._session_no = 0
         self._directory: Path | None = None
-        self._first_dir_used = False
-        self._accepting = False
-        self._closing = False
+        self._given_dir_used = False
+        self._accepting = self._closing = False
         self._sent = self._steps_dropped = self._frames_dropped = 0
-        self._events: list[SessionEvent] = []
         self._last_step = 0
         ref = weakref.ref(self)
         atexit.register(lambda: (r := ref()) is not None and r._at_exit())
@@ -98,76 +96,23 @@ class Recorder:
         Raises:
             RecordingError: it did not start (a viewer port is taken, ...).
         """
-        if self._proc is not None and self._proc.is_alive():
-            return
-        c = self.config
-        settings = lp.LoggerSettings(
-            rerun=c.rerun,
-            viewer=c.viewer,
-            flush_interval_s=c.flush_interval_s,
-            jpeg_quality=c.jpeg_quality,
-            skip_frames_backlog=c.queue_size + 1 if c.lossless else max(2, c.queue_size // 4),
-            drain_timeout_s=2.0,
-        )
-        self._q = self._ctx.Queue(maxsize=c.queue_size)
-        self._reports = self._ctx.Queue()
-        self._ctrl, child = self._ctx.Pipe()
-        self._counters = self._ctx.Array("q", lp.N_COUNTERS, lock=False)
-        self._strip_at = max(1, int(c.strip_frames_at * c.queue_size))
-        self._proc = self._ctx.Process(
-            target=lp.logger_main,
-            name="ddpmi-logger",
-            daemon=True,
-            args=(settings, self._q, child, self._reports, self._counters),
-        )
-        self._proc.start()
-        child.close()
-        kind, info = self._request(None, ("ready", "error"), c.start_timeout_s, "start")
-        if kind == "error":
-            self._proc.join(5)
-            self._proc = None
-            raise RecordingError(f"the logger process did not start: {info}")
-        self._url = info["url"]
+        if self._client is None or not self._client.alive():
+            self._client = LoggerClient(self.config)
 
     @property
     def viewer_url(self) -> str | None:
         """URL of the live Rerun viewer (None without a viewer or before :meth:`start`)."""
-        return self._url
+        return self._client.url if self._client is not None else None
 
     @property
     def logger_pid(self) -> int | None:
         """PID of the logger process (for CPU accounting), or None."""
-        return self._proc.pid if self._proc is not None else None
-
-    def _request(
-        self, cmd: tuple | None, expect: tuple[str, ...], timeout_s: float, what: str
-    ) -> tuple[str, Any]:
-        """Send ``cmd`` (if any) and wait for a reply whose kind is in ``expect``."""
-        if cmd is not None:
-            self._ctrl.send(cmd)
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if self._ctrl.poll(0.05):
-                try:
-                    reply = self._ctrl.recv()
-                except EOFError:
-                    break
-                if reply[0] in expect:
-                    return reply
-                continue  # a late reply to an interrupted request
-            if not self._proc.is_alive():
-                break
-        alive = self._proc is not None and self._proc.is_alive()
-        raise RecordingError(
-            f"the logger process {'did not answer' if alive else 'died'} "
-            f"during {what} (exit code {self._proc.exitcode})"
-        )
+        return self._client.pid if self._client is not None else None
 
     # -- SessionSink ------------------------------------------------------------------------
     def _session_dir(self, meta: SessionMeta) -> Path:
         c = self.config
-        if c.directory is not None and not self._first_dir_used:
-            self._first_dir_used = True
+        if c.directory is not None and not self._given_dir_used:
             d = Path(c.directory)
             if (d / MCAP_FILE).is_file():
                 raise RecordingError(
@@ -195,15 +140,15 @@ class Recorder:
             ) from exc
         write_manifest(directory, build_manifest(meta, rrd=self.config.rrd))
         self.start()
+        assert self._client is not None
         self._session_no += 1
-        kind, info = self._request(
-            ("open", self._session_no, meta.to_dict(), str(directory), self.config.rrd),
-            ("opened", "error"),
-            self.config.start_timeout_s,
-            "open",
+        cmd = ("open", self._session_no, meta.to_dict(), str(directory), self.config.rrd)
+        kind, info = self._client.request(
+            cmd, ("opened", "error"), self.config.start_timeout_s, "open"
         )
         if kind == "error":
             raise RecordingError(info)
+        self._given_dir_used = self._given_dir_used or self.config.directory is not None
         self._directory = directory
         self._sent = self._steps_dropped = self._frames_dropped = 0
         self._closing, self._accepting = False, True
@@ -215,16 +160,16 @@ class Recorder:
 
     def write(self, rec: StepRecord) -> None:
         """Enqueue one step; never blocks (unless ``lossless``), never raises."""
-        if not self._accepting:
+        if not self._accepting or self._client is None:
             return
         self._last_step = rec.step
-        q = self._q
-        if rec.frame is not None and not self.config.lossless and q.qsize() >= self._strip_at:
+        q, lossless = self._client.queue, self.config.lossless
+        if rec.frame is not None and not lossless and q.qsize() >= self._strip_at:
             rec = dataclasses.replace(rec, frame=None)
             self._frames_dropped += 1
         item = (self._session_no, "step", rec, 0.0)
         try:
-            if self.config.lossless:
+            if lossless:
                 q.put(item, timeout=self.config.lossless_timeout_s)
             else:
                 q.put_nowait(item)
@@ -234,10 +179,10 @@ class Recorder:
 
     def write_event(self, ev: SessionEvent) -> None:
         """Enqueue an event that is not part of a step record (a goal set while idle ...)."""
-        if not self._accepting:
+        if not self._accepting or self._client is None:
             return
         try:
-            self._q.put((self._session_no, "event", ev, time.time()), timeout=1.0)
+            self._client.queue.put((self._session_no, "event", ev, time.time()), timeout=1.0)
             self._sent += 1
         except queue.Full:
             self._steps_dropped += 1
@@ -247,7 +192,7 @@ class Recorder:
 
         Safe to call from a signal handler: it does not touch the data queue's lock.
         """
-        if not self._accepting or self._closing:
+        if not self._accepting or self._closing or self._client is None:
             return None
         self._closing, self._accepting = True, False
         extra = {
@@ -255,30 +200,24 @@ class Recorder:
             "steps_dropped": self._steps_dropped,
             "frames_dropped": self._frames_dropped,
         }
+        cmd = ("close", self._session_no, dict(outcome), self._sent, extra)
         try:
-            _, manifest = self._request(
-                ("close", self._session_no, dict(outcome), self._sent, extra),
-                ("closed",),
-                self.config.close_timeout_s,
-                "close",
+            _, manifest = self._client.request(
+                cmd, ("closed",), self.config.close_timeout_s, "close"
             )
             return manifest
-        except (RecordingError, OSError, BrokenPipeError) as exc:
+        except RecordingError as exc:
             return self._close_without_logger(outcome, extra, str(exc))
 
     def _close_without_logger(self, outcome: dict, extra: dict, why: str) -> dict | None:
         """The logger is gone: record the outcome in the manifest ourselves."""
-        _log.error(
-            "recording %s: %s; the MCAP may lack its footer (still readable)", self._directory, why
-        )
+        _log.error("recording %s: %s; the MCAP may lack its footer (still readable)",
+                   self._directory, why)  # fmt: skip
         assert self._directory is not None
         try:
-            done = finish_manifest(
-                read_manifest(self._directory),
-                end_time_s=time.time(),
-                outcome=dict(outcome),
-                stats={**extra, "logger_failure": why, "mcap_complete": False},
-            )
+            stats = {**extra, "logger_failure": why, "mcap_complete": False}
+            done = finish_manifest(read_manifest(self._directory), end_time_s=time.time(),
+                                   outcome=dict(outcome), stats=stats)  # fmt: skip
             write_manifest(self._directory, done)
             return done
         except RecordingError as exc:
@@ -288,61 +227,29 @@ class Recorder:
     # -- monitoring -------------------------------------------------------------------------
     def health(self) -> RecorderHealth:
         """Counters of the open session."""
-        alive = self._proc is not None and self._proc.is_alive()
-        c = self._counters if self._proc is not None else [0] * lp.N_COUNTERS
-        qlen = self._q.qsize() if self._proc is not None else 0
+        cl = self._client
+        c = [cl.counter(i) for i in range(lp.N_COUNTERS)] if cl else [0] * lp.N_COUNTERS
         return RecorderHealth(
-            self._accepting,
-            self._directory,
-            self._sent,
-            self._steps_dropped,
-            self._frames_dropped,
-            c[lp.STEPS_WRITTEN],
-            c[lp.FRAMES_WRITTEN],
-            c[lp.RERUN_FRAMES_SKIPPED],
-            c[lp.WRITE_ERRORS],
-            c[lp.STEPS_LOST],
-            qlen,
-            alive,
-        )
+            self._accepting, self._directory, self._sent, self._steps_dropped,
+            self._frames_dropped, c[lp.STEPS_WRITTEN], c[lp.FRAMES_WRITTEN],
+            c[lp.RERUN_FRAMES_SKIPPED], c[lp.WRITE_ERRORS], c[lp.STEPS_LOST],
+            cl.qsize() if cl else 0, bool(cl and cl.alive()))  # fmt: skip
 
     def drain_events(self) -> list[SessionEvent]:
         """Problems the logger reported since the last call, as events of kind ``recording``."""
-        out: list[SessionEvent] = []
-        if self._proc is None:
-            return out
-        while True:
-            try:
-                level, message = self._reports.get_nowait()
-            except (queue.Empty, OSError, EOFError):
-                break
-            out.append(
-                SessionEvent(
-                    step=self._last_step,
-                    t_s=float("nan"),
-                    kind="recording",
-                    level=level,
-                    message=message,
-                )
-            )
-        return out
+        if self._client is None:
+            return []
+        return [SessionEvent(step=self._last_step, t_s=float("nan"), kind="recording",
+                             level=level, message=message)
+                for level, message in self._client.reports()]  # fmt: skip
 
     # -- lifetime ---------------------------------------------------------------------------
     def shutdown(self, timeout_s: float = 10.0) -> None:
         """Close the open session and stop the logger process; idempotent."""
         self.close({"status": "shutdown"})
-        proc, self._proc = self._proc, None
-        if proc is None:
-            return
-        try:
-            self._ctrl.send(("shutdown",))
-        except OSError:
-            pass
-        proc.join(timeout_s)
-        if proc.is_alive():
-            proc.terminate()
-            proc.join(5)
-        self._url = None
+        client, self._client = self._client, None
+        if client is not None:
+            client.shutdown(timeout_s)
 
     def _at_exit(self) -> None:
         if self._accepting:

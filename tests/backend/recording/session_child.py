@@ -1,6 +1,6 @@
 """A session process for the crash tests: records synthetic steps until it is killed.
 
-usage: session_child.py DIR [--handlers] [--fsize BYTES] [--steps N] [--hz HZ] [--flush S]
+usage: session_child.py DIR [--handlers] [--fsize BYTES] [--steps N] [--hz HZ] [--flush S] [--size WxH]
 Prints each written step number on stdout (flushed).
 """
 
@@ -27,6 +27,7 @@ def main() -> int:
     p.add_argument("--steps", type=int, default=100_000)
     p.add_argument("--hz", type=float, default=100.0)
     p.add_argument("--flush", type=float, default=1.0)
+    p.add_argument("--size", default="320x240", help="frame WIDTHxHEIGHT")
     a = p.parse_args()
     if a.fsize:  # a full disk, as far as this process tree is concerned
         resource.setrlimit(resource.RLIMIT_FSIZE, (a.fsize, resource.RLIM_INFINITY))
@@ -35,15 +36,16 @@ def main() -> int:
         install_signal_handlers([rec])
     rec.open(synthetic_meta())
     print("open", flush=True)
+    width, height = (int(x) for x in a.size.split("x"))
     try:
-        for s in synthetic_steps(a.steps, seed=1):
+        for s in synthetic_steps(a.steps, seed=1, width=width, height=height):
             rec.write(s)
             print(s.step, flush=True)
             time.sleep(1.0 / a.hz)
     except KeyboardInterrupt:
         return 130
-    h = rec.health()
     manifest = rec.close({"status": "done"})
+    h = rec.health()  # after close: the logger has seen every step
     events = [(e.kind, e.level, e.message) for e in rec.drain_events()]
     print("health", json.dumps(dict(h._asdict(), directory=str(h.directory))), flush=True)
     print("events", json.dumps(events), flush=True)

@@ -68,7 +68,9 @@ def test_sigkill_of_the_whole_process_tree_leaves_a_readable_mcap(tmp_path, star
 
 def test_sigkill_of_the_session_process_lets_the_logger_close_the_files(tmp_path, start_child):
     d = tmp_path / "rec"
-    proc = start_child(d)
+    # 640x480 frames (900 kB each): the kill most likely cuts a record in the middle of
+    # the pipe, which the logger must survive (EOF, not a read that waits forever)
+    proc = start_child(d, "--size", "640x480")
     _wait_for_steps(proc, d / "session.mcap", 30)
     os.kill(proc.pid, signal.SIGKILL)  # the logger survives its parent
     proc.wait(10)
