@@ -15,7 +15,7 @@ import json
 import sys
 import threading
 import time
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
@@ -52,13 +52,15 @@ class SmokeArgs:
     """Print one JSON object instead of lines."""
 
 
-@dataclasses.dataclass
-class Check:
+class Check(NamedTuple):
     """One check's outcome."""
 
     name: str
+    """What was checked (``"measured_js rate"``)."""
     status: Literal["pass", "warn", "fail"]
+    """``fail`` makes the smoke test fail; ``warn`` is reported only."""
     detail: str
+    """What was seen."""
 
 
 class _Recorder:
@@ -250,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
                 {
                     "arm": args.arm,
                     "ok": not failed,
-                    "checks": [dataclasses.asdict(c) for c in checks],
+                    "checks": [c._asdict() for c in checks],
                 }
             )
         )

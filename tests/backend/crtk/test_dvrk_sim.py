@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -61,6 +62,17 @@ def test_kinematic_sim_over_both_transports(ros_master, arm_ns) -> None:
                 assert time.monotonic() < deadline, bridged.measured_js()
                 time.sleep(0.01)
             assert bridged.operating_state().ready
+            smoke = subprocess.run(
+                [sys.executable, "-m", "app.backend.crtk.smoke", "--arm", arm_ns, "--duration-s", "0.5", "--json",
+                 "--transport", "rosbridge", "--rosbridge-url", info["rosbridge"]],
+                cwd=ROOT, env=env, capture_output=True, text=True, timeout=60, check=False,
+            )  # fmt: skip
+            report = json.loads(smoke.stdout)
+            assert smoke.returncode == 0 and report["ok"], report
+            assert (
+                "ENABLED, homed=True"
+                in {c["name"]: c["detail"] for c in report["checks"]}["operating_state"]
+            )
         finally:
             ros1.close()
             bridged.close()
