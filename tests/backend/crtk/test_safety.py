@@ -81,3 +81,15 @@ def test_tracking_excess_uses_the_fraction_of_the_tolerance() -> None:
 def test_bad_requests_raise_with_a_message(bad) -> None:
     with pytest.raises(ValueError, match="servo_jp"):
         check_finite(np.array(bad, dtype=float), 3)
+
+
+@settings(deadline=None, max_examples=200)
+@given(
+    u=st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3),
+    base=st.lists(st.floats(-1.2, 1.2), min_size=3, max_size=3),
+)
+def test_snake_pairs_stay_equal_through_the_filter(u, base) -> None:
+    setpoint = JM.to_joints(np.array(base), JM.home)  # an arm the bridge has been driving
+    plan = plan_servo(JM.to_joints(np.array(u), setpoint), setpoint, LO, HI, STEP)
+    q = plan.command
+    assert q[4] == q[7] and q[5] == q[6]
