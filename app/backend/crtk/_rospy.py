@@ -18,6 +18,7 @@ import sys
 import threading
 import types
 import urllib.parse
+import warnings
 import xmlrpc.client
 
 #: Where Debian's ``python3-rospy`` and the ``python3-*-msgs`` packages live.
@@ -48,6 +49,8 @@ def import_rospy() -> types.ModuleType:
     Raises:
         RosUnavailable: when rospy is not installed (with the command that installs it).
     """
+    # Debian's rospy 1.15 calls the deprecated Condition.notifyAll() from its own threads
+    warnings.filterwarnings("ignore", "notifyAll", DeprecationWarning, r"rospy(\.|$)")
     try:
         import rospy
     except ImportError:

@@ -71,8 +71,10 @@ class ServoStreamer:
 
     def _hold(self, reason: str) -> None:
         self.counters["held"] += 1
-        if self._holding != reason:
-            self.events.add("warning", f"{self.name}: holding: {reason}")
+        if self._holding != reason:  # one event per episode, and per kind at most every 2 s
+            self.events.add(
+                "warning", f"{self.name}: holding: {reason}", key=f"hold:{reason[:12]}", every_s=2.0
+            )
             if not self._holding and self.safety.send_hold:
                 self._send_hold()
             self._holding = reason
@@ -116,7 +118,7 @@ class ServoStreamer:
             self._hold(plan.reason)
             return None
         if self._holding:
-            self.events.add("info", f"{self.name}: streaming resumed")
+            self.events.add("info", f"{self.name}: streaming resumed", key="resumed", every_s=2.0)
             self._holding = ""
         if np.any(plan.step_clipped):
             self.counters["step_clipped"] += 1
