@@ -113,3 +113,19 @@ def test_noisy_points_have_the_scene_sigma():
     err = np.concatenate([world.noisy_points(rng) - world.true_points() for _ in range(200)])
     assert np.std(err) == pytest.approx(0.3, rel=0.1)
     world.close()
+
+
+def test_real_time_frames_from_another_thread_and_close_from_this_one():
+    import threading
+
+    world = SimWorld("free", robot="endowrist5", realtime=True)
+    frames = []
+    reader = threading.Thread(target=lambda: frames.extend(world.camera.read() for _ in range(3)))
+    reader.start()
+    reader.join()
+    assert len(frames) == 3 and all(f is not None for f in frames)
+    assert frames[-1].stamp_s >= frames[0].stamp_s and frames[-1].index == 2
+    assert world.camera.read().index == 3  # and from this thread too
+    world.close()  # frees the renderer made on the GL thread: no EGL_BAD_ACCESS
+    with pytest.raises(RuntimeError, match="closed"):
+        world.camera.read()
