@@ -14,6 +14,7 @@ from typing import Any, Literal
 import numpy as np
 
 from app.backend import commands as c
+from app.backend.crtk.session import CrtkSessionConfig
 from app.backend.engine import EngineConfig, SessionEngine
 from app.backend.session_config import SIM_ONLY, controller_factory, method_config
 from app.backend.session_factory import build_parts
@@ -51,6 +52,8 @@ class RunConfig:
     """Close the loop through the rendered camera and the tracker (``--no-render``: ground truth)."""
     json: bool = False
     """Print one JSON object on stdout."""
+    crtk: CrtkSessionConfig = dataclasses.field(default_factory=CrtkSessionConfig)
+    """With ``--arm crtk``: namespace, transport (ros1 | rosbridge), joint map, camera topic."""
 
 
 class RunError(ValueError):
@@ -118,7 +121,9 @@ def run_session(
     if cfg.method in SIM_ONLY and cfg.arm != "sim":
         raise RunError(f"--method {cfg.method} needs the simulator (--arm sim)")
     try:
-        parts, factory = build_parts(cfg.arm, cfg.robot, cfg.scene, cfg.seed, render=cfg.render)
+        parts, factory = build_parts(
+            cfg.arm, cfg.robot, cfg.scene, cfg.seed, render=cfg.render, crtk_config=cfg.crtk
+        )
     except (ValueError, OSError) as exc:  # unknown or malformed scene, unreadable file
         raise RunError(str(exc)) from None
     n = len(parts.arm.joint_names)
