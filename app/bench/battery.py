@@ -25,7 +25,8 @@ from typing import Literal
 import tyro
 
 from app.bench import battery_specs as bs
-from app.bench.battery_exec import run_specs, with_shared_goals
+from app.bench.battery_exec import stream_specs, with_shared_goals
+from app.bench.battery_store import RowStore, spec_key
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,6 +62,10 @@ class BatteryConfig:
     """Seeds of the rendered subset (0: none)."""
     candidates: bool = True
     """Also run the candidate defaults for ``ddpmi`` (probe, re-probe, gate, damping, J0 x100)."""
+    resume: bool = False
+    """Keep the runs already logged in ``--out`` (rows.jsonl) and run only the rest."""
+    report_only: bool = False
+    """Run nothing: rewrite the report from the runs logged in ``--out``."""
     json: bool = False
     """Print a JSON summary on stdout (otherwise the path of the report)."""
 
@@ -71,7 +76,12 @@ def plan(cfg: BatteryConfig) -> list[bs.RunSpec]:
     if cfg.quick:
         scenes = cfg.scenes or bs.QUICK_SCENES
         short = min(cfg.max_steps, bs.QUICK_MAX_STEPS)
-        specs = bs.main_specs(cfg.robots, scenes, methods, 1, max_steps=short)
+        # endowrist5 in every quick scene; cm3 in free space only (its contact-target
+        # sampling is the slowest part of a small battery)
+        specs = []
+        for robot in cfg.robots:
+            sc = scenes if robot == "endowrist5" else tuple(x for x in scenes if x == "free")
+            specs += bs.main_specs((robot,), sc or scenes[:1], methods, 1, max_steps=short)
         specs += [s for s in bs.j0_specs(1, max_steps=short) if s.variant in ("J0 x1", "J0 x100")]
         specs += [s for s in bs.radius_specs(1, max_steps=short) if s.method == "ddpmi"][:2]
         return specs
@@ -105,18 +115,31 @@ def run(cfg: BatteryConfig, argv: list[str]) -> tuple[pathlib.Path, list[dict]]:
 
     t0 = time.perf_counter()
     ex = {"executor": cfg.executor, "workers": cfg.workers, "address": cfg.ray_address}
-    specs, rows = with_shared_goals(plan(cfg), **ex)
-    rows += run_specs(specs, desc="phase 1", **ex)
-    best = best_j0_scale(rows)
+    store = RowStore(cfg.out, resume=cfg.resume or cfg.report_only)
+
+    def execute(specs: list[bs.RunSpec], desc: str) -> None:
+        specs = [s for s in specs if spec_key(s) not in store.done]
+        if cfg.report_only or not specs:
+            return
+        specs, failed = with_shared_goals(specs, **ex)
+        for row in failed:
+            store.append(row)
+        for row in stream_specs(specs, desc=desc, **ex):
+            store.append(row)
+
+    execute(plan(cfg), "phase 1")
+    best = best_j0_scale(store.rows)
     ss = 1 if cfg.quick else _study_seeds(cfg)
-    beta = bs.beta_specs(
-        best, ss, max_steps=min(cfg.max_steps, 600) if cfg.quick else cfg.max_steps
-    )
+    steps = min(cfg.max_steps, bs.QUICK_MAX_STEPS) if cfg.quick else cfg.max_steps
+    beta = bs.beta_specs(best, ss, max_steps=steps)
     if cfg.quick:
         beta = [s for s in beta if s.variant in ("beta 0.5", "beta 1")]
-    beta, failed = with_shared_goals(beta, **ex)
-    rows += failed + run_specs(beta, desc="phase 2", **ex)
-    wall = time.perf_counter() - t0
+    execute(beta, "phase 2")
+    rows = store.load()
+    elapsed = cfg.out / "elapsed_s.txt"  # summed over --resume invocations
+    before = float(elapsed.read_text()) if store.rows and elapsed.exists() else 0.0
+    wall = before + (0.0 if cfg.report_only else time.perf_counter() - t0)
+    elapsed.write_text(f"{wall:.1f}\n")
     meta = {
         "command": "ddpmi bench battery " + " ".join(argv),
         "machine": _machine(),

@@ -115,6 +115,23 @@ def run_ray(
             ray.shutdown()
 
 
+def stream_specs(
+    specs: Sequence[RunSpec],
+    executor: str,
+    workers: int,
+    *,
+    address: str | None = None,
+    desc: str = "battery",
+    fn: Worker = execute,
+) -> Iterator[dict]:
+    """Rows of ``fn`` over ``specs`` as they finish, with the chosen executor."""
+    if executor == "ray":
+        return run_ray(specs, workers, address, desc, fn)
+    if executor == "local":
+        return run_local(specs, workers, desc, fn)
+    raise ValueError(f"executor must be 'local' or 'ray', got {executor!r}")
+
+
 def run_specs(
     specs: Sequence[RunSpec],
     executor: str,
@@ -125,11 +142,7 @@ def run_specs(
     fn: Worker = execute,
 ) -> list[dict]:
     """All rows of ``fn`` over ``specs`` (in completion order) with the chosen executor."""
-    if executor == "ray":
-        return list(run_ray(specs, workers, address, desc, fn))
-    if executor == "local":
-        return list(run_local(specs, workers, desc, fn))
-    raise ValueError(f"executor must be 'local' or 'ray', got {executor!r}")
+    return list(stream_specs(specs, executor, workers, address=address, desc=desc, fn=fn))
 
 
 def with_shared_goals(

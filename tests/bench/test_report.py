@@ -83,3 +83,20 @@ def test_write_report_makes_tables_figures_and_json(tmp_path):
     data = json.loads((tmp_path / "results.json").read_text())
     assert len(data["runs"]) == 5 and "frame" not in data["runs"][0]
     assert not math.isnan(summarize(rows)[0].median_steps)
+
+
+def test_row_store_resumes_and_restores_frames(tmp_path):
+    from app.bench.battery_specs import RunSpec
+    from app.bench.battery_store import RowStore, spec_key
+
+    store = RowStore(tmp_path, resume=False)
+    frame = np.zeros((240, 320, 3), np.uint8)
+    frame[10:20, 30:40] = (255, 0, 0)
+    store.append(_row("ddpmi", 60, trace=_trace(60), frame=frame, render=False))
+    with (tmp_path / "rows.jsonl").open("a") as f:
+        f.write('{"cut short')  # a kill in the middle of a line
+    again = RowStore(tmp_path, resume=True)
+    spec = RunSpec("main", "endowrist5/rigid_flat", "endowrist5", "rigid_flat", "ddpmi", 0)
+    assert spec_key(spec) in again.done and len(again.rows) == 1
+    np.testing.assert_array_equal(again.load()[0]["frame"], frame)
+    assert RowStore(tmp_path, resume=False).rows == []
