@@ -23,9 +23,20 @@ PHASE, STATE, CONTACT = "status/phase", "status/state", "status/contact"
 EVENTS = "events"
 
 
-def default_blueprint() -> rrb.Blueprint:
-    """The layout the viewer opens with (time panel on the ``step`` timeline)."""
-    camera = rrb.Spatial2DView(origin=CAMERA, contents=[f"{CAMERA}/**"], name="Camera")
+def default_blueprint(resolution: tuple[int, int] | None = None) -> rrb.Blueprint:
+    """The layout the viewer opens with (time panel on the ``step`` timeline).
+
+    Args:
+        resolution: camera ``(width, height)`` px; the camera view then frames the image
+            (overlays such as a large fitted circle do not zoom it out).
+    """
+    bounds = None
+    if resolution is not None:
+        w, h = resolution
+        bounds = rrb.VisualBounds2D(x_range=[0, w], y_range=[0, h])
+    camera = rrb.Spatial2DView(
+        origin=CAMERA, contents=[f"{CAMERA}/**"], name="Camera", visual_bounds=bounds
+    )
     plots = rrb.Vertical(
         rrb.TimeSeriesView(origin=EDE, name="EDE (px)"),
         rrb.TimeSeriesView(origin=YMM, name="YMM"),

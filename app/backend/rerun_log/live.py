@@ -52,6 +52,8 @@ class LiveServer:
             cors_allow_origin=list(cfg.cors_allow_origin) or None,
         )
         self._host.set_sinks(sink)
+        # The hosting stream shows up in the viewer's list; say what it is (it stays empty).
+        self._host.send_recording_name("ddpmi live server (sessions are listed beside it)")
         # serve_web_viewer has no bind argument in rerun-sdk 0.41: it listens on 0.0.0.0.
         try:
             rr.serve_web_viewer(web_port=cfg.web_port, open_browser=False, connect_to=grpc_uri(cfg))

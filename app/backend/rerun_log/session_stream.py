@@ -42,7 +42,13 @@ def open_session_stream(
         sinks.append(rr.FileSink(str(rrd_path)))
     if live_uri is not None:
         sinks.append(rr.GrpcSink(live_uri))
-    rec.set_sinks(*sinks, default_blueprint=default_blueprint())
+    rec.set_sinks(*sinks)
+    # Sent, not only offered as default: a viewer that already shows another layout for
+    # this application id would otherwise keep it (and open on the "time" timeline).
+    res = meta.config.get("resolution") if isinstance(meta.config, dict) else None
+    rec.send_blueprint(
+        default_blueprint(tuple(res) if res else None), make_active=True, make_default=True
+    )
     rec.send_recording_name(name)
     props = {
         "robot": meta.robot,
