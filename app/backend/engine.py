@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import collections
 import concurrent.futures
-import dataclasses
 import logging
 import queue
 import threading
@@ -33,6 +32,8 @@ from app.backend import commands as c
 from app.backend.arbiter import Arbiter, ControlDenied
 from app.backend.arm import ArmState, Steppable
 from app.backend.engine_commands import CommandHandlers, CommandRejected
+from app.backend.engine_config import EngineConfig
+from app.backend.engine_guards import GapWatch, JumpGate, LatencyWatch, StallWatch
 from app.backend.engine_loop import ControlStep
 from app.backend.goals import Goal
 from app.backend.parts import PartsFactory, SessionParts
@@ -42,24 +43,6 @@ from app.control.config import ControllerConfig
 from app.control.phases import PhaseDetector
 
 log = logging.getLogger(__name__)
-
-
-@dataclasses.dataclass(frozen=True)
-class EngineConfig:
-    """Rates, timeouts and modes of the session engine."""
-
-    control_hz: float = 15.0
-    """Control-loop rate, Hz (the paper's 15 Hz)."""
-    camera_hz: float = 25.0
-    """Camera/tracking rate in real-time mode, Hz (the paper's 25 Hz)."""
-    tracking_timeout_s: float = 1.0
-    """Tracking lost longer than this while running -> FAULT, s (shorter losses only hold)."""
-    converged_resume_factor: float = 2.0
-    """In CONVERGED, control resumes only when EDE exceeds this many ε (hysteresis)."""
-    event_history: int = 500
-    """Events kept for ``recent_events`` (the API and GUI show them)."""
-    method: str = "paper"
-    """Controller preset name, stored with the session (``paper``, ``ddpmi``, ...)."""
 
 
 class CommandResult(NamedTuple):
@@ -132,6 +115,22 @@ class SessionEngine(CommandHandlers, ControlStep):
         self._prev_status = ""
         self._fault_reason = ""
         self._solver_fail_reported = False
+        self._reset_guards()
+
+    def _reset_guards(self) -> None:
+        """Fresh watchdogs (:mod:`app.backend.engine_guards`) for a new session."""
+        cfg = self.config
+        width = self.parts.resolution[0] if self.parts.resolution else 320
+        self.jump_gate = JumpGate(cfg.max_point_jump_px * width / 320.0, cfg.jump_confirm_frames)
+        self.stall_watch = StallWatch(
+            round(cfg.unreachable_window_s * cfg.control_hz), cfg.unreachable_progress
+        )
+        self.latency_watch = LatencyWatch(cfg.max_frame_latency_s)
+        self.frame_gap = GapWatch()
+        self.feedback_gap = GapWatch()
+        self._guard_key: tuple[int, int] | None = None
+        self._stall_key: tuple[int, int] | None = None
+        self._autonomy_step = -2
 
     def _sync_state_from_arm(self) -> None:
         op = self.parts.arm.operating_state()
@@ -187,7 +186,14 @@ class SessionEngine(CommandHandlers, ControlStep):
             self._events.append(ev)
             self._pending_events.append(ev)
         (log.warning if level != "info" else log.info)("%s: %s", kind, message)
+        if kind == "recording" and level == "error" and self.config.pause_on_recording_error:
+            self._pause_for(f"recording failed: {message}")
         return ev
+
+    def _pause_for(self, reason: str) -> None:
+        """Queue a Pause on behalf of the engine itself (any thread); refused unless running."""
+        fut: concurrent.futures.Future[CommandResult] = concurrent.futures.Future()
+        self._queue.put((c.Pause(source=f"engine: {reason}"), fut))
 
     def fault(self, reason: str, **data: Any) -> None:
         """Enter FAULT: hold the arm and say why."""

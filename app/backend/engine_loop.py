@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from app.backend.arm import ArmState, JointState
+from app.backend.engine_watch import ACTIVE, Watchdogs
 from app.backend.sources import FeatureSample
 from app.backend.telemetry import EngineState, Phase, StepRecord
 from app.control.phases import CONTACT, CONVERGED, CONVERGING, LEARNING
@@ -15,11 +16,10 @@ from app.control.phases import CONTACT, CONVERGED, CONVERGING, LEARNING
 _PHASES = {LEARNING: Phase.LEARNING, CONVERGING: Phase.CONVERGING, CONTACT: Phase.CONTACT,
            CONVERGED: Phase.CONVERGED}  # fmt: skip
 
-#: States in which the engine streams commands to the arm.
-ACTIVE = (EngineState.RUNNING, EngineState.CONVERGED)
+__all__ = ["ACTIVE", "ControlStep"]
 
 
-class ControlStep:
+class ControlStep(Watchdogs):
     """``_step_inner``: measure, decide, command; used by :class:`SessionEngine`."""
 
     # ---------------------------------------------------------------- measurement
@@ -75,7 +75,9 @@ class ControlStep:
         updated = False
         sent = False
 
-        if self.state in ACTIVE and not self.estopped:
+        if self._feedback_stale(js, sp):
+            status = "stale_feedback"  # no command, no controller call: nothing is learnt
+        elif self.state in ACTIVE and not self.estopped:
             if self.mode == "autonomy":
                 dtheta, status, updated = self._autonomy(js, sp, sample)
             else:
@@ -112,42 +114,56 @@ class ControlStep:
         step_max = np.asarray(self.controller_config.step_max or (np.inf,) * len(sp.position))
         d = np.clip(self._jog_remaining, -step_max, step_max)
         self._jog_remaining = self._jog_remaining - d
+        self.jump_gate.reset()  # the operator moves the robot: its points may move freely
         return d, "teleop" if np.any(d != 0.0) else "hold"
 
     def _autonomy(self, js: JointState, sp: JointState, sample: FeatureSample | None):
         n = len(js.position)
         if self.goal is None or self.controller is None:
             return np.zeros(n), "no_goal", False
+        if self._autonomy_step != self.step_index - 1:  # autonomy (re)starts: fresh timeouts
+            self._last_valid_t = None
+            self.frame_gap.back()
+        self._autonomy_step = self.step_index
+        key = (id(self.parts), id(self.controller))
+        if key != self._guard_key:  # a new estimate, or a new session: new references
+            self._guard_key = key
+            self.jump_gate.reset()
+            self.latency_watch.reset()
         if sample is None:
-            return np.zeros(n), "no_frame", False
+            return np.zeros(n), self._no_frame(), False
+        if self.frame_gap.back():
+            self.emit("tracking", "camera frames back: control resumes")
         idx = list(self.parts.roles[self.goal.role])
         pts = sample.points[idx]
         valid = np.array([sample.status[i].value == "ok" for i in idx], dtype=bool)
+        why = ""  # why data flagged valid are not fit to act on
+        late = self.latency_watch.check(js.stamp_s - sample.stamp_s)
+        if late is not None:
+            why = f"camera frame {late * 1e3:.0f} ms later than usual"
+        elif valid.all() and np.isfinite(pts).all():
+            jump = self.jump_gate.check(sample.points, idx)
+            if not jump.ok:
+                what = "markers swapped" if jump.swapped else "outliers?"
+                why = f"implausible jump of {jump.jump_px:.0f} px ({what})"
+            elif jump.accepted_jump:
+                self.emit("tracking", f"goal points moved {jump.jump_px:.0f} px and stayed: "
+                          "accepted as the new position", "warning", jump_px=jump.jump_px)  # fmt: skip
+        if why:
+            valid[:] = False  # the controller holds, re-bases and learns nothing
         prev = self.controller.state
         self._apply_nogo()
         out = self.controller.step(js.position, pts, valid=valid, theta_reference=sp.position)
-        now = self.t_s
         if out.status == "hold_invalid":
-            lost = [self.parts.marker_names[i] for i, ok in zip(idx, valid, strict=True) if not ok]
-            if self._last_valid_t is None:
-                self._last_valid_t = now
-            if now - self._last_valid_t > self.config.tracking_timeout_s:
-                self.fault(
-                    f"tracking lost for more than {self.config.tracking_timeout_s:g} s"
-                    f" (markers: {', '.join(lost) or 'features not finite'})",
-                    markers=lost,
-                )
-            elif self._prev_status != "hold_invalid":
-                self.emit("tracking", f"tracking lost ({', '.join(lost) or out.reason}): holding",
-                          "warning", markers=lost)  # fmt: skip
-            self._prev_status = out.status
-            return np.zeros(n), out.status, False
+            return np.zeros(n), self._tracking_hold(idx, valid, why), False
         if self._prev_status == "hold_invalid":
             self.emit("tracking", "tracking back: control resumes")
-        self._last_valid_t = now
+        self._last_valid_t = self.t_s
         self._prev_status = out.status
         state = self.controller.state
         self._update_phase(prev, state)
+        if self._stalled(out.status, state):
+            return np.zeros(n), "unreachable", False
         if out.status == "fault_solver":
             self.fault(f"repeated solver failures: {out.reason}")
             return np.zeros(n), out.status, False
