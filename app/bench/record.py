@@ -45,7 +45,7 @@ class RecordBenchConfig:
     """``sim``: records of a simulated session (rendered frames); ``synthetic``: drawn."""
     noise: float = 0.0
     """Gaussian sensor noise added to every frame, grey levels (sigma)."""
-    video: Literal["h264", "jpeg"] = "h264"
+    video: Literal["h264", "jpeg"] = "jpeg"
     """Camera encoding in the ``.rrd``."""
     live: bool = False
     """Also serve the live viewer (gRPC + web on free ports)."""

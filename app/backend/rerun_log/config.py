@@ -35,8 +35,10 @@ class ViewerConfig:
 class RerunLogConfig:
     """What is logged to Rerun and how the camera is encoded."""
 
-    video: Literal["h264", "jpeg"] = "h264"
-    """Camera encoding: H.264 ``VideoStream`` (~10x smaller) or JPEG ``EncodedImage``."""
+    video: Literal["h264", "jpeg"] = "jpeg"
+    """Camera encoding: JPEG ``EncodedImage`` (the MCAP's bytes, no extra encoding; shown
+    reliably by the web viewer) or H.264 ``VideoStream`` (5-7x smaller frames, +1.4 ms CPU
+    per frame; the web viewer in headless Chromium often did not display it)."""
     jpeg_quality: int = 75
     """JPEG quality 1-100 (used when ``video == "jpeg"``)."""
     h264_crf: int = 23

@@ -1,4 +1,5 @@
-"""session.rrd opens with Rerun's reader: EDE equals the input, frames are H.264 samples."""
+"""session.rrd opens with Rerun's reader: EDE equals the input; frames are the MCAP's JPEGs
+(default) or H.264 samples."""
 
 from __future__ import annotations
 
@@ -22,12 +23,39 @@ def test_rrd_has_footer_blueprint_and_the_ede_series(recorded) -> None:
     assert np.array_equal(got, [s.ede for s in recorded.steps])
 
 
-def test_rrd_camera_is_an_h264_stream_starting_on_a_keyframe(recorded) -> None:
+def test_rrd_camera_frames_are_the_recorded_jpegs(recorded) -> None:
     reader = RrdReader(recorded.directory / RRD_FILE)
     store = reader.stream(store=reader.recordings()[0]).collect()
     df = store.reader(index="step", contents="/camera/image").to_pandas()
+    blobs = df.dropna(subset=["/camera/image:EncodedImage:blob"]).sort_values("step")
+    assert len(blobs) == 200
+    first = bytes(np.asarray(blobs["/camera/image:EncodedImage:blob"].iloc[0][0]))
+    from app.backend.recording.reader import load_recording
+
+    assert first == load_recording(recorded.directory).frame_jpeg(0)  # the same bytes
+
+
+def test_h264_option_logs_a_video_stream_starting_on_a_keyframe(tmp_path) -> None:
+    from app.backend.recording.synthetic import synthetic_meta, synthetic_steps
+    from app.backend.rerun_log.config import RerunLogConfig
+    from app.backend.rerun_log.session_stream import close_session_stream, open_session_stream
+    from app.backend.rerun_log.step_logger import StepLogger
+
+    meta, cfg, path = synthetic_meta(), RerunLogConfig(video="h264"), tmp_path / "v.rrd"
+    stream = open_session_stream(meta, cfg, rrd_path=path, live_uri=None, name="h264")
+    logger = StepLogger(stream, meta, cfg)
+    for s in synthetic_steps(30, seed=4):
+        logger.log_step(s)
+    close_session_stream(stream)
+    reader = RrdReader(path)
+    df = (
+        reader.stream(store=reader.recordings()[0])
+        .collect()
+        .reader(index="step", contents="/camera/image")
+        .to_pandas()
+    )
     samples = df.dropna(subset=["/camera/image:VideoStream:sample"]).sort_values("step")
-    assert len(samples) == 200
+    assert len(samples) == 30
     first = bytes(np.asarray(samples["/camera/image:VideoStream:sample"].iloc[0][0]))
     assert first.startswith(b"\x00\x00\x00\x01") or first.startswith(b"\x00\x00\x01")
     assert bool(samples["/camera/image:VideoStream:is_keyframe"].iloc[0][0])
