@@ -14,6 +14,9 @@ from app.control.constraints import KeepInRect as KeepInRect
 from app.control.constraints import LinearFeatureConstraint as LinearFeatureConstraint
 from app.control.constraints import NoGoRect as NoGoRect
 from app.control.controller import DDPMIController as DDPMIController
+from app.control.dynamic import DynamicConfig as DynamicConfig
+from app.control.dynamic import DynamicDDPMIController as DynamicDDPMIController
+from app.control.dynamic import dynamic_broyden_update as dynamic_broyden_update
 from app.control.estimator import JacobianUpdate as JacobianUpdate
 from app.control.estimator import broyden_update as broyden_update
 from app.control.estimator import initial_jacobian as initial_jacobian
@@ -30,5 +33,9 @@ from app.control.metrics import ymm as ymm
 from app.control.protocol import Controller as Controller
 from app.control.protocol import ControllerState as ControllerState
 from app.control.protocol import StepOutput as StepOutput
+from app.control.shape_features import KPX as KPX
+from app.control.shape_features import SShape as SShape
+from app.control.shape_features import Stacked as Stacked
+from app.control.shape_features import mixed_feature as mixed_feature
 from app.control.step import StepResult as StepResult
 from app.control.step import constrained_step as constrained_step

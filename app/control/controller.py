@@ -10,6 +10,12 @@ One :meth:`DDPMIController.step` per control period:
    and the joint-space / feature-space inequalities (the latter linearised at the latest
    raw features, since the filtered ones lag).
 
+Optional per-component weights W = diag(w) make the step a weighted least-squares problem,
+Δθ = argmin ‖W(ĴΔθ + e)‖², and the EDE ‖W e‖ (for stacked goals whose components have
+different units, :mod:`app.control.shape_features`); Ĵ is learned unweighted (the Broyden
+update commutes with a constant row scaling). Points may be 2-D (px) or 3-D (a sensor's
+positions, the feature's ``point_dim``).
+
 Invalid input (NaN, missing features, ``valid`` false) holds with a zero step, touches
 neither the filters nor Ĵ, and makes the next valid call re-base ΔΓ instead of producing a
 jump update. Same inputs give bit-identical outputs.
@@ -68,12 +74,16 @@ class DDPMIController:
         feature: FeatureFunction,
         n_joints: int,
         limits: tuple[np.ndarray, np.ndarray] | None = None,
+        *,
+        weights: np.ndarray | None = None,
     ) -> None:
         """Args:
         config: the parameters (see :class:`ControllerConfig`).
         feature: Γ(v) (e.g. ``Overlay()``, ``RadiusOfCurvature()``).
         n_joints: n, the number of controlled inputs.
         limits: absolute joint limits ``(lower, upper)``, each ``(n,)`` joint units, or None.
+        weights: per-component weights w ``(N,)`` (finite, > 0) of the weighted step and
+            EDE ‖diag(w) e‖; None: unweighted (the paper).
 
         Raises:
             ValueError: on inconsistent sizes or limits.
@@ -82,6 +92,9 @@ class DDPMIController:
             raise ValueError(f"n_joints must be >= 1, got {n_joints}")
         self._feature = feature
         self._n, self._N, self._M = int(n_joints), int(feature.dim), int(feature.num_points)
+        self._D = int(getattr(feature, "point_dim", 2))
+        self._w: np.ndarray | None = None
+        self.set_weights(weights)
         self._limits: tuple[np.ndarray, np.ndarray] | None = None
         if limits is not None:
             lo, hi = (_vector(x, self._n, "joint limit") for x in limits)
@@ -142,6 +155,21 @@ class DDPMIController:
             raise ValueError(f"gamma_d must be finite, got {g}")
         self._gamma_d = g.copy()
         self._stall.reset()
+
+    def set_weights(self, weights: np.ndarray | None) -> None:
+        """Per-component weights w ``(N,)`` (finite, > 0) of the step and the EDE; None: none."""
+        if weights is None:
+            self._w = None
+            return
+        w = _vector(weights, self._N, "weights")
+        if not (np.isfinite(w).all() and (w > 0.0).all()):
+            raise ValueError(f"weights must be finite and > 0, got {w}")
+        self._w = w.copy()
+
+    @property
+    def weights(self) -> np.ndarray | None:
+        """The per-component weights ``(N,)`` (a copy), or None."""
+        return None if self._w is None else self._w.copy()
 
     def clear_goal(self) -> None:
         """Remove the goal: ``step`` then returns ``no_goal`` (and keeps filtering)."""
@@ -221,21 +249,33 @@ class DDPMIController:
         if self._anchor is None or self._rebase:
             self._anchor, self._rebase = (theta_f, gamma_f), False
             return
+        upd = self._update_jacobian(theta_f - self._anchor[0], gamma_f - self._anchor[1])
+        self._update = upd
+        self._J = upd.J
+        if upd.reason not in ACCUMULATE_REASONS:  # small motion keeps accumulating
+            self._anchor = (theta_f, gamma_f)
+
+    def _update_jacobian(self, dtheta: np.ndarray, dgamma: np.ndarray) -> JacobianUpdate:
+        """The guarded Broyden update with Δθ_f, ΔΓ_f since the anchor (a subclass hook)."""
         cfg = self._cfg
-        upd = broyden_update(
+        return broyden_update(
             self._J,
-            theta_f - self._anchor[0],
-            gamma_f - self._anchor[1],
+            dtheta,
+            dgamma,
             cfg.beta,
             min_step=cfg.min_update_step,
             gate=cfg.gate_fraction,
             step_scale=self._gate_scale,
             reject_ratio=cfg.reject_ratio,
         )
-        self._update = upd
-        self._J = upd.J
-        if upd.reason not in ACCUMULATE_REASONS:  # small motion keeps accumulating
-            self._anchor = (theta_f, gamma_f)
+
+    def _converged_now(self) -> bool:
+        """EDE <= ε (a subclass hook: a moving goal is never reached for good)."""
+        return self._ede <= self._cfg.eps
+
+    def _step_error(self, e: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """The error the step minimises (a subclass hook): the filtered e."""
+        return e
 
     def _probe(self, theta: np.ndarray, points: np.ndarray, bounds: Bounds) -> StepOutput | None:
         """Run (or start) the probing sequence; None once it is done (control continues)."""
@@ -267,7 +307,8 @@ class DDPMIController:
 
         Args:
             theta: measured inputs θ, ``(n,)`` joint units.
-            points: feature pixels, ``(M, 2)`` px (NaN rows for lost features).
+            points: feature points, ``(M, D)`` (px, or mm for a 3-D sensor; NaN rows for
+                lost features).
             valid: ``(M,)`` bool, False for features the tracker lost (None: all valid).
             theta_reference: what Δθ is added to (the arm's latest setpoint), ``(n,)``;
                 None: ``theta``. Joint limits bound ``theta_reference + Δθ``.
@@ -282,8 +323,8 @@ class DDPMIController:
         n = self._n
         theta = _vector(theta, n, "theta")
         points = np.asarray(points, dtype=float)
-        if points.shape != (self._M, 2):
-            raise ValueError(f"points must have shape ({self._M}, 2) px, got {points.shape}")
+        if points.shape != (self._M, self._D):
+            raise ValueError(f"points must have shape ({self._M}, {self._D}), got {points.shape}")
         ref = theta if theta_reference is None else _vector(theta_reference, n, "theta_reference")
         self._update, self._solve_time = None, 0.0
         if valid is not None and not np.all(valid):
@@ -305,15 +346,15 @@ class DDPMIController:
             self._error, self._ede, self._rebase = None, math.nan, True
             return self._emit(np.zeros(n), "no_goal", "no goal set")
         e = feature_error(gamma_f, self._gamma_d)
-        self._error, self._ede = e, ede_of(e)
-        if self._ede <= self._cfg.eps:
+        self._error, self._ede = e, ede_of(e if self._w is None else self._w * e)
+        if self._converged_now():
             self._rebase = True
             self._stall.reset()
             return self._emit(np.zeros(n), "converged", f"EDE {self._ede:.3g} <= ε")
         if self._probe_pending or (self._cfg.stall_reprobe and self._stall.update(self._ede)):
             if (out := self._probe(theta, points, bounds)) is not None:
                 return out
-        return self._solve(e, bounds, points)
+        return self._solve(self._step_error(e, points), bounds, points)
 
     def _solve(self, e: np.ndarray, bounds: Bounds, points: np.ndarray) -> StepOutput:
         parts = [] if self._joint_ineq is None else [self._joint_ineq]
@@ -325,8 +366,11 @@ class DDPMIController:
         ineq = stack(parts)
         G, h = (None, None) if ineq is None else ineq
         cfg = self._cfg
+        J = self._J
+        if self._w is not None:  # weighted LS: min ‖W(ĴΔθ + e)‖²
+            J, e = self._w[:, None] * J, self._w * e
         # the inputs are well formed here (finite Ĵ, e, G; lb <= 0 <= ub): skip re-validation
-        res = solve_validated(self._J, e, bounds.lb, bounds.ub, G, h, cfg.qp_backend, cfg.damping)
+        res = solve_validated(J, e, bounds.lb, bounds.ub, G, h, cfg.qp_backend, cfg.damping)
         self._solve_time = res.solve_time_s
         if res.status == "optimal":
             self._failures = 0

@@ -40,7 +40,11 @@ class FeatureValue(NamedTuple):
 
 @runtime_checkable
 class FeatureFunction(Protocol):
-    """Γ(v): a map from ``M`` image points to ``N`` features."""
+    """Γ(v): a map from ``M`` image points to ``N`` features.
+
+    A feature of 3-D points (a sensor's positions) also has ``point_dim = 3``; the
+    controller reads ``getattr(feature, "point_dim", 2)``.
+    """
 
     num_points: int
     """M, the number of image points the feature needs."""
@@ -65,35 +69,43 @@ def feature_error(gamma: np.ndarray, gamma_d: np.ndarray) -> np.ndarray:
     return gamma - gamma_d
 
 
-def _check_points(points: np.ndarray, m: int) -> np.ndarray:
+def _check_points(points: np.ndarray, m: int, d: int = 2) -> np.ndarray:
     p = np.asarray(points, dtype=float)
-    if p.shape != (m, 2):
-        raise ValueError(f"expected points of shape ({m}, 2) px, got {p.shape}")
+    if p.shape != (m, d):
+        raise ValueError(f"expected points of shape ({m}, {d}), got {p.shape}")
     return p
 
 
 @dataclasses.dataclass(frozen=True)
 class Overlay:
-    """Overlay FFV (paper eq. "overlaying"): Γ = v, the stacked pixels of ``M`` points."""
+    """Overlay FFV (paper eq. "overlaying"): Γ = v, the stacked pixels of ``M`` points.
+
+    With ``point_dim=3`` the points are 3-D sensor positions (EM tracker, FBG fibre; mm in
+    the sensor's own frame) and Γ stacks them the same way: ``[x1, y1, z1, x2, ...]``.
+    """
 
     num_points: int = 1
-    """M, the number of overlaid points (N = 2M)."""
+    """M, the number of overlaid points (N = D·M)."""
+    point_dim: int = 2
+    """D, coordinates per point: 2 (image, px) or 3 (a 3-D sensor, mm)."""
 
     def __post_init__(self) -> None:
         if self.num_points < 1:
             raise ValueError(f"Overlay needs num_points >= 1, got {self.num_points}")
-        eye = np.eye(2 * self.num_points)
+        if self.point_dim not in (2, 3):
+            raise ValueError(f"Overlay point_dim must be 2 or 3, got {self.point_dim}")
+        eye = np.eye(self.point_dim * self.num_points)
         eye.flags.writeable = False
         object.__setattr__(self, "_eye", eye)
 
     @property
     def dim(self) -> int:
-        """N = 2M."""
-        return 2 * self.num_points
+        """N = D·M."""
+        return self.point_dim * self.num_points
 
     def __call__(self, points: np.ndarray) -> FeatureValue:
         """Γ = v (a copy), dΓ/dv = I (shared, read-only)."""
-        p = _check_points(points, self.num_points)
+        p = _check_points(points, self.num_points, self.point_dim)
         return FeatureValue(p.reshape(-1).copy(), self._eye, False)  # type: ignore[attr-defined]
 
 
