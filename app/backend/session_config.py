@@ -23,9 +23,9 @@ from app.control.config import ControllerConfig, J0Config, paper_config
 BASELINES = ("yip2014", "oracle", "pmd")
 #: Baselines that need the simulator (ground truth or its true camera).
 SIM_ONLY = ("oracle", "pmd")
-#: Settle time of the oracle's finite differences, s: 0.4 s matches 0.8 s to 1e-5 on
-#: endowrist5 at half the cost (cm3 creeps under tendon friction for longer at any setting).
-ORACLE_SETTLE_S = 0.4
+#: Settle time of the oracle's finite differences, s: 0.25 s matches 0.8 s to 1e-3 on
+#: endowrist5 at a third of the cost (cm3 creeps under tendon friction at any setting).
+ORACLE_SETTLE_S = 0.25
 METHODS = ("paper", "ddpmi", *BASELINES)
 
 #: Per-robot |Δθ| bound of one control step, in the order of the arm's controlled inputs.
@@ -57,6 +57,9 @@ def method_config(
         cfg = paper_config(n_joints, step_max)
         return dataclasses.replace(cfg, period_s=period_s)
     if method == "ddpmi":
+        # Probing Ĵ(0) + stall re-probe, no informativeness gate: the best candidate of
+        # `ddpmi bench battery` (docs/report/report.md, "Candidates"); the gate stalled cm3
+        # in its tendon dead band, J0 x100 without probing deadlocked at joint limits.
         return ControllerConfig(
             beta=0.7,
             j0=J0Config(mode="probe", probe_settle_calls=2),
@@ -65,7 +68,7 @@ def method_config(
             period_s=period_s,
             step_max=step_max,
             min_update_step=min(step_max) * 1e-3,
-            gate_fraction=0.05,
+            gate_fraction=0.0,
             stall_reprobe=True,
         )
     raise ValueError(f"unknown method {method!r}; one of {', '.join(METHODS)}")

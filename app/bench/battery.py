@@ -8,8 +8,10 @@ Each seed draws its own camera perturbation and a reachable target. Runs go to p
 worker processes (``--executor local``) or to a Ray cluster (``--executor ray``); a run
 that crashes is reported as such and the battery goes on.
 
-Phases: (1) main experiments, candidates for ``ddpmi``, the Ĵ(0) and radius studies and
-the rendered subset; (2) the β study with the best Ĵ(0) scale of phase 1.
+Phases: (1) the Ĵ(0) study; (2) the β study with phase 1's best Ĵ(0) scale, the main
+experiments, the candidates for ``ddpmi``, the radius study and the rendered subset, in
+seed order (an interrupted battery then has fewer seeds everywhere rather than missing
+experiments; ``--resume`` runs the rest).
 """
 
 from __future__ import annotations
@@ -38,8 +40,8 @@ class BatteryConfig:
     seeds: int = 3
     """Seeds per experiment and method (each: a camera perturbation and a target)."""
     study_seeds: int | None = None
-    """Seeds of the parameter studies and the candidates; None: min(seeds, 5)."""
-    oracle_seeds: int | None = 10
+    """Seeds of the parameter studies and the candidates; None: min(seeds, 3)."""
+    oracle_seeds: int | None = 5
     """Seeds of the oracle in the main experiments (its finite-difference Jacobian costs
     ~50 steps' worth per step); None: all seeds."""
     executor: Literal["local", "ray"] = "local"
@@ -61,7 +63,8 @@ class BatteryConfig:
     rendered_seeds: int = 2
     """Seeds of the rendered subset (0: none)."""
     candidates: bool = True
-    """Also run the candidate defaults for ``ddpmi`` (probe, re-probe, gate, damping, J0 x100)."""
+    """Also run the candidate defaults for ``ddpmi`` (probe, re-probe, gate, damping, J0 x100
+    with and without re-probe)."""
     resume: bool = False
     """Keep the runs already logged in ``--out`` (rows.jsonl) and run only the rest."""
     report_only: bool = False
@@ -71,7 +74,7 @@ class BatteryConfig:
 
 
 def plan(cfg: BatteryConfig) -> list[bs.RunSpec]:
-    """The runs of phase 1."""
+    """Every run but the β study (which needs the J0 study's result)."""
     methods = bs.check_methods(cfg.methods)
     if cfg.quick:
         scenes = cfg.scenes or bs.QUICK_SCENES
@@ -99,7 +102,7 @@ def plan(cfg: BatteryConfig) -> list[bs.RunSpec]:
 
 
 def _study_seeds(cfg: BatteryConfig) -> int:
-    return cfg.study_seeds if cfg.study_seeds is not None else min(cfg.seeds, 5)
+    return cfg.study_seeds if cfg.study_seeds is not None else min(cfg.seeds, 3)
 
 
 def _machine() -> str:
@@ -124,17 +127,18 @@ def run(cfg: BatteryConfig, argv: list[str]) -> tuple[pathlib.Path, list[dict]]:
         specs, failed = with_shared_goals(specs, **ex)
         for row in failed:
             store.append(row)
-        for row in stream_specs(specs, desc=desc, **ex):
+        for row in stream_specs(sorted(specs, key=lambda s: s.seed), desc=desc, **ex):
             store.append(row)
 
-    execute(plan(cfg), "phase 1")
+    planned = plan(cfg)
+    execute([s for s in planned if s.group == "j0"], "J0 study")
     best = best_j0_scale(store.rows)
     ss = 1 if cfg.quick else _study_seeds(cfg)
     steps = min(cfg.max_steps, bs.QUICK_MAX_STEPS) if cfg.quick else cfg.max_steps
     beta = bs.beta_specs(best, ss, max_steps=steps)
     if cfg.quick:
         beta = [s for s in beta if s.variant in ("beta 0.5", "beta 1")]
-    execute(beta, "phase 2")
+    execute(beta + [s for s in planned if s.group != "j0"], "battery")
     rows = store.load()
     elapsed = cfg.out / "elapsed_s.txt"  # summed over --resume invocations
     before = float(elapsed.read_text()) if store.rows and elapsed.exists() else 0.0

@@ -137,14 +137,19 @@ def radius_specs(seeds: int, *, max_steps: int = 1500) -> list[RunSpec]:
     ]  # fmt: skip
 
 
-#: Candidate defaults for ``ddpmi`` (name -> ControllerConfig changes on top of ``ddpmi``).
+#: Candidate defaults for ``ddpmi``: name -> ControllerConfig fields set on top of the
+#: ``ddpmi`` preset (each names every field it depends on, so it does not drift with the preset).
 CANDIDATES: dict[str, tuple[tuple[str, Any], ...]] = {
-    "probe": (("stall_reprobe", False), ("gate_fraction", 0.0)),
-    "probe+reprobe": (("gate_fraction", 0.0),),
-    "probe+reprobe+gate": (),
-    "probe+reprobe+gate+damping": (("damping", 1.0),),
+    "probe": (("j0.mode", "probe"), ("stall_reprobe", False), ("gate_fraction", 0.0)),
+    "probe+reprobe": (("j0.mode", "probe"), ("stall_reprobe", True), ("gate_fraction", 0.0)),
+    "probe+reprobe+gate": (("j0.mode", "probe"), ("stall_reprobe", True),
+                           ("gate_fraction", 0.05)),
+    "probe+reprobe+damping": (("j0.mode", "probe"), ("stall_reprobe", True),
+                              ("gate_fraction", 0.0), ("damping", 1.0)),
     "J0 x100": (("j0.mode", "scaled"), ("j0.scale", 100.0), ("stall_reprobe", False),
                 ("gate_fraction", 0.0)),
+    "J0 x100+reprobe": (("j0.mode", "scaled"), ("j0.scale", 100.0), ("stall_reprobe", True),
+                        ("gate_fraction", 0.0)),
 }  # fmt: skip
 
 
