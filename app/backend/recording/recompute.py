@@ -8,7 +8,9 @@ of Ĵ(0); dropped on Stop, Enable and Disable; re-based on Resume and on the swi
 autonomy; a goal of the same kind, a waypoint reached and other parameter changes are
 applied in place. The controller is stepped exactly at the steps whose recorded status is
 one of the controller's own (``ok``, ``probing``, ``converged``, ``hold_invalid``,
-``solver_failed``, ``fault_solver``), with the recorded θ, θ_ref, points and validity.
+``solver_failed``, ``fault_solver``) or the engine's verdicts on a controller call
+(``settling``, ``unreachable``), with the recorded θ, θ_ref, points and validity; the
+controller is re-based where the engine reports fresh arm feedback after a gap.
 """
 
 from __future__ import annotations
@@ -24,9 +26,14 @@ from app.backend.recording.replay_records import step_records
 from app.backend.telemetry import EngineState, SessionEvent, StepRecord
 
 #: Recorded statuses for which the engine called ``controller.step``.
-STEPPED = ("ok", "probing", "converged", "hold_invalid", "solver_failed", "fault_solver")
+STEPPED = (
+    "ok", "probing", "converged", "hold_invalid", "solver_failed", "fault_solver",
+    "settling", "unreachable",
+)  # fmt: skip
 #: Controller statuses after which the engine sends no increment.
-ZERO_STEP = ("converged", "hold_invalid", "fault_solver")
+ZERO_STEP = ("hold_invalid", "fault_solver")
+#: Controller statuses the engine's unreachable-goal watch looks at.
+STALL_CHECKED = ("ok", "probing", "solver_failed")
 #: Methods whose controller is :class:`app.control.controller.DDPMIController`.
 DDPMI_METHODS = ("paper", "ddpmi")
 
@@ -141,6 +148,8 @@ class _Replica:
                 self.state = EngineState.HOMED
         elif ev.kind == "mode" and msg == "mode: autonomy":
             self.rebase()
+        elif ev.kind == "arm" and msg.startswith("arm feedback is fresh again"):
+            self.rebase()  # θ moved unseen during the gap: no Broyden update across it
         elif ev.kind == "params" and "config" in ev.data:
             from app.backend.session_config import config_from_dict
 
@@ -167,11 +176,23 @@ class _Replica:
             from app.control.constraints import NoGoRect
 
             self.controller.set_feature_constraints([NoGoRect(rect=x) for x in self.nogo])
-        out = self.controller.step(
-            r.theta, r.points[idx], valid=r.points_valid[idx], theta_reference=r.theta_ref
-        )
+        valid = r.points_valid[idx]
+        if r.controller_status == "hold_invalid":
+            # the engine also withholds points flagged valid (late frame, implausible jump);
+            # an all-false mask has the same effect on the controller as any false entry
+            valid = np.zeros_like(valid)
+        pts = r.points[idx]
+        out = self.controller.step(r.theta, pts, valid=valid, theta_reference=r.theta_ref)
         if out.status in ZERO_STEP:
             return np.zeros(n), out.status
+        if r.controller_status == "unreachable" and out.status in STALL_CHECKED:
+            return np.zeros(n), "unreachable"  # the engine's EDE-progress watch held here
+        if out.status == "converged":
+            if self.goal.kind == "target":  # the engine also wants the raw tip within ε
+                raw = self.goal.feature()(pts).gamma - self.goal.gamma_d_array
+                if float(np.linalg.norm(raw)) > self.cfg.eps:
+                    return np.zeros(n), "settling"
+            return np.zeros(n), "converged"
         if self.state is EngineState.CONVERGED:
             eng = self.rec.meta.config.get("engine", {})
             resume = float(eng.get("converged_resume_factor", 2.0)) * self.cfg.eps

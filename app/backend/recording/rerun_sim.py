@@ -85,8 +85,13 @@ def rerun_sim(rec: Recording) -> tuple[dict[str, Any], dict[str, Any]]:
         )
     want = recorded_outcome(rec, until)
     n = len(rec.steps) if until is None else int((rec.steps["step"] < until).sum())
-    result, _ = run_session(run_config(rec, n), controller_config=controller_config(rec))
+    result, records = run_session(run_config(rec, n), controller_config=controller_config(rec),
+                                  keep_records=True)  # fmt: skip
     got = {k: result[k] for k in ("converged", "steps", "final_ede_px")}
+    # Wall-clock watchdogs (stale arm feedback on a loaded machine) make a run depend on
+    # timing; count their holds on both sides so that a difference can be explained.
+    want["stale_feedback_steps"] = int((rec.steps["controller_status"] == "stale_feedback").sum())
+    got["stale_feedback_steps"] = sum(r.controller_status == "stale_feedback" for r in records)
     return want, got
 
 
@@ -109,4 +114,9 @@ def main_rerun_sim(rec: Recording) -> int:
         f"recorded: {want}\nre-run:   {got}\n"
         f"rerun-sim: {'same outcome' if same else 'the outcome differs'}"
     )
+    if not same and (want["stale_feedback_steps"] or got["stale_feedback_steps"]):
+        print(
+            "rerun-sim: the engine held on stale arm feedback (a wall-clock watchdog) in "
+            "one of the runs; on a loaded machine such runs are not repeatable"
+        )
     return 0 if same else 1
