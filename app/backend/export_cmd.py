@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import sys
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import pandas as pd
 import tyro
@@ -23,7 +23,7 @@ from app.backend.recording.errors import RecordingError
 class ExportArgs:
     """Export a recording's per-step table."""
 
-    directory: tyro.conf.Positional[Path]
+    directory: Annotated[Path, tyro.conf.Positional, tyro.conf.arg(metavar="DIR")]
     """Recording folder (holds manifest.json and session.mcap)."""
     format: Literal["parquet", "csv"] = "parquet"
     """Output format."""

@@ -16,7 +16,7 @@ import dataclasses
 import sys
 import time
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import tyro
 
@@ -28,7 +28,7 @@ from app.backend.rerun_log.config import RerunLogConfig, ViewerConfig
 class ReplayArgs:
     """Replay a recording."""
 
-    directory: tyro.conf.Positional[Path]
+    directory: Annotated[Path, tyro.conf.Positional, tyro.conf.arg(metavar="DIR")]
     """Recording folder (holds manifest.json and session.mcap)."""
     mode: Literal["view", "recompute", "rerun-sim"] = "view"
     """What to do with it."""
