@@ -25,6 +25,10 @@ class LoggerClient:
             RecordingError: it did not start (a viewer port is taken, ...).
         """
         c = config
+        if c.viewer is not None:
+            from app.backend.rerun_log.config import check_ports
+
+            check_ports(c.viewer)  # here too: a clear error without starting a process
         ctx = mp.get_context("spawn")  # Rerun streams do not survive fork
         settings = lp.LoggerSettings(
             rerun=c.rerun,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import socket
 import urllib.parse
 from typing import Literal
 
@@ -66,3 +67,23 @@ def viewer_url(cfg: ViewerConfig) -> str:
     """The web viewer URL with the live stream preselected, e.g.
     ``http://127.0.0.1:9090/?url=rerun%2Bhttp://127.0.0.1:9876/proxy``."""
     return f"http://{cfg.host}:{cfg.web_port}/?url={urllib.parse.quote(grpc_uri(cfg), safe=':/')}"
+
+
+def check_ports(cfg: ViewerConfig) -> None:
+    """Fail early, with a message naming the port, when a viewer port is taken.
+
+    Raises:
+        RecordingError: the gRPC or the web port cannot be bound.
+    """
+    from app.backend.recording.errors import RecordingError
+
+    for host, port, what in ((cfg.bind, cfg.grpc_port, "Rerun gRPC"),
+                             ("0.0.0.0", cfg.web_port, "Rerun web viewer")):  # fmt: skip
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            try:
+                s.bind((host, port))
+            except OSError as exc:
+                raise RecordingError(
+                    f"{what} port {port} on {host} is not available "
+                    f"({exc.strerror}); choose another one"
+                ) from exc

@@ -8,26 +8,13 @@ as its own recording and the ports stay bound from one session to the next.
 from __future__ import annotations
 
 import logging
-import socket
 
 import rerun as rr
 
 from app.backend.recording.errors import RecordingError
-from app.backend.rerun_log.config import ViewerConfig, grpc_uri, viewer_url
+from app.backend.rerun_log.config import ViewerConfig, check_ports, grpc_uri, viewer_url
 
 _log = logging.getLogger(__name__)
-
-
-def _check_free(host: str, port: int, what: str) -> None:
-    """Fail early with a clear message when ``port`` is taken (Rerun's own error is vague)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        try:
-            s.bind((host, port))
-        except OSError as exc:
-            raise RecordingError(
-                f"{what} port {port} on {host} is not available ({exc.strerror});"
-                f" choose another one"
-            ) from exc
 
 
 class LiveServer:
@@ -40,8 +27,7 @@ class LiveServer:
             RecordingError: a port is in use or cannot be bound.
         """
         self.cfg = cfg
-        _check_free(cfg.bind, cfg.grpc_port, "Rerun gRPC")
-        _check_free("0.0.0.0", cfg.web_port, "Rerun web viewer")  # noqa: S104 (see below)
+        check_ports(cfg)
         self._host = rr.RecordingStream(
             application_id, recording_id="ddpmi-live-server", send_properties=False
         )
