@@ -27,6 +27,8 @@ class Watchdogs:
         """True (hold) while the arm's feedback is older than ``feedback_timeout_s``; reported
         once per episode, FAULT past ``feedback_fault_s`` while running."""
         cfg = self.config
+        if self.parts.lockstep:
+            return False  # the engine itself advances the arm: its feedback is never late
         now = time.monotonic()
         age = now - min(js.received_s, sp.received_s)
         if age <= cfg.feedback_timeout_s:
