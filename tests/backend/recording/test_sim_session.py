@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from app.backend import commands as c
+from app.backend.arm import PointStatus
 from app.backend.engine import EngineConfig, SessionEngine
 from app.backend.recording.config import RecorderConfig
 from app.backend.recording.engine_meta import meta_from_engine
@@ -22,11 +23,36 @@ from app.backend.session_factory import build_parts
 N_STEPS = 200
 
 
-@pytest.fixture(scope="module")
-def sim_recording(tmp_path_factory):
-    """Record 200 lockstep steps of endowrist5 in the free scene towards a sampled target."""
-    directory = tmp_path_factory.mktemp("sim") / "session"
+class _SwappingSource:
+    """The real source, but two goal markers swap places (still flagged OK) on some
+    samples and go missing on others: the engine withholds those points from the
+    controller, which recompute must reproduce."""
+
+    def __init__(self, inner, tip: int, swap_at: range, lost_at: range) -> None:
+        self.inner, self.tip, self.swap_at, self.lost_at, self.n = inner, tip, swap_at, lost_at, 0
+
+    def sample(self):
+        s = self.inner.sample()
+        if s is None:
+            return s
+        self.n += 1
+        pts, status = np.array(s.points, dtype=float), list(s.status)
+        j = self.tip - 1 if self.tip > 0 else self.tip + 1
+        if self.n in self.swap_at:
+            pts[[self.tip, j]] = pts[[j, self.tip]]
+        elif self.n in self.lost_at:
+            pts[self.tip], status[self.tip] = np.nan, PointStatus.LOST
+        return s._replace(points=pts, status=tuple(status))
+
+    def close(self) -> None:
+        self.inner.close()
+
+
+def _record(directory, steps: int, wrap=None) -> list:
+    """Record ``steps`` lockstep steps of endowrist5 (free scene) towards a sampled target."""
     parts, factory = build_parts("sim", "endowrist5", "free", 3)
+    if wrap is not None:
+        parts.source = wrap(parts)
     cfg = method_config("paper", "endowrist5", len(parts.arm.joint_names))
     engine = SessionEngine(parts, cfg, EngineConfig(method="paper"), factory=factory)
     recorder = Recorder(RecorderConfig(directory=directory, lossless=True))
@@ -37,12 +63,18 @@ def sim_recording(tmp_path_factory):
         u, v = parts.world.sample_target(np.random.default_rng([3, 11]))
         for cmd in (c.Enable(home=True), c.SetTarget(u=float(u), v=float(v)), c.Start()):
             assert engine.submit_wait(cmd).ok
-        for _ in range(N_STEPS):
+        for _ in range(steps):
             records.append(engine.step())
     finally:
         engine.close()  # closes the recorder's session with the engine's outcome
         recorder.shutdown()
-    return directory, records
+    return records
+
+
+@pytest.fixture(scope="module")
+def sim_recording(tmp_path_factory):
+    directory = tmp_path_factory.mktemp("sim") / "session"
+    return directory, _record(directory, N_STEPS)
 
 
 def test_simulated_session_records_every_step(sim_recording):
@@ -92,3 +124,19 @@ def test_rerun_sim_reproduces_the_recorded_outcome(sim_recording, capsys):
         )
     assert code == 0, (want, got)
     assert want["converged"] == got["converged"] and want["steps"] == got["steps"]
+
+
+def test_recompute_follows_the_engine_withholding_bad_points(tmp_path):
+    directory = tmp_path / "faulty"
+
+    def wrap(parts):
+        tip = parts.roles["tip"][0]
+        return _SwappingSource(parts.source, tip, range(40, 43), range(70, 73))
+
+    records = _record(directory, 110, wrap)
+    held = [r.step for r in records if r.controller_status == "hold_invalid"]
+    assert len(held) >= 4, "the engine held on the swapped and the lost markers"
+    swapped_but_valid = [r for r in records if r.step in held and r.points_valid.all()]
+    assert swapped_but_valid, "some held steps had every point flagged valid (withheld)"
+    res = recompute(load_recording(directory))
+    assert res.first is None, res.first
