@@ -198,7 +198,16 @@ class _Replica:
             resume = float(eng.get("converged_resume_factor", 2.0)) * self.cfg.eps
             if self.controller.state.ede <= resume:
                 return np.zeros(n), "converged"
-        return np.asarray(out.dtheta, dtype=float), out.status
+        return self._sent(r, np.asarray(out.dtheta, dtype=float)), out.status
+
+    def _sent(self, r: StepRecord, dtheta: np.ndarray) -> np.ndarray:
+        """The increment the engine records: clipped where θ_ref + Δθ leaves the limits."""
+        lim = self.rec.meta.config.get("joint_limits")
+        if lim is None:
+            return dtheta
+        q = r.theta_ref + dtheta
+        clipped = np.clip(q, np.asarray(lim["lower"], float), np.asarray(lim["upper"], float))
+        return dtheta if np.array_equal(clipped, q) else clipped - r.theta_ref
 
 
 def _differs(a: np.ndarray, b: np.ndarray, rtol: float) -> bool:
