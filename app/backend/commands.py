@@ -161,3 +161,55 @@ class AcquireControl(Command):
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class ReleaseControl(Command):
     """Give control up."""
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class SetShape(Command):
+    """S-shape goal on five body points: signed radii of the two consecutive segments."""
+
+    radii: tuple[float, float]
+    """``(R1, R2)`` px, base segment first; same signs: a C, opposite signs: an S (positive
+    when the segment turns clockwise on screen); |R| >= 5 px, ``inf``: a straight segment."""
+    eps: float | None = None
+    """Convergence threshold on ‖κ − κd‖, 1/kpx; None: the default (goals.S_SHAPE_EPS)."""
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class SetMixed(Command):
+    """Mixed goal "tip here, with this bend": a tip pixel and a radius of curvature at once."""
+
+    u: float
+    """Tip target column, px."""
+    v: float
+    """Tip target row, px."""
+    radius_px: float
+    """Radius of curvature of the curvature points, px."""
+    curvature_weight: float | None = None
+    """w, px of tip error per 1/kpx of curvature error in the weighted step and EDE;
+    None: the default (goals.MIXED_CURVATURE_WEIGHT)."""
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class SetSensorTarget(Command):
+    """3-D goal for a sensor session (``--feedback em|fbg``): the tip point in the sensor frame."""
+
+    x: float
+    """mm, sensor frame."""
+    y: float
+    """mm, sensor frame."""
+    z: float
+    """mm, sensor frame."""
+    eps: float | None = None
+    """Convergence threshold, mm; None: the default (goals.SENSOR_EPS_MM)."""
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class SetPath(Command):
+    """A moving tip target: approach the path's start, then follow it in time."""
+
+    points: tuple[tuple[float, ...], ...]
+    """``((t_s, u, v), ...)`` px (or ``(t_s, x, y, z)`` mm in a sensor session); t_s from
+    the start of the path, strictly increasing (see :mod:`app.backend.paths`)."""
+    dynamic: bool = True
+    """Follow with the dynamic Broyden variant (feed-forward of the path's velocity,
+    :mod:`app.control.dynamic`); False: the static loop with the goal moved each step."""

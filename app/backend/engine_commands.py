@@ -14,7 +14,16 @@ import math
 import numpy as np
 
 from app.backend import commands as c
-from app.backend.goals import Goal, GoalError, curvature_goal, target_goal, waypoint_goals
+from app.backend.engine_goals import BeyondGoals
+from app.backend.goals import (
+    Goal,
+    GoalError,
+    curvature_goal,
+    goal_indices,
+    target_goal,
+    waypoint_goals,
+)
+from app.backend.paths import PathError
 from app.backend.telemetry import EngineState, Phase
 from app.control.config import ControllerConfig, J0Config
 
@@ -26,14 +35,16 @@ class CommandRejected(ValueError):
     """The command is not valid now; the message says why."""
 
 
-class CommandHandlers:
-    """``prevalidate`` and ``apply`` for every command type."""
+class CommandHandlers(BeyondGoals):
+    """``prevalidate`` and ``apply`` for every command type (the S-shape, mixed, sensor and
+    path goals: :class:`app.backend.engine_goals.BeyondGoals`)."""
 
     # ---------------------------------------------------------------- validation
     def prevalidate(self, cmd: c.Command) -> None:
         """State-free checks; raises :class:`CommandRejected` with a clear message."""
         res = self.parts.resolution
         try:
+            self.prevalidate_beyond(cmd)
             if isinstance(cmd, c.SetTarget):
                 target_goal(cmd.u, cmd.v, res)
             elif isinstance(cmd, c.SetWaypoints):
@@ -59,7 +70,7 @@ class CommandHandlers:
                         )
             elif isinstance(cmd, c.SetMode) and cmd.mode not in ("teleop", "autonomy"):
                 raise CommandRejected(f"mode must be 'teleop' or 'autonomy', got {cmd.mode!r}")
-        except GoalError as exc:
+        except (GoalError, PathError) as exc:
             raise CommandRejected(str(exc)) from None
 
     def _jog_index(self, joint: int | str) -> int:
@@ -126,11 +137,20 @@ class CommandHandlers:
             raise CommandRejected(f"cannot {action} in state {self.state.value} (needs {allowed})")
 
     # ---------------------------------------------------------------- goals
-    def _set_goal(self, goal: Goal, waypoints: list[Goal], source: str) -> str:
+    def _set_goal(self, goal: Goal, waypoints: list[Goal], source: str, *, path=None) -> str:
+        try:
+            idx = goal_indices(goal, self.parts.roles)
+        except GoalError as exc:
+            raise CommandRejected(str(exc)) from None
+        self.parts.roles.setdefault(goal.role, idx)  # e.g. "mixed" composed from tip + curvature
+        if path is None:
+            self._clear_path()
         kind_changed = self.goal is None or goal.kind != self.goal.kind
         self.goal, self.waypoints = goal, waypoints
+        self._apply_goal_eps(goal)
         if self.controller is not None and not kind_changed:
             self.controller.set_goal(goal.gamma_d_array)
+            self._apply_goal_weights(goal)
             if self.state is EngineState.CONVERGED:
                 self.state = EngineState.RUNNING
         elif self.controller is not None:
@@ -159,14 +179,16 @@ class CommandHandlers:
     def _new_controller(self, goal: Goal):
         if self.controller_factory is not None:
             return self.controller_factory(self, goal)
-        from app.control.controller import DDPMIController
+        from app.control.dynamic import DynamicDDPMIController
 
+        # the static DD-PMI controller exactly, until a path sets a moving goal
         limits = self.parts.arm.joint_limits
-        ctrl = DDPMIController(
+        ctrl = DynamicDDPMIController(
             self.controller_config,
             goal.feature(),
             len(self.parts.arm.joint_names),
             limits=(np.asarray(limits.lower, float), np.asarray(limits.upper, float)),
+            weights=None if goal.weights is None else np.asarray(goal.weights),
         )
         ctrl.set_goal(goal.gamma_d_array)
         return ctrl
@@ -178,6 +200,11 @@ class CommandHandlers:
         self._require(*_CAN_START, action="start")
         if self.goal is None:
             raise CommandRejected("no goal set: set a target or a curvature first")
+        if self.path is not None and self.path_phase != "approach":
+            self._restart_path()  # a path starts over with its approach
+            self.goal = self._path_goal(self.path.start)
+            if self.controller is not None:
+                self.controller.set_goal(self.goal.gamma_d_array)
         if self.state is EngineState.HOMED or self.controller is None:
             self.controller = self._new_controller(self.goal)
             self.phase_detector.reset()
@@ -303,6 +330,8 @@ class CommandHandlers:
     def _on_SetParams(self, cmd: c.SetParams) -> str:
         cfg = self._params_config(cmd)
         j0_changed = cfg.j0 != self.controller_config.j0
+        if cmd.eps_px is not None and (self.goal is None or self.goal.eps is None):
+            self._session_eps = cfg.eps  # ε of px goals; a goal with its own unit keeps its ε
         self.controller_config = cfg
         if self.controller is not None:
             if j0_changed and self.goal is not None:
@@ -338,6 +367,7 @@ class CommandHandlers:
             self.parts = new_parts
             self._latest_sample = None
         old.close()
+        self._clear_path()
         self._reset_session_state()
         self.phase_detector.reset()
         self._sync_state_from_arm()

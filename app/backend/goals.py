@@ -4,6 +4,11 @@ A goal fixes three things the controller needs: which tracked markers feed Γ (t
 *role*: the tip, or three body points), the feature function Γ(v), and Γd. Goals of the
 same kind share one controller, so a new target keeps the learned Ĵ; a goal of another
 kind (another N) starts a fresh estimate.
+
+EDE per kind (the unit of ε): ``target`` ‖tip − target‖ px; ``radius`` |R − Rd| px;
+``s_shape`` ‖κ − κd‖ of the two segment curvatures, 1/kpx (per 1000 px); ``mixed``
+√(Δu² + Δv² + (w Δκ)²) px, the curvature weighted by w px per 1/kpx; ``position3d``
+‖p − pd‖ mm in the sensor's frame. Goals with their own unit carry their own ε.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from app.control.features import Curvature, FeatureFunction, Overlay, RadiusOfCurvature
+from app.control.shape_features import KPX, SShape, mixed_feature
 
 
 class GoalError(ValueError):
@@ -26,11 +32,18 @@ class Goal:
     """One operator goal."""
 
     kind: str
-    """``"target"`` (tip overlay), ``"curvature"`` (κ, 1/px) or ``"radius"`` (1/κ, px)."""
+    """``"target"`` (tip overlay), ``"curvature"`` (κ, 1/px), ``"radius"`` (1/κ, px),
+    ``"s_shape"`` (two signed curvatures, 1/kpx), ``"mixed"`` (tip px and κ 1/kpx) or
+    ``"position3d"`` (a 3-D sensor point, mm)."""
     gamma_d: tuple[float, ...]
     """Γd in the feature's unit."""
     role: str
-    """Marker role whose points feed Γ: ``"tip"`` or ``"curvature"``."""
+    """Marker role whose points feed Γ: ``"tip"``, ``"curvature"``, ``"s_shape"`` or
+    ``"mixed"`` (the tip, then the curvature points; see :func:`goal_indices`)."""
+    eps: float | None = None
+    """Convergence threshold ε in this goal's EDE unit; None: the session's ε (px)."""
+    weights: tuple[float, ...] | None = None
+    """Per-component weights of the weighted step and of the EDE ‖diag(w) e‖; None: none."""
 
     @property
     def gamma_d_array(self) -> np.ndarray:
@@ -45,7 +58,23 @@ class Goal:
             return Curvature()
         if self.kind == "radius":
             return RadiusOfCurvature()
+        if self.kind == "s_shape":
+            return SShape()
+        if self.kind == "mixed":
+            return mixed_feature()
+        if self.kind == "position3d":
+            return Overlay(num_points=1, point_dim=3)
         raise GoalError(f"unknown goal kind {self.kind!r}")
+
+    @property
+    def unit(self) -> str:
+        """Unit of this goal's EDE (and ε)."""
+        return {"s_shape": "1/kpx", "position3d": "mm", "curvature": "1/px"}.get(self.kind, "px")
+
+    @property
+    def point_dim(self) -> int:
+        """Coordinates per feature point: 3 for sensor goals, else 2 (image px)."""
+        return 3 if self.kind == "position3d" else 2
 
     def describe(self) -> str:
         """Short human-readable text for event logs."""
@@ -53,6 +82,15 @@ class Goal:
             return f"target ({self.gamma_d[0]:.1f}, {self.gamma_d[1]:.1f}) px"
         if self.kind == "radius":
             return f"radius of curvature {self.gamma_d[0]:.1f} px"
+        if self.kind == "s_shape":
+            r1, r2 = (KPX / k if k else math.inf for k in self.gamma_d)
+            return f"S-shape radii ({r1:.0f}, {r2:.0f}) px"
+        if self.kind == "mixed":
+            u, v, k = self.gamma_d
+            return f"tip ({u:.1f}, {v:.1f}) px with radius {KPX / k:.0f} px"
+        if self.kind == "position3d":
+            x, y, z = self.gamma_d
+            return f"sensor point ({x:.2f}, {y:.2f}, {z:.2f}) mm"
         return f"curvature {self.gamma_d[0]:.5f} 1/px"
 
 
@@ -116,3 +154,111 @@ def curvature_goal(*, radius_px: float | None = None, kappa: float | None = None
         raise GoalError(f"kappa must be a number in [{1 / hi:g}, {1 / lo:g}] 1/px, got {kappa!r}")
     # Controlled as the radius 1/κ, as in the paper's shape experiments: ε then stays in px.
     return Goal("radius", (1.0 / float(kappa),), "curvature")
+
+
+#: Default ε of an S-shape goal, 1/kpx (see docs/beyond.md for how it was chosen).
+S_SHAPE_EPS = 0.5
+#: Default curvature weight of a mixed goal, px per 1/kpx: 1 px of tip error weighs as much
+#: as 0.1 /kpx of curvature (≈ 9 px of radius at 300 px).
+MIXED_CURVATURE_WEIGHT = 10.0
+#: Default ε of a 3-D sensor goal, mm (≈ 1 px of the cm3's image at its camera distance).
+SENSOR_EPS_MM = 0.25
+#: Sensor goals must lie within this distance of the sensor's origin, mm (its volume).
+SENSOR_RANGE_MM = 2000.0
+
+
+def _check_eps(eps: float | None) -> float | None:
+    if eps is not None and not (_finite(eps) and eps > 0):
+        raise GoalError(f"eps must be a number > 0, got {eps!r}")
+    return None if eps is None else float(eps)
+
+
+def _radius_kappa(radius: float, what: str) -> float:
+    """κ in 1/kpx for a radius in px within RADIUS_RANGE_PX."""
+    lo, hi = RADIUS_RANGE_PX
+    if not _finite(radius) or not lo <= radius <= hi:
+        raise GoalError(f"{what} must be a number in [{lo:g}, {hi:g}] px, got {radius!r}")
+    return KPX / float(radius)
+
+
+def _signed_kappa(radius: float, what: str) -> float:
+    """κ in 1/kpx for a signed radius px, |R| >= RADIUS_RANGE_PX[0]; ±inf is straight (κ 0)."""
+    lo = RADIUS_RANGE_PX[0]
+    if not isinstance(radius, int | float) or math.isnan(radius) or abs(radius) < lo:
+        raise GoalError(f"{what} must be a signed number with |R| >= {lo:g} px (inf: straight),"
+                        f" got {radius!r}")  # fmt: skip
+    return 0.0 if math.isinf(radius) else KPX / float(radius)
+
+
+def s_shape_goal(radii: Sequence[float], *, eps: float | None = None) -> Goal:
+    """S-shape goal from the signed radii ``(R1, R2)`` px of the two segments.
+
+    Same signs: a C-shape; opposite signs: an S. Positive when the segment turns clockwise
+    on screen (base to tip); ``inf`` is a straight segment. Controlled as the curvatures
+    KPX/R (1/kpx), smooth through straight.
+
+    Raises:
+        GoalError: not two numbers, or |R| below RADIUS_RANGE_PX[0].
+    """
+    if len(radii) != 2:
+        raise GoalError(f"an S-shape goal needs two radii R1,R2 px, got {list(radii)!r}")
+    kappas = tuple(_signed_kappa(r, f"radius R{i + 1}") for i, r in enumerate(radii))
+    e = _check_eps(eps)
+    return Goal("s_shape", kappas, "s_shape", eps=S_SHAPE_EPS if e is None else e)
+
+
+def mixed_goal(
+    u: float,
+    v: float,
+    radius_px: float,
+    resolution: tuple[int, int],
+    *,
+    curvature_weight: float | None = None,
+    eps: float | None = None,
+) -> Goal:
+    """Tip here, with this bend: tip ``(u, v)`` px and a radius of curvature px.
+
+    Γ = [u, v, KPX κ], weights (1, 1, w); EDE √(Δu² + Δv² + (w Δκ)²) px; ε None: the
+    session's ε (px).
+
+    Raises:
+        GoalError: target outside the image, radius out of range, or a bad weight.
+    """
+    tip = target_goal(u, v, resolution)
+    kappa = _radius_kappa(radius_px, "radius_px")
+    w = MIXED_CURVATURE_WEIGHT if curvature_weight is None else curvature_weight
+    if not (_finite(w) and w > 0):
+        raise GoalError(f"curvature_weight must be a number > 0, got {w!r}")
+    return Goal("mixed", (*tip.gamma_d, kappa), "mixed", eps=_check_eps(eps),
+                weights=(1.0, 1.0, float(w)))  # fmt: skip
+
+
+def position_goal(x: float, y: float, z: float, *, eps: float | None = None) -> Goal:
+    """A 3-D sensor goal: the tip sensor at ``(x, y, z)`` mm in the sensor's own frame.
+
+    Raises:
+        GoalError: not finite, or farther than :data:`SENSOR_RANGE_MM` from the sensor origin.
+    """
+    if not _finite(x, y, z):
+        raise GoalError(f"sensor target must be finite numbers, got ({x!r}, {y!r}, {z!r})")
+    if math.sqrt(x * x + y * y + z * z) > SENSOR_RANGE_MM:
+        raise GoalError(f"sensor target is beyond the sensor's {SENSOR_RANGE_MM:g} mm range")
+    e = _check_eps(eps)
+    return Goal("position3d", (float(x), float(y), float(z)), "tip",
+                eps=SENSOR_EPS_MM if e is None else e)  # fmt: skip
+
+
+def goal_indices(goal: Goal, roles: dict[str, tuple[int, ...]]) -> tuple[int, ...]:
+    """Indices of the points that feed ``goal``'s feature, from the session's marker roles.
+
+    ``mixed`` reads the tip, then the three curvature points (the tip may appear twice).
+
+    Raises:
+        GoalError: the session has no points for the goal's role.
+    """
+    if goal.role in roles:
+        return tuple(roles[goal.role])
+    if goal.role == "mixed" and "tip" in roles and "curvature" in roles:
+        return (*roles["tip"], *roles["curvature"])
+    have = ", ".join(sorted(roles)) or "none"
+    raise GoalError(f"this session has no {goal.role!r} points (roles: {have})")

@@ -16,6 +16,7 @@ import numpy as np
 from app.backend import commands as c
 from app.backend.crtk.session import CrtkSessionConfig
 from app.backend.engine import EngineConfig, SessionEngine
+from app.backend.run_goals import GoalOptionError, beyond_goal_command, beyond_result
 from app.backend.session_config import SIM_ONLY, controller_factory, method_config
 from app.backend.session_factory import build_parts
 from app.backend.telemetry import EngineState, Phase, StepRecord
@@ -52,6 +53,28 @@ class RunConfig:
     """Close the loop through the rendered camera and the tracker (``--no-render``: ground truth)."""
     json: bool = False
     """Print one JSON object on stdout."""
+    shape: Literal["c", "s", "mixed"] = "c"
+    """Shape goal: ``c`` (the paper's one radius, ``--radius``), ``s`` (S-shape, ``--radii``),
+    ``mixed`` (tip and bend at once: ``--target U,V --radius R``, or ``--target random``)."""
+    radii: str | None = None
+    """S-shape goal: ``R1,R2`` signed radii px of the two segments (opposite signs: an S), or
+    ``random`` (a reachable pair); EDE in 1/kpx."""
+    curvature_weight: float | None = None
+    """Mixed goal: weight w, px of tip error per 1/kpx of curvature (None: 10)."""
+    feedback: Literal["camera", "em", "fbg"] = "camera"
+    """Feature source: ``camera``, or a simulated 3-D sensor in its own frame, EDE in mm:
+    ``em`` (EM tracker) or ``fbg`` (shape fibre); goal ``--target X,Y,Z`` (mm) or ``random``."""
+    sensor_noise_mm: float | None = None
+    """With ``--feedback em|fbg``: the sensor's noise, mm (EM per-axis σ, default 0.05; FBG σ
+    at the tip, default 0.1)."""
+    path: str | None = None
+    """Follow a moving target: a ``.csv``/``.json`` path file (app/backend/paths.py), or
+    ``circle`` / ``circle:R,T`` (R px, T s) around a reachable point; RMS/max error reported."""
+    dynamic: bool = True
+    """With ``--path``: the dynamic Broyden variant with feed-forward (``--no-dynamic``: the
+    static loop, goal moved each step)."""
+    eps: float | None = None
+    """Convergence threshold ε in the goal's EDE unit (None: 1 px, 0.5 /kpx, 0.25 mm)."""
     crtk: CrtkSessionConfig = dataclasses.field(default_factory=CrtkSessionConfig)
     """With ``--arm crtk``: namespace, transport (ros1 | rosbridge), joint map, camera topic."""
 
@@ -76,7 +99,10 @@ def parse_target(text: str) -> tuple[float, float] | Literal["random"]:
 
 def _goal_command(cfg: RunConfig, engine: SessionEngine) -> c.Command:
     if (cfg.target is None) == (cfg.radius is None):
-        raise RunError("give exactly one goal: --target U,V | --target random | --radius PX")
+        raise RunError(
+            "give exactly one goal: --target U,V | --target random | --radius PX"
+            " (both at once: --shape mixed)"
+        )
     world = engine.parts.world
     rng = np.random.default_rng([cfg.seed, 11])
     if cfg.radius is not None:
@@ -122,13 +148,16 @@ def run_session(
         raise RunError(f"--method {cfg.method} needs the simulator (--arm sim)")
     try:
         parts, factory = build_parts(
-            cfg.arm, cfg.robot, cfg.scene, cfg.seed, render=cfg.render, crtk_config=cfg.crtk
-        )
+            cfg.arm, cfg.robot, cfg.scene, cfg.seed, render=cfg.render, crtk_config=cfg.crtk,
+            feedback=cfg.feedback, sensor_noise_mm=cfg.sensor_noise_mm,
+        )  # fmt: skip
     except (ValueError, OSError) as exc:  # unknown or malformed scene, unreadable file
         raise RunError(str(exc)) from None
     n = len(parts.arm.joint_names)
     try:
         ctrl_cfg = controller_config or method_config(cfg.method, cfg.robot, n)
+        if cfg.eps is not None:
+            ctrl_cfg = dataclasses.replace(ctrl_cfg, eps=float(cfg.eps))
     except ValueError as exc:
         parts.close()
         raise RunError(str(exc)) from None
@@ -138,11 +167,14 @@ def run_session(
         engine.sinks.append(sink)
     records: list[StepRecord] = []
     try:
-        goal = _goal_command(cfg, engine)
+        try:
+            goal = beyond_goal_command(cfg, engine) or _goal_command(cfg, engine)
+        except GoalOptionError as exc:
+            raise RunError(str(exc)) from None
         for cmd in (c.Enable(home=True, source=SOURCE), goal, c.Start(source=SOURCE)):
             res = engine.submit_wait(cmd)
             if not res.ok:
-                if isinstance(cmd, c.SetTarget | c.SetCurvature):
+                if not isinstance(cmd, c.Enable | c.Start):
                     raise RunError(res.message)
                 break
         converged_at = None
@@ -206,4 +238,5 @@ def _result(cfg, engine, records, converged_at, wall_s) -> dict[str, Any]:
         "wall_s": round(float(wall_s), 3),
         "recording": cfg.record,
         "fault": engine.fault_reason or None,
+        **beyond_result(cfg, engine),
     }

@@ -28,6 +28,13 @@ class SimOptions:
     """Control rate, Hz (one lockstep advance is one control period)."""
     resolution: tuple[int, int] = (320, 240)
     """Camera image (width, height), px."""
+    feedback: Literal["camera", "em", "fbg"] = "camera"
+    """Feature source: the camera (rendered and tracked, or ground truth), or a simulated 3-D
+    sensor in its own frame, mm: ``em`` (EM tracker coils) or ``fbg`` (shape-sensing fibre);
+    see :mod:`sim.sensors`."""
+    sensor_noise_mm: float | None = None
+    """3-D sensor noise override, mm: the EM tracker's per-axis σ or the FBG's σ at the tip
+    (None: the defaults of :mod:`sim.sensors`)."""
 
 
 def scene_text(scene: str) -> str | None:
@@ -62,18 +69,22 @@ def sim_parts(robot: str, scene: str, seed: int, options: SimOptions | None = No
         control_period_s=1.0 / opts.control_hz,
         resolution=opts.resolution,
     )
-    if opts.render:
+    names = tuple(m.name for m in world.markers)
+    if opts.feedback != "camera":
+        source, names, roles = _sensor_source(world, opts, seed)
+    elif opts.render:
         source = TrackedSource(world.camera, MarkerTracker.from_specs(world.markers))
     else:
         source = TruthSource(world, np.random.default_rng([seed, 7]))
-    roles = {role: tuple(world.feature_indices(role)) for role in ("tip", "curvature")}
+    if opts.feedback == "camera":
+        roles = _camera_roles(world)
     return SessionParts(
         robot=robot,
         scene=scene,
         seed=seed,
         arm=world.arm,
         source=source,
-        marker_names=tuple(m.name for m in world.markers),
+        marker_names=names,
         roles=roles,
         resolution=tuple(world.resolution),
         arm_kind="sim",
@@ -81,6 +92,32 @@ def sim_parts(robot: str, scene: str, seed: int, options: SimOptions | None = No
         scene_text=scene_text(scene),
         lockstep=not opts.realtime,
     )
+
+
+def _camera_roles(world) -> dict[str, tuple[int, ...]]:
+    """Marker roles: tip, curvature, mixed (tip then curvature) and s_shape where it exists."""
+    roles = {role: tuple(world.feature_indices(role)) for role in ("tip", "curvature")}
+    roles["mixed"] = roles["tip"] + roles["curvature"]
+    if world.design.s_shape:
+        roles["s_shape"] = tuple(world.feature_indices("s_shape"))
+    return roles
+
+
+def _sensor_source(world, opts: SimOptions, seed: int):
+    """A 3-D sensor source, its point names, and roles (the tip is the last point)."""
+    from app.backend.sensor_source import SensorSource
+    from sim.sensors import EMConfig, FBGConfig, make_sensor
+
+    noise = opts.sensor_noise_mm
+    config = None
+    if noise is not None:
+        config = (
+            EMConfig(sigma_mm=noise) if opts.feedback == "em" else FBGConfig(sigma_tip_mm=noise)
+        )
+    sensor = make_sensor(world, opts.feedback, seed, config)
+    source = SensorSource(sensor, world, with_frames=opts.render)
+    m = len(source.names)
+    return source, source.names, {"tip": (m - 1,), "all": tuple(range(m))}
 
 
 def sim_factory(options: SimOptions | None = None) -> PartsFactory:
@@ -102,13 +139,22 @@ def build_parts(
     realtime: bool = False,
     control_hz: float = 15.0,
     crtk_config: object | None = None,
+    feedback: Literal["camera", "em", "fbg"] = "camera",
+    sensor_noise_mm: float | None = None,
 ) -> tuple[SessionParts, PartsFactory]:
-    """Parts and a rebuild factory for ``--arm sim`` or ``--arm crtk``."""
+    """Parts and a rebuild factory for ``--arm sim`` or ``--arm crtk``.
+
+    Raises:
+        ValueError: an unknown arm, or 3-D sensor feedback with a CRTK arm (simulated only).
+    """
     if arm == "sim":
-        opts = SimOptions(render=render, realtime=realtime, control_hz=control_hz)
+        opts = SimOptions(render=render, realtime=realtime, control_hz=control_hz,
+                          feedback=feedback, sensor_noise_mm=sensor_noise_mm)  # fmt: skip
         factory = sim_factory(opts)
         return factory(robot, scene, seed), factory
     if arm == "crtk":
+        if feedback != "camera":
+            raise ValueError(f"--feedback {feedback} is simulated only (use --arm sim)")
         from app.backend.crtk.session import crtk_factory
 
         factory = crtk_factory(crtk_config, render=render, control_hz=control_hz)

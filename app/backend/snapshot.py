@@ -60,12 +60,20 @@ def state_dict(engine: Any, *, events: int = 20) -> dict[str, Any]:
         "resolution": list(parts.resolution),
         "goal": None
         if goal is None
-        else {"kind": goal.kind, "gamma_d": list(goal.gamma_d), "role": goal.role},
+        else {
+            "kind": goal.kind,
+            "gamma_d": list(goal.gamma_d),
+            "role": goal.role,
+            "eps": goal.eps,
+            "weights": None if goal.weights is None else list(goal.weights),
+            "unit": goal.unit,
+        },
         "target": list(goal.gamma_d) if goal is not None and goal.kind == "target" else None,
         "waypoints": [list(w.gamma_d) for w in engine.waypoints],
         "nogo": [list(r) for r in engine.nogo],
         "eps_px": _num(engine.controller_config.eps),
         "events": [event_dict(e) for e in engine.recent_events(events)],
+        **beyond_fields(engine),
     }
     if rec is None:
         out.update(step=0, ede=None, ymm=None, jacobian=None, theta=None, loop_hz=None)
@@ -86,5 +94,34 @@ def state_dict(engine: Any, *, events: int = 20) -> dict[str, Any]:
         controller_status=rec.controller_status,
         loop_hz=_num(rec.loop_hz),
         contact_true=rec.contact_true,
+        shape_fit=_shape_fit(engine, rec),
     )
     return out
+
+
+def beyond_fields(engine: Any) -> dict[str, Any]:
+    """Feedback kind and unit, and the path (with its tracking error), for every snapshot."""
+    source = engine.parts.source
+    path_dict = getattr(engine, "path_dict", None)
+    return {
+        "feedback": getattr(source, "kind", "camera"),
+        "point_dim": int(getattr(source, "point_dim", 2)),
+        "point_unit": getattr(source, "units", "px"),
+        "path": path_dict() if path_dict is not None else None,
+        "shape_fit": [],
+    }
+
+
+def _shape_fit(engine: Any, rec: Any) -> list[dict[str, Any]]:
+    """Arcs fitted to the goal's points of the latest record (empty for other goals)."""
+    from app.backend.goals import GoalError, goal_indices
+    from app.backend.shape_overlay import fitted_arcs
+
+    goal = engine.goal
+    if goal is None or goal.point_dim != 2 or np.shape(rec.points)[-1] != 2:
+        return []
+    try:
+        idx = list(goal_indices(goal, engine.parts.roles))
+    except GoalError:
+        return []
+    return fitted_arcs(goal.kind, np.asarray(rec.points, dtype=float)[idx])
