@@ -83,31 +83,32 @@ class ControlStep(Watchdogs):
             else:
                 dtheta, status = self._teleop(sp)
             if np.any(dtheta != 0.0) and self.state in ACTIVE:
-                sent = self._send(sp.position + dtheta)
-                if not sent:
-                    dtheta = np.zeros(n)
+                sent, dtheta = self._send(sp.position, dtheta)
         elif self.state in (EngineState.HOMED, EngineState.PAUSED) and not self.estopped:
             if self.mode == "teleop" and np.any(self._jog_remaining != 0.0):
                 dtheta, status = self._teleop(sp)
                 if np.any(dtheta != 0.0):
-                    sent = self._send(sp.position + dtheta)
-                    if not sent:
-                        dtheta = np.zeros(n)
+                    sent, dtheta = self._send(sp.position, dtheta)
         theta_cmd = sp.position + dtheta if sent else sp.position.copy()
         return self._record(js, sp, sample, theta_cmd, dtheta, status, updated, contact)
 
-    def _send(self, q: np.ndarray) -> bool:
-        """Clip to the arm's limits and stream; False when the arm refused or E-stop hit."""
-        q = self.parts.arm.joint_limits.clip(q)
+    def _send(self, ref: np.ndarray, dtheta: np.ndarray) -> tuple[bool, np.ndarray]:
+        """Stream ``ref + Δθ`` clipped to the arm's limits; returns (sent, the Δθ really
+        commanded): zeros when the arm refused or E-stop hit, the clipped step at a limit
+        (so the record shows what was sent, never a command beyond a limit)."""
+        q = ref + dtheta
+        clipped = self.parts.arm.joint_limits.clip(q)
+        if not np.array_equal(clipped, q):
+            q, dtheta = clipped, clipped - ref
         with self._arm_lock:
             if self.estopped:
-                return False
+                return False, np.zeros_like(dtheta)
             try:
                 self.parts.arm.servo_jp(q)
             except Exception as exc:  # noqa: BLE001 - any arm error stops control
                 self.fault(f"servo_jp failed: {type(exc).__name__}: {exc}")
-                return False
-        return True
+                return False, np.zeros_like(dtheta)
+        return True, dtheta
 
     def _teleop(self, sp: JointState) -> tuple[np.ndarray, str]:
         """Consume the pending jog, at most Δθmax per step (smooth, no jump)."""
