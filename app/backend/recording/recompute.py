@@ -34,6 +34,8 @@ STEPPED = (
 ZERO_STEP = ("hold_invalid", "fault_solver")
 #: Controller statuses the engine's unreachable-goal watch looks at.
 STALL_CHECKED = ("ok", "probing", "solver_failed")
+#: Goal kinds recompute rebuilds (the paper's overlay and curvature features).
+PAPER_GOALS = ("target", "curvature", "radius")
 #: Methods whose controller is :class:`app.control.controller.DDPMIController`.
 DDPMI_METHODS = ("paper", "ddpmi")
 
@@ -110,6 +112,11 @@ class _Replica:
         from app.backend.goals import Goal
 
         kind = ev.data["goal"]
+        if kind not in PAPER_GOALS:
+            raise RecordingError(
+                f"recompute supports the paper's goals ({', '.join(PAPER_GOALS)}); step "
+                f"{ev.step} of this session set a {kind!r} goal"
+            )
         goal = Goal(
             kind,
             tuple(float(x) for x in ev.data["gamma_d"]),
