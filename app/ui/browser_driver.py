@@ -104,7 +104,12 @@ def wait_view_settled(session: Any, timeout_s: float = 10.0, quiet_s: float = 0.
         except AssertionError:
             return False
 
-    wait_for(settled, timeout_s, "the browser camera to settle on the preset view")
+    try:
+        wait_for(settled, timeout_s, "the browser camera to settle on the preset view")
+    except TimeoutError as exc:
+        cam = session.client.camera
+        raise TimeoutError(f"{exc}: browser at {cam.position} (updated {time.time() - cam.update_timestamp:.2f} s"
+                           f" ago), preset {session.view_pose[0] if session.view_pose else None}") from None  # fmt: skip
 
 
 def pixel_to_page(page: Any, session: Any, u: float, v: float) -> tuple[float, float]:
@@ -129,3 +134,45 @@ def click_pixel(page: Any, session: Any, u: float, v: float) -> tuple[int, int]:
     xi, yi = math.floor(x), math.floor(y)
     page.mouse.click(xi, yi)
     return xi, yi
+
+
+def open_tab(page: Any, name: str) -> None:
+    """Select a tab of the control panel."""
+    page.get_by_role("tab", name=name, exact=True).click()
+    page.wait_for_timeout(150)
+
+
+def field(page: Any, label: str) -> Any:
+    """The visible input whose row is labelled ``label`` (viser: label and input in one Flex row)."""
+    row = page.locator("div.mantine-Flex-root").filter(
+        has=page.locator(f"label:text-is('{label}')")
+    )
+    return row.locator("input:not([type=hidden])").locator("visible=true").first
+
+
+def fill(page: Any, label: str, text: str) -> None:
+    """Replace the text of a labelled input."""
+    box = field(page, label)
+    box.click()
+    box.press("Control+a")
+    box.fill(text)
+
+
+def choose(page: Any, label: str, option: str) -> None:
+    """Pick ``option`` in a labelled dropdown."""
+    field(page, label).click()
+    page.get_by_role("option", name=option, exact=True).click()
+
+
+def notifications(page: Any) -> list[str]:
+    """Texts of the notifications on screen."""
+    return [t.strip() for t in page.locator(".mantine-Notification-root").all_inner_texts()]
+
+
+def wait_notification(page: Any, text: str, timeout_s: float = 10.0) -> str:
+    """The first notification containing ``text`` (waits for it)."""
+    try:
+        return wait_for(lambda: next((n for n in notifications(page) if text in n), None),
+                        timeout_s, f"a notification containing {text!r}")  # fmt: skip
+    except TimeoutError as exc:
+        raise TimeoutError(f"{exc}; on screen: {notifications(page)}") from None

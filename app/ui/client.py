@@ -47,6 +47,7 @@ class ClientSession:
         self.refreshers: list[Callable[[Any], None]] = []
         self._last_click = 0.0
         self._rapid_warned = 0.0
+        self.rapid_notices = 0
 
     # ------------------------------------------------------------------ feedback
     def notify(
@@ -95,13 +96,17 @@ class ClientSession:
         self._last_click = now
         if rapid and now - self._rapid_warned > 1.0:
             self._rapid_warned = now
+            self.rapid_notices += 1
             self.notify("Rapid clicks", "Clicks are arriving faster than the robot can follow: "
-                        "each one is handled in order and the newest target counts.", "warning", 3)  # fmt: skip
+                        "each one is handled in order and the newest target counts.", "warning", 6)  # fmt: skip
         return rapid
 
     # ------------------------------------------------------------------ role
     def register(self, *handles: Any) -> None:
         """Controls that only the operator may use (disabled while read-only)."""
+        # viser 1.1.1 button groups cannot be disabled: they stay clickable and the engine's
+        # arbiter refuses what a read-only browser sends (with a notice).
+        handles = tuple(h for h in handles if not isinstance(h, viser.GuiButtonGroupHandle))
         self.controls.extend(handles)
         if self.operator is False:
             for h in handles:

@@ -6,6 +6,8 @@ import dataclasses
 import pathlib
 from typing import Literal
 
+from app.backend.engine_config import EngineConfig
+
 
 @dataclasses.dataclass(frozen=True)
 class GuiConfig:
@@ -25,8 +27,10 @@ class GuiConfig:
     """JPEG quality of the image sent to browsers, 1-100."""
     events_shown: int = 12
     """Event-log lines shown."""
-    rapid_click_s: float = 0.15
-    """Clicks closer together than this (s) raise a notice (the newest click still counts)."""
+    rapid_click_s: float = 0.5
+    """A click this soon (s) after the previous one raises a notice (the newest still counts).
+    viser's client already merges clicks within its 20 ms send throttle (longer while the
+    browser is busy): of those only the newest reaches the server."""
     jog_step: float = 0.01
     """Default teleop jog increment, in the joint's unit (rad or m)."""
 
@@ -65,7 +69,8 @@ class ConsoleConfig:
     """Record every session (MCAP + rrd) and serve the live Rerun viewer; ``--no-record``: neither."""
     recordings: pathlib.Path = pathlib.Path("recordings")
     """Folder of the recordings (one sub-folder per session); also what the GUI lists."""
-    control_hz: float = 15.0
-    """Control-loop rate, Hz."""
+    engine: EngineConfig = dataclasses.field(default_factory=EngineConfig)
+    """Session engine: control and camera rates, tracking and feedback timeouts (its
+    ``method`` is set from ``--method``)."""
     gui: GuiConfig = dataclasses.field(default_factory=GuiConfig)
     """GUI refresh rates and looks."""

@@ -57,22 +57,24 @@ class ConsoleApp:
 
     def _start(self) -> ConsoleUrls:
         from app.backend.api import ApiServer, create_app
-        from app.backend.engine import EngineConfig, SessionEngine
+        from app.backend.engine import SessionEngine
         from app.backend.session_config import method_config
         from app.backend.session_factory import build_parts
         from app.ui.console import Console
 
         cfg = self.cfg
+        hz = cfg.engine.control_hz
         parts, factory = build_parts(cfg.arm, cfg.robot, cfg.scene, cfg.seed, render=True,
-                                     realtime=cfg.arm == "sim", control_hz=cfg.control_hz)  # fmt: skip
+                                     realtime=cfg.arm == "sim", control_hz=hz)  # fmt: skip
         try:
-            ctrl = method_config(cfg.method, cfg.robot, len(parts.arm.joint_names),
-                                 period_s=1.0 / cfg.control_hz)  # fmt: skip
+            ctrl = method_config(
+                cfg.method, cfg.robot, len(parts.arm.joint_names), period_s=1.0 / hz
+            )
         except ValueError:
             parts.close()
             raise
-        self.engine = SessionEngine(parts, ctrl, EngineConfig(control_hz=cfg.control_hz,
-                                                              method=cfg.method), factory=factory)  # fmt: skip
+        engine_cfg = dataclasses.replace(cfg.engine, method=cfg.method)
+        self.engine = SessionEngine(parts, ctrl, engine_cfg, factory=factory)
         rerun_url, note = self._start_recording()
         self.engine.start_loop()
         self.api = ApiServer(create_app(self.engine, recordings_dir=cfg.recordings),
@@ -110,6 +112,17 @@ class ConsoleApp:
         self.recording.start()
         return self.recorder.viewer_url, note
 
+    def _release_recorder_queue(self) -> None:
+        """Let the process exit even if the logger died with steps still queued.
+
+        A ``multiprocessing`` queue joins its feeder thread at exit; when the logger has
+        gone (e.g. a SIGTERM to the whole process group ends it first), nobody drains the
+        pipe and that join blocks forever. Whatever is still queued cannot be recorded.
+        """
+        q = getattr(self.recorder, "_q", None) if self.recorder is not None else None
+        if q is not None:
+            q.cancel_join_thread()
+
     def stop(self) -> None:
         """Stop everything that was started, in reverse order; idempotent, never raises."""
         steps = [
@@ -118,6 +131,7 @@ class ConsoleApp:
             ("recording watcher", lambda: self.recording and self.recording.stop()),
             ("engine", lambda: self.engine and self.engine.close()),
             ("recorder", lambda: self.recorder and self.recorder.shutdown()),
+            ("recorder queue", self._release_recorder_queue),
         ]
         for what, fn in steps:
             try:

@@ -49,6 +49,23 @@ def session_command(robot: str, scene: str, path: str, seed: Any, source: str) -
     return c.ChooseSession(robot=robot, scene=chosen, seed=seed_i, source=source)
 
 
+def _robot_step_bounds(s: ClientSession) -> None:
+    """After a session change, send the new robot's per-step bounds Δθmax.
+
+    ``ChooseSession`` keeps the controller configuration, whose step bounds are in the
+    previous robot's joint units (rad vs. m of tendon): on cm3 the endowrist's 0.01 would
+    be a 10 mm tendon step, a tracking-error FAULT at once.
+    """
+    from app.backend.session_config import step_max_for
+
+    engine = s.console.engine
+    names = engine.parts.arm.joint_names
+    bounds = step_max_for(engine.parts.robot, len(names))
+    if tuple(engine.controller_config.step_max or ()) != bounds:
+        s.submit(c.SetParams(step_max=bounds, source=s.source),
+                 ok=f"step bounds for {engine.parts.robot}: {', '.join(f'{x:g}' for x in bounds)}")  # fmt: skip
+
+
 def build_session_tab(gui: viser.GuiApi, s: ClientSession) -> None:
     """Add the session chooser to ``gui``."""
     parts = s.console.engine.parts
@@ -68,7 +85,7 @@ def build_session_tab(gui: viser.GuiApi, s: ClientSession) -> None:
             s.notify("Session refused", str(exc), "error", 8)
             return
         s.notify("Loading session", f"{cmd.robot} in {cmd.scene}, seed {cmd.seed} …", "info", 3)
-        s.submit(cmd, ok="=")
+        s.submit(cmd, ok="=", on_ok=lambda: _robot_step_bounds(s))
 
     load.on_click(on_load)
     s.register(robot, scene, path, seed, load)

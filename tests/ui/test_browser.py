@@ -1,0 +1,257 @@
+"""The console in a real browser: headless Debian Chromium on a real-time simulated session.
+
+One console (engine on the real-time MuJoCo simulator, recorder, API, viser GUI) serves
+the whole module; the tests run in order and share it, as an operator's session would:
+click a target, run to convergence, E-STOP, a second read-only browser, bad input, a
+curvature goal on cm3, and the replay of the first session's recording.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from app.backend.engine_config import EngineConfig
+from app.ui import browser_driver as bd
+from app.ui.config import ConsoleConfig, GuiConfig
+from app.ui.launch import ConsoleApp
+
+pytestmark = [pytest.mark.browser, pytest.mark.timeout(240)]
+
+
+@pytest.fixture(scope="module")
+def app(tmp_path_factory, free_port):
+    # Other test suites share the two cores: allow for late camera frames, and refresh the
+    # image at half rate to leave the CPU to the simulator (software WebGL is costly).
+    engine = EngineConfig(tracking_timeout_s=5.0, max_frame_latency_s=0.5)
+    # method "paper": the "ddpmi" preset does not converge on cm3 shape goals in real time
+    # (it does in lockstep); see the GUI notes.
+    cfg = ConsoleConfig(method="paper", port=0, api_port=0, rerun_port=free_port(), rerun_grpc_port=free_port(),
+                        recordings=tmp_path_factory.mktemp("recordings"), engine=engine,
+                        gui=GuiConfig(image_hz=12.5, status_hz=6.25))  # fmt: skip
+    console_app = ConsoleApp(cfg)
+    console_app.start()
+    yield console_app
+    console_app.stop()
+
+
+@pytest.fixture(scope="module")
+def ui(app, chromium):
+    """The operator's page and its session on the console."""
+    page = bd.open_console(chromium, app.urls.gui)
+    session = bd.session_for(app.console, set())
+    bd.wait_for(
+        lambda: app.engine.arbiter.holder == session.source, 5, "the first browser to get control"
+    )
+    bd.wait_view_settled(session)
+    yield page, session
+    page.context.close()
+
+
+def _enable(page, engine) -> None:
+    bd.open_tab(page, "Run")
+    page.get_by_role("button", name="Enable + home").click()
+    bd.wait_for(lambda: engine.state.value == "HOMED", 30, "the arm to be enabled and homed")
+
+
+def _status_text(page) -> str:
+    return page.locator("[data-phase]").first.inner_text()
+
+
+def test_click_sets_the_target_at_the_clicked_pixel(app, ui, artifacts):
+    page, s = ui
+    engine = app.engine
+    assert app.urls.gui.startswith("http://127.0.0.1:")
+    for u, v in ((160.0, 120.0), (250.3, 200.7), (30.5, 180.25), (300.9, 20.1)):
+        bd.close_notifications(page)
+        before = engine.goal
+        bd.click_pixel(page, s, u, v)
+        bd.wait_for(lambda b=before: engine.goal is not b, 5, "the target command")
+        gu, gv = engine.goal.gamma_d
+        assert abs(gu - u) <= 0.5 and abs(gv - v) <= 0.5, (gu, gv, u, v)
+    page.screenshot(path=str(artifacts / "click_target.png"))
+
+
+def test_start_converges_while_plots_and_status_update(app, ui, artifacts):
+    page, s = ui
+    engine = app.engine
+    _enable(page, engine)
+    u, v = engine.parts.world.sample_target(np.random.default_rng(3))
+    bd.close_notifications(page)
+    bd.click_pixel(page, s, u, v)
+    bd.wait_for(
+        lambda: engine.goal is not None and abs(engine.goal.gamma_d[0] - u) < 0.5, 5, "goal"
+    )
+    plots_before = s.panel.plot_updates
+    page.get_by_role("button", name="Start", exact=True).click()
+    bd.wait_for(lambda: engine.state.value == "RUNNING", 5, "RUNNING")
+    edes = []
+    deadline = time.monotonic() + 90
+    while engine.state.value != "CONVERGED" and time.monotonic() < deadline:
+        edes.append(engine.latest.ede)
+        time.sleep(0.2)
+    assert engine.state.value == "CONVERGED", (
+        f"not converged; last EDE {edes[-5:]}; events {[e.message for e in engine.recent_events(15)]}"
+    )
+    edes = [e for e in edes if np.isfinite(e)]
+    assert edes[0] > 3 * engine.controller_config.eps and min(edes) < edes[0] / 3
+    assert engine.latest.ede <= 2 * engine.controller_config.eps
+    assert s.panel.plot_updates > plots_before + 10
+    bd.wait_for(lambda: "CONVERGED" in _status_text(page), 5, "the status block to show CONVERGED")
+    t, ede, _ = app.console.series.arrays()
+    assert np.count_nonzero(np.isfinite(ede)) > 10
+    bd.wait_notification(page, "converged")
+    page.screenshot(path=str(artifacts / "live_console.png"))
+
+
+def test_escape_estop_halts_motion(app, ui, artifacts):
+    page, s = ui
+    engine = app.engine
+    rng = np.random.default_rng(11)
+    start = np.asarray(engine.latest.theta)
+    u, v = engine.parts.world.sample_target(rng)
+    bd.close_notifications(page)
+    bd.click_pixel(page, s, u, v)
+    bd.wait_for(lambda: engine.state.value == "RUNNING", 5, "control to resume on the new target")
+    bd.wait_for(lambda: np.max(np.abs(engine.latest.theta - start)) > 0.02, 30, "the arm to move")
+    page.locator("body").press("Escape")
+    bd.wait_for(lambda: engine.estopped, 2, "the E-stop")
+    time.sleep(0.3)
+    held = np.asarray(engine.latest.theta)
+    time.sleep(1.0)
+    assert np.max(np.abs(np.asarray(engine.latest.theta) - held)) < 1e-3
+    assert engine.state.value == "FAULT"
+    assert all(not np.any(r) for r in [engine.latest.dtheta])
+    bd.close_notifications(page)
+    bd.open_tab(page, "Run")
+    page.get_by_role("button", name="Start", exact=True).click()
+    bd.wait_notification(page, "E-stop is active")
+    assert engine.state.value == "FAULT"
+    page.screenshot(path=str(artifacts / "estop.png"))
+    _enable(page, engine)
+
+
+def test_a_second_browser_is_read_only_until_handed_over(app, ui, chromium, artifacts):
+    page, s = ui
+    engine = app.engine
+    known = {x.client.client_id for x in app.console.all_sessions()}
+    page2 = bd.open_console(chromium, app.urls.gui)
+    try:
+        s2 = bd.session_for(app.console, known)
+        bd.wait_view_settled(s2)
+        bd.wait_for(
+            lambda: "Read-only" in page2.locator("[data-role]").first.inner_text(),
+            5,
+            "read-only notice",
+        )
+        assert page2.get_by_role("button", name="Start", exact=True).is_disabled()
+        assert page2.get_by_role("button", name="E-STOP").is_enabled()
+        goal = engine.goal
+        bd.close_notifications(page2)
+        bd.click_pixel(page2, s2, 100.0, 100.0)
+        bd.wait_notification(page2, "Read-only")
+        assert engine.goal is goal
+        page2.screenshot(path=str(artifacts / "read_only.png"))
+        page2.get_by_role("button", name="Take control").click()
+        bd.wait_for(lambda: engine.arbiter.holder == s2.source, 5, "the hand-over")
+        bd.wait_for(lambda: page.get_by_role("button", name="Start", exact=True).is_disabled(), 5,
+                    "the first browser to become read-only")  # fmt: skip
+        page.get_by_role("button", name="Take control").click()
+        bd.wait_for(
+            lambda: engine.arbiter.holder == s.source, 5, "control back to the first browser"
+        )
+    finally:
+        page2.context.close()
+
+
+def test_bad_input_is_refused_with_a_notice_and_changes_nothing(app, ui):
+    page, s = ui
+    engine = app.engine
+    cfg = engine.controller_config
+    bd.open_tab(page, "Params")
+    bd.close_notifications(page)
+    bd.fill(page, "Δθmax per joint", "0.01, abc, 0.02")
+    page.get_by_role("button", name="Apply parameters").click()
+    assert "is not a number" in bd.wait_notification(page, "Parameters refused")
+    assert engine.controller_config is cfg
+    bd.close_notifications(page)
+    plane = app.console.live.plane
+    x, y = bd.pixel_to_page(page, s, 100.0, plane.resolution[1] + 20.0)  # below the image
+    page.mouse.click(int(x), int(y))
+    bd.wait_notification(page, "Click inside the camera image")
+    bd.close_notifications(page)
+    # Rapid clicks (away from the notification corner): noticed, and the newest one counts.
+    spots = [bd.pixel_to_page(page, s, 200.0 + 10 * k, 180.0) for k in range(4)]
+    for x, y in spots:
+        page.mouse.click(int(x), int(y))
+        page.wait_for_timeout(250)  # still "rapid" (< 0.5 s), but each reaches the server
+    bd.wait_for(lambda: s.rapid_notices > 0, 5, "the server to notice the rapid clicks")
+    bd.wait_notification(page, "Rapid clicks")
+    bd.wait_for(lambda: abs(engine.goal.gamma_d[0] - 230.0) <= 1.0, 5, "the newest click's target")
+    page.locator("body").press("Escape")  # leave the arm holding for the session change
+    bd.wait_for(lambda: engine.estopped, 2, "E-stop")
+
+
+def test_curvature_goal_converges_on_cm3(app, ui, artifacts):
+    page, s = ui
+    engine = app.engine
+    bd.open_tab(page, "Session")
+    bd.choose(page, "Robot", "cm3")
+    page.get_by_role("button", name="Load session").click()
+    bd.wait_for(lambda: engine.parts.robot == "cm3", 30, "the cm3 session")
+    s = bd.wait_for(lambda: next((x for x in app.console.all_sessions() if x.source == s.source and x.panel), None),
+                    10, "the rebuilt GUI")  # fmt: skip
+    bd.wait_for(lambda: page.get_by_role("tab", name="Goal").count() > 0, 10, "the rebuilt panel")
+    _enable(page, engine)
+    radius = 300.0  # the paper's radius: reached from the home pose in a few seconds
+    bd.open_tab(page, "Goal")
+    bd.fill(page, "Value", f"{radius:.1f}")
+    assert engine.goal is None  # typing sends nothing: the form commits on Apply
+    page.get_by_role("button", name="Apply curvature").click()
+    bd.wait_for(
+        lambda: engine.goal is not None and engine.goal.kind == "radius", 5, "the radius goal"
+    )
+    assert abs(engine.goal.gamma_d[0] - round(radius, 1)) < 1e-9
+    bd.open_tab(page, "Run")
+    page.get_by_role("button", name="Start", exact=True).click()
+    bd.wait_for(lambda: engine.state.value == "CONVERGED", 60, "convergence to the radius")
+    assert engine.latest.ede <= 2 * engine.controller_config.eps
+    assert app.console.live.frames_sent > 0
+    page.screenshot(path=str(artifacts / "curvature_mode.png"))
+    updates = app.console.scene3d.updates
+    page.get_by_role("button", name="both", exact=True).click()
+    bd.wait_for(lambda: app.console.scene3d.updates > updates + 5, 5, "live 3-D updates")
+    page.wait_for_timeout(500)
+    page.screenshot(path=str(artifacts / "scene_3d.png"))
+    page.get_by_role("button", name="camera", exact=True).click()
+    page.locator("body").press("Escape")
+
+
+def test_a_recording_replays_in_the_console(app, ui, artifacts):
+    page, s = ui
+    s = next(x for x in app.console.all_sessions() if x.source == s.source)
+    bd.open_tab(page, "Replay")
+    page.get_by_role("button", name="Refresh list").click()
+    first = sorted(p.name for p in app.cfg.recordings.iterdir() if "endowrist5" in p.name)[0]
+    bd.choose(page, "Recording", first)
+    page.get_by_role("button", name="Open for replay").click()
+    bd.wait_for(lambda: s.replay is not None, 20, "the recording to load")
+    assert s.replay.data.length > 100 and len(s.replay.data.frames) > 100
+    page.get_by_role("button", name="Play", exact=True).click()
+    bd.wait_for(lambda: s.replay.frames_shown > 15, 20, "replayed frames")
+    bd.wait_for(lambda: page.locator("[data-replay]").count() > 0, 5, "the replay status")
+    k1 = s.replay.cursor.index
+    time.sleep(0.5)
+    assert s.replay.cursor.index > k1  # playing moves the cursor
+    page.screenshot(path=str(artifacts / "replay.png"))
+    page.get_by_role("button", name="Pause", exact=True).click()
+    bd.wait_for(lambda: not s.replay.cursor.playing, 5, "pause")
+    k2 = s.replay.cursor.index
+    time.sleep(0.4)
+    assert s.replay.cursor.index == k2
+    s.replay.seek(10)  # scrub (the slider's callback does this)
+    bd.wait_for(lambda: page.locator("[data-replay='10']").count() > 0, 5, "the scrubbed step")
+    page.get_by_role("button", name="Back to live").click()
+    bd.wait_for(lambda: s.replay is None, 5, "back to live")
