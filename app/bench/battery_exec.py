@@ -76,6 +76,22 @@ def run_local(
         bar.close()
 
 
+def _init_ray(ray, workers: int, address: str | None, attempts: int = 3) -> None:
+    """``ray.init``, retried: on a loaded 2-core machine the local raylet can miss its
+    start-up deadline ("Failed to get node info")."""
+    for attempt in range(attempts):
+        try:
+            if address:
+                ray.init(address=address, log_to_driver=False)
+            else:
+                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+            return
+        except Exception:  # noqa: BLE001 - retried, then raised
+            ray.shutdown()
+            if attempt == attempts - 1:
+                raise
+
+
 def run_ray(
     specs: Sequence[RunSpec],
     workers: int,
@@ -91,10 +107,7 @@ def run_ray(
         raise RuntimeError('--executor ray needs Ray: pip install "ray[default]"') from exc
     started = not ray.is_initialized()
     if started:
-        if address:
-            ray.init(address=address, log_to_driver=False)
-        else:
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        _init_ray(ray, workers, address)
     task = ray.remote(num_cpus=1, max_retries=1)(fn)
     bar = _bar(len(specs), desc + " (ray)")
     try:
