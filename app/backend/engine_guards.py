@@ -18,6 +18,7 @@ They hold no reference to the engine and do no I/O; ``engine_loop`` applies thei
 
 from __future__ import annotations
 
+import collections
 import math
 from typing import NamedTuple
 
@@ -110,27 +111,32 @@ class JumpGate:
 
 
 class LatencyWatch:
-    """Frames later than the session's best by more than ``max_extra_s`` are stale.
+    """Frames later than usual by more than ``max_extra_s`` are stale.
 
-    The age of a frame is ``arm stamp − frame stamp``; the two clocks may differ by a
-    constant (a camera with its own time base), so only the excess over the smallest age
-    seen since :meth:`reset` counts.
+    The age of a frame is ``arm stamp − frame stamp``. The two clocks may differ by a
+    constant (a camera with its own time base) and the pipeline has a steady delay, so only
+    the excess over the median age of the last ``window`` frames counts: a sudden delay is
+    caught, a lasting new latency becomes the usual one after ``window / 2`` frames. A
+    median (not a minimum) ignores the too-young ages seen while the arm's own feedback
+    lags.
     """
 
-    def __init__(self, max_extra_s: float) -> None:
+    def __init__(self, max_extra_s: float, window: int = 31) -> None:
         self.max_extra_s = float(max_extra_s)
+        self.window = int(window)
         self.reset()
 
     def reset(self) -> None:
-        """Forget the baseline (a new estimate or session)."""
-        self.baseline_s = math.inf
+        """Forget the history (a new estimate or session)."""
+        self._ages: collections.deque[float] = collections.deque(maxlen=self.window)
 
     def check(self, age_s: float) -> float | None:
         """The extra latency, s, when the frame is stale; None when it may be used."""
         if self.max_extra_s <= 0.0 or not math.isfinite(age_s):
             return None
-        self.baseline_s = min(self.baseline_s, age_s)
-        extra = age_s - self.baseline_s
+        usual = float(np.median(self._ages)) if len(self._ages) >= 5 else age_s
+        self._ages.append(age_s)
+        extra = age_s - usual
         return extra if extra > self.max_extra_s else None
 
 

@@ -89,7 +89,10 @@ class ControlStep(Watchdogs):
                 dtheta, status = self._teleop(sp)
                 if np.any(dtheta != 0.0):
                     sent, dtheta = self._send(sp.position, dtheta)
-        theta_cmd = sp.position + dtheta if sent else sp.position.copy()
+        # clip again: ref + (clipped − ref) may round one ulp past the limit
+        theta_cmd = (
+            self.parts.arm.joint_limits.clip(sp.position + dtheta) if sent else sp.position.copy()
+        )
         return self._record(js, sp, sample, theta_cmd, dtheta, status, updated, contact)
 
     def _send(self, ref: np.ndarray, dtheta: np.ndarray) -> tuple[bool, np.ndarray]:
