@@ -155,7 +155,10 @@ def run(cfg: BatteryConfig, argv: list[str]) -> tuple[pathlib.Path, list[dict]]:
         "best_j0_scale": best,
         "render_note": "Main experiments, studies and candidates ran with `--no-render` "
         "(ground-truth marker pixels + the scene's Gaussian pixel noise); the rendered subset "
-        "closes the loop through the MuJoCo camera and the HSV marker tracker.",
+        "closes the loop through the MuJoCo camera and the HSV marker tracker. Every run uses "
+        "the engine defaults of `ddpmi run`, including its unreachable-goal watchdog (no 5 % "
+        "EDE progress for 15 s = 225 steps: the session holds, PAUSED), so a run stuck that "
+        "long ends there and counts as failed.",
     }
     orders = {
         "j0": [f"J0 x{s:g}" for s in bs.J0_SCALES],
