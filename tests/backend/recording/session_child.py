@@ -1,6 +1,7 @@
 """A session process for the crash tests: records synthetic steps until it is killed.
 
 usage: session_child.py DIR [--handlers] [--fsize BYTES] [--steps N] [--hz HZ] [--flush S] [--size WxH]
+       [--no-rrd] [--lossless]
 Prints each written step number on stdout (flushed).
 """
 
@@ -28,10 +29,20 @@ def main() -> int:
     p.add_argument("--hz", type=float, default=100.0)
     p.add_argument("--flush", type=float, default=1.0)
     p.add_argument("--size", default="320x240", help="frame WIDTHxHEIGHT")
+    p.add_argument("--no-rrd", action="store_true", help="MCAP only")
+    p.add_argument("--lossless", action="store_true", help="block instead of dropping")
     a = p.parse_args()
     if a.fsize:  # a full disk, as far as this process tree is concerned
         resource.setrlimit(resource.RLIMIT_FSIZE, (a.fsize, resource.RLIM_INFINITY))
-    rec = Recorder(RecorderConfig(directory=a.directory, queue_size=32, flush_interval_s=a.flush))
+    rec = Recorder(
+        RecorderConfig(
+            directory=a.directory,
+            queue_size=32,
+            flush_interval_s=a.flush,
+            rrd=not a.no_rrd,
+            lossless=a.lossless,
+        )
+    )
     if a.handlers:
         install_signal_handlers([rec])
     rec.open(synthetic_meta())

@@ -75,19 +75,22 @@ def test_full_disk_at_open_raises_recording_error(tmp_path):
 
 def test_full_disk_while_writing_is_counted_reported_and_closes(tmp_path, start_child):
     d = tmp_path / "rec"
-    proc = start_child(d, "--fsize", "400000", "--steps", "400", "--hz", "400", "--flush", "0.2")
+    # MCAP only and lossless: the MCAP (not the .rrd) is what fills the "disk" (the
+    # process's file-size limit), at a step that does not depend on timing
+    proc = start_child(d, "--fsize", "400000", "--steps", "400", "--hz", "400", "--flush",
+                       "0.2", "--no-rrd", "--lossless")  # fmt: skip
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
     lines = dict(line.split(" ", 1) for line in out.splitlines() if " " in line)
     stats, events = json.loads(lines["stats"]), json.loads(lines["events"])
     health = json.loads(lines["health"])
-    assert health["write_errors"] >= 1
+    assert health["write_errors"] >= 1, (health, stats, events)
     assert any(
         kind == "recording" and level == "error" and "session.mcap" in msg
         for kind, level, msg in events
     ), events
     assert stats["mcap_write_errors"] >= 1 and "File too large" in stats["first_error"]
-    assert stats["steps_written"] + stats["steps_lost"] + stats["steps_dropped"] <= 400
+    assert stats["steps_written"] + stats["steps_lost"] == 400 and stats["steps_dropped"] == 0
     assert stats["steps_lost"] > 0 and stats["mcap_complete"] is False
     rec = load_recording(d)  # what was written before the failure reads back
     assert 0 < len(rec.steps) <= stats["steps_written"]
