@@ -186,7 +186,7 @@ class SetMixed(Command):
     """Radius of curvature of the curvature points, px."""
     curvature_weight: float | None = None
     """w, px of tip error per 1/kpx of curvature error in the weighted step and EDE;
-    None: the default (goals.MIXED_CURVATURE_WEIGHT)."""
+    None: the default (goals.MIXED_CURVATURE_WEIGHT, 2)."""
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

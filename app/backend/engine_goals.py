@@ -10,6 +10,9 @@ camera.
 ε follows the goal's unit (:meth:`BeyondGoals._apply_goal_eps`): a goal that carries its
 own ε (S-shape 1/kpx, sensor mm) sets the session's ε while it is active; any other goal
 restores the session's ε (px).
+
+As for tip targets, a mixed goal converges only once the newest *raw* tip pixel agrees
+within ε too (the low-pass lags a moving tip); the curvature rows are too noisy for that.
 """
 
 from __future__ import annotations
@@ -111,6 +114,25 @@ class BeyondGoals(PathFollowing):
         msg = f"path of {path.duration_s:g} s ({len(path.times)} samples, {how}): approaching"
         self.emit("path", msg, points=path.as_rows(), dynamic=cmd.dynamic, source=cmd.source)
         return msg
+
+    # ---------------------------------------------------------------- convergence
+    def _autonomy(self, js, sp, sample):
+        if sample is not None:
+            self._goal_sample = sample
+        return super()._autonomy(js, sp, sample)  # type: ignore[misc]
+
+    def _on_converged(self, state) -> None:
+        if not self._raw_tip_agrees():
+            return  # the filtered features agree, the newest raw tip not yet: keep settling
+        super()._on_converged(state)  # type: ignore[misc]
+
+    def _raw_tip_agrees(self) -> bool:
+        goal, sample = self.goal, getattr(self, "_goal_sample", None)
+        if goal is None or sample is None or goal.kind not in ("mixed", "position3d"):
+            return True
+        tip = goal_indices(goal, self.parts.roles)[0]
+        err = np.linalg.norm(sample.points[tip] - goal.gamma_d_array[: goal.point_dim])
+        return bool(err <= self.controller_config.eps)
 
     # ---------------------------------------------------------------- per-goal settings
     def _apply_goal_eps(self, goal: Goal) -> None:

@@ -159,8 +159,10 @@ def curvature_goal(*, radius_px: float | None = None, kappa: float | None = None
 #: Default ε of an S-shape goal, 1/kpx (see docs/beyond.md for how it was chosen).
 S_SHAPE_EPS = 0.5
 #: Default curvature weight of a mixed goal, px per 1/kpx: 1 px of tip error weighs as much
-#: as 0.1 /kpx of curvature (≈ 9 px of radius at 300 px).
-MIXED_CURVATURE_WEIGHT = 10.0
+#: as 0.5 /kpx of curvature (≈ 40 px of radius at 300 px). It roughly balances the noise of
+#: the two: 0.3 px on each point gives ~0.4 px on the tip but 0.2 (cm3) to 0.6 /kpx
+#: (EndoWrist, short m1-m2 side) on κ; w = 10 let the κ row's noise drive the step.
+MIXED_CURVATURE_WEIGHT = 2.0
 #: Default ε of a 3-D sensor goal, mm (≈ 1 px of the cm3's image at its camera distance).
 SENSOR_EPS_MM = 0.25
 #: Sensor goals must lie within this distance of the sensor's origin, mm (its volume).

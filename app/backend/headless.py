@@ -60,7 +60,7 @@ class RunConfig:
     """S-shape goal: ``R1,R2`` signed radii px of the two segments (opposite signs: an S), or
     ``random`` (a reachable pair); EDE in 1/kpx."""
     curvature_weight: float | None = None
-    """Mixed goal: weight w, px of tip error per 1/kpx of curvature (None: 10)."""
+    """Mixed goal: weight w, px of tip error per 1/kpx of curvature (None: 2)."""
     feedback: Literal["camera", "em", "fbg"] = "camera"
     """Feature source: ``camera``, or a simulated 3-D sensor in its own frame, EDE in mm:
     ``em`` (EM tracker) or ``fbg`` (shape fibre); goal ``--target X,Y,Z`` (mm) or ``random``."""

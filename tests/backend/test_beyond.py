@@ -7,9 +7,13 @@ import numpy as np
 import pytest
 
 from app.backend import commands as c
+from app.backend.engine import EngineConfig, SessionEngine
 from app.backend.goals import KPX
 from app.backend.headless import RunConfig, run_session
 from app.backend.run_cmd import main as run_main
+from app.backend.run_goals import beyond_goal_command
+from app.backend.session_config import method_config
+from app.backend.session_factory import SimOptions, sim_factory
 from app.backend.snapshot import state_dict
 from app.backend.telemetry import EngineState
 
@@ -41,19 +45,40 @@ def test_mixed_goal_reaches_tip_and_bend_on_cm3():
     u, v, kappa = last.gamma_d
     tip = last.true_points[4]
     assert np.linalg.norm(tip - [u, v]) < 2.0
-    assert abs(last.gamma[2] - kappa) < 0.15  # 1/kpx (weight 10: 1 px of EDE per 0.1 /kpx)
+    assert abs(last.gamma[2] - kappa) < 0.5  # 1/kpx (weight 2: 1 px of EDE per 0.5 /kpx)
     assert np.linalg.norm(recs[0].gamma[:2] - recs[0].gamma_d[:2]) > 10.0
 
 
+def _sensor_engine(robot: str, feedback: str, seed: int, method: str = "paper"):
+    parts = sim_factory(SimOptions(render=False, feedback=feedback))(robot, "free", seed)
+    return SessionEngine(parts, method_config(method, robot, 3), EngineConfig(method=method))
+
+
 @pytest.mark.parametrize("feedback", ["em", "fbg"])
-@pytest.mark.parametrize(("robot", "seed"), [("cm3", 1), ("endowrist5", 0)])
-def test_sensor_feedback_converges_in_mm(robot, seed, feedback):
-    res, recs = _run(robot=robot, feedback=feedback, target="random", seed=seed, method="ddpmi")
-    assert res["converged"], res
-    assert res["ede_unit"] == "mm" and res["feedback"] == feedback
-    assert res["final_ede_px"] <= 0.25
-    first = recs[0]
-    assert first.points.shape[1] == 3 and np.linalg.norm(first.gamma - first.gamma_d) > 3.0
+@pytest.mark.parametrize(
+    ("robot", "seed", "method"), [("cm3", 1, "paper"), ("endowrist5", 0, "ddpmi")]
+)
+def test_sensor_feedback_converges_in_mm(robot, seed, method, feedback):
+    """The same controller on 3-D points in the sensor's unknown frame: the sampled target is
+    reached in truth (the sensor's noise-free reading), not only in the filtered estimate."""
+    engine = _sensor_engine(robot, feedback, seed, method)
+    try:
+        goal = beyond_goal_command(RunConfig(robot=robot, feedback=feedback, target="random",
+                                             seed=seed), engine)  # fmt: skip
+        for cmd in (c.Enable(home=True, source="cli"), goal, c.Start(source="cli")):
+            assert engine.submit_wait(cmd).ok
+        sensor, target = engine.parts.source.sensor, engine.goal.gamma_d_array
+        start_error = np.linalg.norm(sensor.true_positions()[-1] - target)
+        for _ in range(900):
+            rec = engine.step()
+            if rec.state is EngineState.CONVERGED:
+                break
+        assert rec.state is EngineState.CONVERGED, rec.ede
+        assert rec.points.shape[1] == 3 and rec.goal_kind == "position3d" and rec.ede <= 0.25
+        assert start_error > 3.0  # mm
+        assert np.linalg.norm(sensor.true_positions()[-1] - target) < 0.5  # mm, in truth
+    finally:
+        engine.close()
 
 
 def test_a_circle_is_followed_with_bounded_error():
@@ -108,12 +133,8 @@ def test_goal_commands_check_the_session(engine_factory):
 
 
 def test_sensor_session_refuses_pixel_goals():
-    from app.backend.engine import EngineConfig, SessionEngine
-    from app.backend.session_config import method_config
-    from app.backend.session_factory import SimOptions, sim_factory
-
-    parts = sim_factory(SimOptions(render=False, feedback="fbg"))("cm3", "free", 0)
-    engine = SessionEngine(parts, method_config("paper", "cm3", 3), EngineConfig())
+    engine = _sensor_engine("cm3", "fbg", 0)
+    parts = engine.parts
     try:
         ready(engine)
         res = engine.submit_wait(c.SetTarget(u=100.0, v=100.0, source="test"))
