@@ -176,3 +176,12 @@ def wait_notification(page: Any, text: str, timeout_s: float = 10.0) -> str:
                         timeout_s, f"a notification containing {text!r}")  # fmt: skip
     except TimeoutError as exc:
         raise TimeoutError(f"{exc}; on screen: {notifications(page)}") from None
+
+
+def screenshot(page: Any, path: str, *, clean: bool = True) -> None:
+    """A screenshot; ``clean`` closes notifications and moves the pointer off any tooltip."""
+    if clean:
+        close_notifications(page)
+    page.mouse.move(2, VIEWPORT["height"] - 2)
+    page.wait_for_timeout(300)
+    page.screenshot(path=path)

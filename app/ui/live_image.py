@@ -77,6 +77,7 @@ class LiveImage:
         self._draft: tuple[tuple[float, float], ...] = ()
         self._last_key: tuple | None = None
         self.frames_sent = 0
+        """Images actually sent to the browsers (identical frames are not resent)."""
         self.plane = ImagePlane(resolution)
         self.handle = self._add_node(placeholder(resolution))
 
@@ -130,7 +131,11 @@ class LiveImage:
         image = frame.image if frame is not None else placeholder(self.plane.resolution)
         if image.shape[1::-1] != self.plane.resolution:
             return False  # a frame of the previous session; the next tick has the new one
+        before = self.handle._data
         self.handle.image = render_overlay(image, overlay_for(engine, sample, trace, draft),
                                            scale=self.scale)  # fmt: skip
+        # viser sends nothing when the JPEG bytes did not change (a still scene).
+        if self.handle._data is before:
+            return False
         self.frames_sent += 1
         return True

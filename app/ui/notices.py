@@ -6,6 +6,7 @@ every connected browser once (errors stay until closed, warnings and successes f
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 #: Event kinds announced to every browser even at level ``info``.
@@ -15,10 +16,16 @@ ANNOUNCED = {"converged": "ok", "session": "info", "control": "info"}
 class EventWatcher:
     """Remembers the newest event seen and announces the ones after it."""
 
-    def __init__(self, console: Any, window: int = 200) -> None:
+    def __init__(self, console: Any, window: int = 200, cooldown_s: float = 10.0) -> None:
         self.console = console
         self.window = window
+        self.cooldown_s = cooldown_s
+        """Warnings and "converged" of one kind are announced at most this often, s (errors,
+        hand-overs and session changes always): a session hovering around ε, or frames
+        arriving late under load, would otherwise bury the operator in notices (the event
+        log keeps every one)."""
         self._last: Any = None
+        self._last_time: dict[tuple[str, str], float] = {}
         self.announced = 0
 
     def new_events(self) -> list[Any]:
@@ -39,6 +46,12 @@ class EventWatcher:
             level = ev.level if ev.level in ("error", "warning") else ANNOUNCED.get(ev.kind)
             if level is None:
                 continue
+            now = time.monotonic()
+            key = (ev.kind, level)
+            throttled = level == "warning" or ev.kind == "converged"
+            if throttled and now - self._last_time.get(key, -1e9) < self.cooldown_s:
+                continue
+            self._last_time[key] = now
             title = {
                 "error": "Fault" if ev.kind != "estop" else "E-STOP",
                 "warning": "Warning",

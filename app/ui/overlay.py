@@ -148,6 +148,6 @@ def render_overlay(frame: np.ndarray, data: OverlayData, scale: int = 2) -> np.n
             cv2.circle(img, _fx(*p, s), (4 if big else 3) * s * _ONE, colour, t, cv2.LINE_AA,
                        _SHIFT)  # fmt: skip
     if data.caption:
-        cv2.putText(img, data.caption, (6 * s, 14 * s), cv2.FONT_HERSHEY_SIMPLEX, 0.4 * s,
-                    (255, 255, 255), t, cv2.LINE_AA)  # fmt: skip
+        cv2.putText(img, data.caption, (5 * s, 12 * s), cv2.FONT_HERSHEY_SIMPLEX, 0.3 * s,
+                    (255, 255, 255), max(1, t // 2), cv2.LINE_AA)  # fmt: skip
     return img

@@ -107,7 +107,7 @@ class ReplayData:
             circle = circumcircle(*cpts)
         return OverlayData(points=pts, valid=valid, tip_index=self.tip, target=target,
                            trace=trace, circle=circle, circle_points=cpts,
-                           caption=f"REPLAY {self.name}  step {int(self.steps[k])}")  # fmt: skip
+                           caption=f"REPLAY  step {int(self.steps[k])}  t {self.t[k]:.1f} s")  # fmt: skip
 
     def events_until(self, k: int, limit: int) -> list[SessionEvent]:
         """The last ``limit`` recorded events at or before row ``k``."""

@@ -22,7 +22,7 @@ log = logging.getLogger(__name__)
 
 ROOT = "/robot3d"
 #: Size of the robot group's bounding box in the scene, as a fraction of the image width.
-GROUP_FRACTION = 0.75
+GROUP_FRACTION = 1.0
 #: Gap between the image plane and the robot group, as a fraction of the image width.
 GAP_FRACTION = 0.15
 #: Side of an infinite MuJoCo plane when drawn, m (world units before scaling).
@@ -95,6 +95,12 @@ class Scene3D:
         self._root = self.server.scene.add_frame(
             ROOT, show_axes=False, scale=scale, position=tuple(self.centre - scale * mid)
         )
+        # A floor grid just under the geometry gives the 3-D view depth cues.
+        side = 1.4 * extent
+        self._handles["__grid"] = self.server.scene.add_grid(
+            f"{ROOT}/grid", width=side, height=side, cell_size=side / 10, plane="xy",
+            position=(float(mid[0]), float(mid[1]), float(lo[2])), section_size=side / 2,
+            cell_thickness=0.8, section_thickness=1.2, shadow_opacity=0.0)  # fmt: skip
         for i, g in enumerate(geoms):
             mesh = geom_mesh(g)
             if mesh is None:

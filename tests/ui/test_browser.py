@@ -103,7 +103,7 @@ def test_start_converges_while_plots_and_status_update(app, ui, artifacts):
     t, ede, _ = app.console.series.arrays()
     assert np.count_nonzero(np.isfinite(ede)) > 10
     bd.wait_notification(page, "converged")
-    page.screenshot(path=str(artifacts / "live_console.png"))
+    bd.screenshot(page, str(artifacts / "live_console.png"))
 
 
 def test_escape_estop_halts_motion(app, ui, artifacts):
@@ -219,12 +219,12 @@ def test_curvature_goal_converges_on_cm3(app, ui, artifacts):
     bd.wait_for(lambda: engine.state.value == "CONVERGED", 60, "convergence to the radius")
     assert engine.latest.ede <= 2 * engine.controller_config.eps
     assert app.console.live.frames_sent > 0
-    page.screenshot(path=str(artifacts / "curvature_mode.png"))
+    bd.screenshot(page, str(artifacts / "curvature_mode.png"))
     updates = app.console.scene3d.updates
     page.get_by_role("button", name="both", exact=True).click()
     bd.wait_for(lambda: app.console.scene3d.updates > updates + 5, 5, "live 3-D updates")
     page.wait_for_timeout(500)
-    page.screenshot(path=str(artifacts / "scene_3d.png"))
+    bd.screenshot(page, str(artifacts / "scene_3d.png"))
     page.get_by_role("button", name="camera", exact=True).click()
     page.locator("body").press("Escape")
 
@@ -245,13 +245,16 @@ def test_a_recording_replays_in_the_console(app, ui, artifacts):
     k1 = s.replay.cursor.index
     time.sleep(0.5)
     assert s.replay.cursor.index > k1  # playing moves the cursor
-    page.screenshot(path=str(artifacts / "replay.png"))
     page.get_by_role("button", name="Pause", exact=True).click()
     bd.wait_for(lambda: not s.replay.cursor.playing, 5, "pause")
     k2 = s.replay.cursor.index
     time.sleep(0.4)
     assert s.replay.cursor.index == k2
-    s.replay.seek(10)  # scrub (the slider's callback does this)
-    bd.wait_for(lambda: page.locator("[data-replay='10']").count() > 0, 5, "the scrubbed step")
+    # Scrub (what the slider's callback does) to where the first run converged.
+    best = int(np.nanargmin(s.replay.data.ede))
+    s.replay.seek(best)
+    bd.wait_for(lambda: page.locator(f"[data-replay='{best}']").count() > 0, 5, "the scrubbed step")
+    assert s.replay.data.overlay_at(best).target is not None
+    bd.screenshot(page, str(artifacts / "replay.png"))
     page.get_by_role("button", name="Back to live").click()
     bd.wait_for(lambda: s.replay is None, 5, "back to live")

@@ -38,7 +38,12 @@ def test_replay_data_holds_the_recorded_steps_frames_and_goal(recording):
     assert frame.shape == (240, 320, 3)
     assert np.abs(frame.astype(int) - steps[k].frame.image.astype(int)).mean() < 6  # JPEG
     ov = data.overlay_at(k)
-    assert ov.target == (200.0, 80.0) and ov.trace.shape == (k + 1, 2) and "step 17" in ov.caption
+    assert (
+        ov.target == (200.0, 80.0)
+        and ov.trace.shape == (k + 1, 2)
+        and "step 17" in ov.caption
+        and "REPLAY" in ov.caption
+    )
     assert [e.kind for e in data.events_until(len(steps) - 1, 10)] == ["goal", "params"]
     assert [e.kind for e in data.events_until(5, 10)] == ["goal"]
 

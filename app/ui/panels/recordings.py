@@ -66,8 +66,8 @@ class ReplayView:
                 frame, d.overlay_at(k), scale=self.s.console.live.scale
             )
             self.frames_shown += 1
-        if playing and int(self.slider.value) != k:
-            self.slider.value = k
+        if int(self.slider.value) != k:  # follow play and programmatic seeks (a user's drag
+            self.slider.value = k  # already holds k: no feedback loop)
         panel = self.s.panel
         lo = 0
         panel.show_plots(d.t[lo : k + 1], d.ede[lo : k + 1], d.ymm[lo : k + 1])
