@@ -7,6 +7,7 @@ This is what ``ddpmi run`` and the benchmark battery call. The result dictionary
 from __future__ import annotations
 
 import dataclasses
+import threading
 import time
 from collections.abc import Callable
 from typing import Any, Literal
@@ -69,7 +70,7 @@ class RunConfig:
     at the tip, default 0.1)."""
     path: str | None = None
     """Follow a moving target: a ``.csv``/``.json`` path file (app/backend/paths.py), or
-    ``circle`` / ``circle:R,T`` (R px, T s) around a reachable point; RMS/max error reported."""
+    ``circle`` / ``circle:R,T`` (R px, T s) inside the tip's workspace; RMS/max error reported."""
     dynamic: bool = True
     """With ``--path``: the dynamic Broyden variant with feed-forward (``--no-dynamic``: the
     static loop, goal moved each step)."""
@@ -165,6 +166,19 @@ def run_session(
                            controller_factory=controller_factory(cfg.method))  # fmt: skip
     for sink in sinks:
         engine.sinks.append(sink)
+    recorder = None
+    if cfg.record:
+        from app.backend.run_recording import RecordingError, attach_recorder
+
+        try:
+            recorder = attach_recorder(engine, cfg.record)
+        except RecordingError as exc:
+            engine.close()
+            raise RunError(f"--record {cfg.record}: {exc}") from None
+        if threading.current_thread() is threading.main_thread():
+            from app.backend.recording import install_signal_handlers
+
+            install_signal_handlers([recorder])  # SIGTERM / SIGINT close both files first
     records: list[StepRecord] = []
     try:
         try:
@@ -191,7 +205,16 @@ def run_session(
             if rec.state is EngineState.FAULT:
                 break
         result = _result(cfg, engine, records, converged_at, time.perf_counter() - t0)
+        if recorder is not None:
+            from app.backend.run_recording import finish_recording
+
+            outcome = {"status": "converged" if result["converged"] else "not_converged", **result}
+            result["recording"] = finish_recording(recorder, outcome)
+            recorder = None
     finally:
+        if recorder is not None:  # an error on the way: still close the files
+            recorder.close({"status": "error"})
+            recorder.shutdown()
         engine.close()
     return result, (records if keep_records else [])
 
