@@ -1,7 +1,7 @@
 """Figures in the paper's style: (a) image-plane trajectory over the first camera frame,
 (b) EDE vs step with the phases shaded, (c) YMM vs step; and the parameter-study plots.
 
-PNG files are written small (80 dpi, a 64-colour palette) so that a committed report stays
+PNG files are written small (80 dpi, a 128-colour palette) so that a committed report stays
 light. Matplotlib runs headless (Agg).
 """
 
@@ -26,7 +26,7 @@ METHOD_COLOURS = {
     "paper": "#1f77b4",
     "yip2014": "#9467bd",
     "oracle": "#2ca02c",
-    "pmd": "#ff7f0e",
+    "pmd": "#8c564b",
 }
 DPI = 80
 
@@ -48,7 +48,7 @@ def save_small(fig, path: pathlib.Path) -> pathlib.Path:
     fig.savefig(buf, format="png", dpi=DPI, bbox_inches="tight")
     _plt().close(fig)
     buf.seek(0)
-    img = Image.open(buf).convert("RGB").quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+    img = Image.open(buf).convert("RGB").quantize(colors=128, method=Image.Quantize.FASTOCTREE)
     path.parent.mkdir(parents=True, exist_ok=True)
     img.save(path, optimize=True)
     return path
@@ -78,6 +78,14 @@ def _contact_bar(ax, steps: Sequence[int], contact: Sequence[bool]) -> None:
 def _positive(values: Sequence[float]) -> np.ndarray:
     a = np.asarray(values, dtype=float)
     return np.where(np.isfinite(a) & (a > 0), a, np.nan)
+
+
+def _log_limits(ax, series: Sequence[np.ndarray]) -> None:
+    """Clip a log axis to the bulk of the data (Ĵ(0) = ones has YMM 0, probing YMM ~1e-15)."""
+    vals = np.concatenate([s[np.isfinite(s)] for s in series if np.isfinite(s).any()] or [[]])
+    if vals.size:
+        lo, hi = np.percentile(vals, 2), np.max(vals)
+        ax.set_ylim(lo / 3, hi * 3)
 
 
 def experiment_figure(
@@ -127,6 +135,7 @@ def experiment_figure(
                lw=2.0 if r is primary else 0.9, label=r["label"])  # fmt: skip
         c.plot(t["step"], _positive(t["ymm"]), color=METHOD_COLOURS.get(r["label"]),
                lw=2.0 if r is primary else 0.9, label=r["label"])  # fmt: skip
+    _log_limits(c, [_positive(r["trace"]["ymm"]) for r in rows])
     _contact_bar(b, tr["step"], tr["contact"])
     b.axhline(primary.get("eps_px") or 1.0, color="k", ls=":", lw=0.8)
     b.set(title=f"(b) EDE, phases of {primary['label']}", xlabel="step", ylabel="EDE [px]",
@@ -152,6 +161,7 @@ def study_figure(title: str, rows: Sequence[dict[str, Any]], path: pathlib.Path,
         b.plot(t["step"], _positive(t["ymm"]), color=colour, lw=1.2, label=lab)
     a.set(title="(a) EDE", xlabel="step", ylabel="EDE [px]", yscale="log")
     b.set(title="(b) YMM of Ĵ", xlabel="step", ylabel="YMM", yscale="log")
+    _log_limits(b, [_positive(traced[lab]["trace"]["ymm"]) for lab in labels])
     if labels:
         a.legend(fontsize=6)
     seed = next(iter(traced.values()))["seed"] if traced else 0
