@@ -55,6 +55,10 @@ class PerfConfig:
     """Run only these benchmarks (default: all of step, sim, record, gui, crtk)."""
     timeout_s: float = 900.0
     """Give up on one benchmark after this long, s."""
+    markdown: bool = False
+    """Print the README's markdown table instead (``--from-json`` reuses a saved object)."""
+    from_json: str | None = None
+    """Read a saved ``--json`` object from this file instead of running the benchmarks."""
 
 
 def run_bench(name: str, timeout_s: float) -> dict[str, Any]:
@@ -143,12 +147,20 @@ def main(argv: list[str]) -> int:
         print(f"ddpmi bench perf: unknown benchmark(s) {unknown}; one of {list(BENCHES)}",
               file=sys.stderr)  # fmt: skip
         return 2
-    benches = {}
-    for name in names:
-        print(f"perf: running ddpmi bench {name} --json", file=sys.stderr)
-        benches[name] = run_bench(name, cfg.timeout_s)
-    out = {"machine": _machine(), "benches": benches, "summary": summarize(benches)}
-    if cfg.json:
+    if cfg.from_json:
+        with open(cfg.from_json, encoding="utf-8") as f:
+            out = json.load(f)
+    else:
+        benches = {}
+        for name in names:
+            print(f"perf: running ddpmi bench {name} --json", file=sys.stderr)
+            benches[name] = run_bench(name, cfg.timeout_s)
+        out = {"machine": _machine(), "benches": benches, "summary": summarize(benches)}
+    if cfg.markdown:
+        from app.bench.perf_table import markdown_table
+
+        print(markdown_table(out))
+    elif cfg.json:
         print(json.dumps(out, default=str))
     else:
         for key, v in out["summary"].items():
