@@ -23,7 +23,8 @@ class FeatureSample(NamedTuple):
     """Feature points of one frame."""
 
     points: np.ndarray
-    """``(M, 2)`` px; NaN rows where invalid."""
+    """``(M, 2)`` px (camera), or ``(M, 3)`` mm for a 3-D sensor
+    (:class:`app.backend.sensor_source.SensorSource`); NaN rows where invalid."""
     status: tuple[PointStatus, ...]
     """Per-point status."""
     stamp_s: float
