@@ -27,7 +27,7 @@ from typing import Literal
 import tyro
 
 from app.bench import battery_specs as bs
-from app.bench.battery_exec import stream_specs, with_shared_goals
+from app.bench.battery_exec import known_goals, stream_specs, with_shared_goals
 from app.bench.battery_store import RowStore, spec_key
 
 
@@ -124,7 +124,7 @@ def run(cfg: BatteryConfig, argv: list[str]) -> tuple[pathlib.Path, list[dict]]:
         specs = [s for s in specs if spec_key(s) not in store.done]
         if cfg.report_only or not specs:
             return
-        specs, failed = with_shared_goals(specs, **ex)
+        specs, failed = with_shared_goals(specs, **ex, known=known_goals(store.rows))
         for row in failed:
             store.append(row)
         for row in stream_specs(sorted(specs, key=lambda s: s.seed), desc=desc, **ex):
@@ -155,10 +155,10 @@ def run(cfg: BatteryConfig, argv: list[str]) -> tuple[pathlib.Path, list[dict]]:
         "best_j0_scale": best,
         "render_note": "Main experiments, studies and candidates ran with `--no-render` "
         "(ground-truth marker pixels + the scene's Gaussian pixel noise); the rendered subset "
-        "closes the loop through the MuJoCo camera and the HSV marker tracker. Every run uses "
-        "the engine defaults of `ddpmi run`, including its unreachable-goal watchdog (no 5 % "
-        "EDE progress for 15 s = 225 steps: the session holds, PAUSED), so a run stuck that "
-        "long ends there and counts as failed.",
+        "closes the loop through the MuJoCo camera and the HSV marker tracker. Runs use the "
+        "engine defaults of `ddpmi run` except the console's unreachable-goal watchdog (no 5 % "
+        "EDE progress for 15 s: hold), which is off so that every method gets the whole step "
+        "budget (the paper's singularity phases last over 400 steps).",
     }
     orders = {
         "j0": [f"J0 x{s:g}" for s in bs.J0_SCALES],

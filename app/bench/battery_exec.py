@@ -158,25 +158,45 @@ def run_specs(
     return list(stream_specs(specs, executor, workers, address=address, desc=desc, fn=fn))
 
 
+def known_goals(rows: Sequence[dict]) -> dict[tuple, dict]:
+    """Goals already sampled by earlier runs (from their rows), by goal key."""
+    out: dict[tuple, dict] = {}
+    for r in rows:
+        if r.get("error") or r.get("group") == "radius":
+            continue
+        key = (r["robot"], r["scene"], r["seed"], r.get("goal", "target"))
+        if r.get("target_px") is not None or r.get("radius_px") is not None:
+            out.setdefault(key, {"key": key, "target_px": r.get("target_px"),
+                                 "radius_px": r.get("radius_px"), "error": None})  # fmt: skip
+    return out
+
+
 def with_shared_goals(
-    specs: Sequence[RunSpec], executor: str, workers: int, *, address: str | None = None
+    specs: Sequence[RunSpec],
+    executor: str,
+    workers: int,
+    *,
+    address: str | None = None,
+    known: dict[tuple, dict] | None = None,
 ) -> tuple[list[RunSpec], list[dict]]:
     """Sample each (robot, scene, seed, goal kind) once and give it to every method's spec.
 
     Returns the specs to run and the error rows of specs whose goal could not be sampled
-    (e.g. no reachable target with contact in a scene).
+    (e.g. no reachable target with contact in a scene). ``known`` goals are not sampled again.
     """
     from app.bench.battery_worker import goal_key, sample_goal
 
+    goals = dict(known or {})
     need = {}
     for s in specs:
         if (s.goal == "target" and s.target_px is None) or (
             s.goal == "radius" and s.radius_px is None
         ):
-            need.setdefault(goal_key(s), s)
+            if goal_key(s) not in goals:
+                need.setdefault(goal_key(s), s)
     found = run_specs(list(need.values()), executor, workers, address=address, desc="goals",
                       fn=sample_goal)  # fmt: skip
-    goals = {tuple(r["key"]): r for r in found}
+    goals.update({tuple(r["key"]): r for r in found})
     runnable, failed = [], []
     for s in specs:
         g = goals.get(goal_key(s))

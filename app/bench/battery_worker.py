@@ -108,9 +108,30 @@ def _trace(records, idx: list[int]) -> dict[str, Any]:
     }
 
 
+def benchmark_engine_config() -> None:
+    """Make ``run_session`` in this process build its engine without the unreachable-goal
+    watchdog (``EngineConfig.unreachable_window_s = 0``).
+
+    The watchdog (no 5 % EDE progress for 15 s: hold, PAUSED) is the console's policy for an
+    operator; the battery measures the controllers over the whole step budget instead, as
+    the paper's long singularity phases (> 400 steps) need. Every other engine default
+    (jump and latency holds, tracking timeouts) stays. ``run_session`` takes no engine
+    config, so the battery wraps the name it calls.
+    """
+    import functools
+
+    from app.backend import headless
+    from app.backend.engine_config import EngineConfig
+
+    if not isinstance(headless.EngineConfig, functools.partial):
+        headless.EngineConfig = functools.partial(EngineConfig, unreachable_window_s=0.0)
+
+
 def execute(spec: RunSpec) -> dict[str, Any]:
     """Run ``spec``; returns its row (never raises)."""
     from app.backend.headless import RunConfig, run_session
+
+    benchmark_engine_config()
 
     t0 = time.perf_counter()
     row: dict[str, Any] = {
