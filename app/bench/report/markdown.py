@@ -98,6 +98,14 @@ def _study(title: str, group: str, rows, out: pathlib.Path, order: Sequence[str]
     return lines
 
 
+def _notes(rows: Sequence[dict]) -> list[str]:
+    """One line per distinct ``note`` carried by rows (e.g. runs merged from another run)."""
+    notes = Counter((r.get("group"), r["note"]) for r in rows if r.get("note"))
+    return [f"Note: {n} {group} runs: {note}." for (group, note), n in sorted(notes.items())] + (
+        [""] if notes else []
+    )
+
+
 def _errors(rows: Sequence[dict]) -> list[str]:
     errs = Counter(
         (r["experiment"], r["label"], (r.get("error") or "")[:160]) for r in rows if r.get("error")
@@ -133,6 +141,7 @@ def write_report(rows: Sequence[dict], out: pathlib.Path, meta: dict[str, Any],
         "phase; FA / 1000 = false alarms per 1000 contact-free steps; × oracle = median steps / "
         "the oracle's median steps on the same experiment, over the seeds the oracle ran. "
         f"{meta.get('render_note', '')}", "",
+        *_notes(rows),
         "## Main table (success rate / median steps to ε)", "", *main_table(main), "",
         *targets_section(main), "",
     ]  # fmt: skip
