@@ -138,8 +138,12 @@ def run_session(
     keep_records: bool = False,
     controller_config: Any = None,
     sinks: tuple[Any, ...] = (),
+    engine_config: EngineConfig | None = None,
 ) -> tuple[dict[str, Any], list[StepRecord]]:
     """Run one headless session; returns the ``ddpmi run --json`` dict (and the records).
+
+    ``engine_config`` (its ``method`` is replaced by ``cfg.method``) overrides the engine's
+    defaults, e.g. a benchmark without the unreachable-goal watchdog.
 
     Raises:
         RunError: for bad arguments (unknown method, two goals, a target outside the image).
@@ -162,7 +166,12 @@ def run_session(
     except ValueError as exc:
         parts.close()
         raise RunError(str(exc)) from None
-    engine = SessionEngine(parts, ctrl_cfg, EngineConfig(method=cfg.method), factory=factory,
+    eng_cfg = (
+        EngineConfig(method=cfg.method)
+        if engine_config is None
+        else dataclasses.replace(engine_config, method=cfg.method)
+    )
+    engine = SessionEngine(parts, ctrl_cfg, eng_cfg, factory=factory,
                            controller_factory=controller_factory(cfg.method))  # fmt: skip
     for sink in sinks:
         engine.sinks.append(sink)

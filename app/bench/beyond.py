@@ -47,6 +47,9 @@ class BeyondBenchConfig:
     """Control steps per run before giving up."""
     experiments: tuple[str, ...] = EXPERIMENTS
     """Which experiments to run."""
+    watchdog: bool = False
+    """Keep the console's unreachable-goal watchdog (15 s without 5 % EDE progress pauses the
+    run); off by default, as in ``ddpmi bench battery``: every method gets the whole budget."""
     json: bool = False
     """Print one JSON summary line instead of the report path."""
 
@@ -121,9 +124,12 @@ def _decimate(xs: list[float], every: int = 5) -> list[float | None]:
     return [None if not math.isfinite(x) else round(float(x), 4) for x in xs[::every]]
 
 
-def run_one(spec: Spec, max_steps: int) -> dict[str, Any]:
+def run_one(spec: Spec, max_steps: int, *, watchdog: bool = False) -> dict[str, Any]:
     """Run one spec; returns a results row (``error`` set when the run could not start)."""
+    from app.backend.engine import EngineConfig
     from app.backend.headless import RunConfig, run_session
+
+    engine_config = None if watchdog else EngineConfig(unreachable_window_s=0.0)
 
     run = dict(spec.run)
     row: dict[str, Any] = {"experiment": spec.experiment, "variant": spec.variant, **run}
@@ -132,9 +138,8 @@ def run_one(spec: Spec, max_steps: int) -> dict[str, Any]:
         if run.get("target") == "inconsistent":
             run = _inconsistent_mixed(run)
             row["target"], row["radius"] = run["target"], run["radius"]
-        res, recs = run_session(
-            RunConfig(render=False, max_steps=max_steps, **run), keep_records=True
-        )
+        res, recs = run_session(RunConfig(render=False, max_steps=max_steps, **run),
+                                keep_records=True, engine_config=engine_config)  # fmt: skip
     except Exception as exc:  # noqa: BLE001 - one bad run must not end the benchmark
         return {**row, "error": f"{type(exc).__name__}: {exc}", "wall_s": time.perf_counter() - t0}
     ede = [float(r.ede) for r in recs]
@@ -181,7 +186,7 @@ def run(cfg: BeyondBenchConfig) -> tuple[pathlib.Path, list[dict[str, Any]]]:
     rows = []
     todo = specs(cfg)
     for i, spec in enumerate(todo, 1):
-        row = run_one(spec, cfg.max_steps)
+        row = run_one(spec, cfg.max_steps, watchdog=cfg.watchdog)
         rows.append(row)
         state = row.get("error") or ("converged" if row.get("converged") else "not converged")
         print(f"[{i}/{len(todo)}] {spec.experiment} {spec.variant} {spec.run.get('robot')}"

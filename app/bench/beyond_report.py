@@ -20,7 +20,8 @@ the sensor's unknown frame (ε 0.25 mm); paths: tracking error ‖tip(t) − Γd
 tip, px, RMS and max over the followed path (after converging on its start). Steps: control
 periods (15 Hz) from Start to convergence, medians and 90th percentiles over the converged
 runs. Methods: `paper` (Ĵ(0) = ones, β = 0.7, the paper's loop) and `ddpmi` (probing
-initialisation, stall re-probe, informativeness gate)."""
+initialisation, stall re-probe, informativeness gate). The console's unreachable-goal
+watchdog is off unless `--watchdog` (as in `ddpmi bench battery`)."""
 
 
 def _median(xs: list[float]) -> float | None:

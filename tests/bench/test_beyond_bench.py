@@ -9,7 +9,7 @@ from app.bench.beyond import main
 
 def test_short_run_writes_report_figures_and_results(tmp_path, capsys):
     out = tmp_path / "beyond"
-    argv = ["--out", str(out), "--seeds", "1", "--max-steps", "300", "--experiments", "s_shape"]
+    argv = ["--out", str(out), "--seeds", "1", "--max-steps", "120", "--experiments", "s_shape"]
     assert main([*argv, "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary == {"report": str(out / "report.md"), "runs": 2, "errors": 0}
