@@ -83,6 +83,11 @@ def _path_command(cfg, engine, rng) -> c.SetPath:
 
 
 def _sensor_command(cfg, engine, rng) -> c.SetSensorTarget:
+    if cfg.method not in ("paper", "ddpmi"):
+        raise GoalOptionError(
+            f"--method {cfg.method} works on image points; with --feedback {cfg.feedback}"
+            " use --method paper or ddpmi"
+        )
     if cfg.radius is not None or cfg.radii is not None or cfg.shape != "c":
         raise GoalOptionError(
             f"--feedback {cfg.feedback} takes a 3-D point goal: --target X,Y,Z (mm) or random"

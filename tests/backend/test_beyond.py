@@ -180,6 +180,7 @@ def test_snapshot_has_the_fitted_arcs_and_the_path(engine_factory):
         (["--shape", "mixed", "--target", "10,10"], "--radius"),
         (["--feedback", "em", "--radius", "300"], "3-D point goal"),
         (["--feedback", "em", "--target", "1,2"], "X,Y,Z"),
+        (["--feedback", "fbg", "--target", "random", "--method", "yip2014"], "image points"),
         (["--path", "no_such_path.csv"], "no_such_path.csv"),
         (["--path", "circle", "--target", "1,2"], "goal of its own"),
         (["--target", "10,10", "--radius", "300"], "exactly one"),  # the classic contract
