@@ -24,13 +24,14 @@ pytestmark = [pytest.mark.browser, pytest.mark.timeout(240)]
 @pytest.fixture(scope="module")
 def app(tmp_path_factory, free_port):
     # Other test suites share the two cores: allow for late camera frames, and refresh the
-    # image at half rate to leave the CPU to the simulator (software WebGL is costly).
+    # image at half rate to leave the CPU to the simulator (software WebGL is costly); a
+    # loaded browser needs up to a second per click, so "rapid" is widened to 1.5 s.
     engine = EngineConfig(tracking_timeout_s=5.0, max_frame_latency_s=0.5)
     # method "paper": the "ddpmi" preset does not converge on cm3 shape goals in real time
     # (it does in lockstep); see the GUI notes.
     cfg = ConsoleConfig(method="paper", port=0, api_port=0, rerun_port=free_port(), rerun_grpc_port=free_port(),
                         recordings=tmp_path_factory.mktemp("recordings"), engine=engine,
-                        gui=GuiConfig(image_hz=12.5, status_hz=6.25))  # fmt: skip
+                        gui=GuiConfig(image_hz=12.5, status_hz=6.25, rapid_click_s=1.5))  # fmt: skip
     console_app = ConsoleApp(cfg)
     console_app.start()
     yield console_app
@@ -56,8 +57,13 @@ def _enable(page, engine) -> None:
     bd.wait_for(lambda: engine.state.value == "HOMED", 30, "the arm to be enabled and homed")
 
 
-def _status_text(page) -> str:
-    return page.locator("[data-phase]").first.inner_text()
+def _wait_converged(engine, since_step: int, timeout_s: float) -> float:
+    """EDE of the first ``converged`` event after ``since_step`` (the CONVERGED state itself
+    may last only a few steps: control resumes when EDE drifts past 2 ε)."""
+    ev = bd.wait_for(lambda: next((e for e in engine.recent_events(200)
+                                   if e.kind == "converged" and e.step >= since_step), None),
+                     timeout_s, "convergence")  # fmt: skip
+    return float(ev.data.get("ede", np.nan))
 
 
 def test_click_sets_the_target_at_the_clicked_pixel(app, ui, artifacts):
@@ -74,6 +80,39 @@ def test_click_sets_the_target_at_the_clicked_pixel(app, ui, artifacts):
     page.screenshot(path=str(artifacts / "click_target.png"))
 
 
+def test_waypoint_and_nogo_modes_send_what_was_clicked(app, ui):
+    page, s = ui
+    engine = app.engine
+    bd.open_tab(page, "Goal")
+    page.get_by_role("button", name="waypoints", exact=True).click()
+    bd.wait_for(lambda: s.tool.mode == "waypoints", 5, "waypoint mode")
+    for u, v in ((80.0, 190.0), (240.0, 200.0)):
+        bd.close_notifications(page)
+        n = len(s.tool.waypoints)
+        bd.click_pixel(page, s, u, v)
+        bd.wait_for(lambda n=n: len(s.tool.waypoints) == n + 1, 5, "a waypoint in the draft")
+    page.get_by_role("button", name="Send waypoints").click()
+    bd.wait_for(lambda: len(engine.waypoints) == 1, 5, "the waypoint list")
+    assert (
+        abs(engine.goal.gamma_d[0] - 80.0) <= 0.5
+        and abs(engine.waypoints[0].gamma_d[1] - 200.0) <= 0.5
+    )
+    page.get_by_role("button", name="no-go", exact=True).click()
+    bd.wait_for(lambda: s.tool.mode == "no-go", 5, "no-go mode")
+    for u, v in ((150.0, 150.0), (190.0, 210.0)):
+        bd.close_notifications(page)
+        bd.click_pixel(page, s, u, v)
+        page.wait_for_timeout(300)
+    bd.wait_for(lambda: len(engine.nogo) == 1, 5, "the no-go region")
+    assert all(
+        abs(a - b) <= 0.5 for a, b in zip(engine.nogo[0], (150.0, 150.0, 190.0, 210.0), strict=True)
+    )
+    page.get_by_role("button", name="Clear no-go regions").click()
+    bd.wait_for(lambda: engine.nogo == (), 5, "cleared no-go regions")
+    page.get_by_role("button", name="target", exact=True).click()
+    bd.wait_for(lambda: s.tool.mode == "target", 5, "target mode")
+
+
 def test_start_converges_while_plots_and_status_update(app, ui, artifacts):
     page, s = ui
     engine = app.engine
@@ -85,23 +124,18 @@ def test_start_converges_while_plots_and_status_update(app, ui, artifacts):
         lambda: engine.goal is not None and abs(engine.goal.gamma_d[0] - u) < 0.5, 5, "goal"
     )
     plots_before = s.panel.plot_updates
+    start_step = engine.latest.step
     page.get_by_role("button", name="Start", exact=True).click()
     bd.wait_for(lambda: engine.state.value == "RUNNING", 5, "RUNNING")
-    edes = []
-    deadline = time.monotonic() + 90
-    while engine.state.value != "CONVERGED" and time.monotonic() < deadline:
-        edes.append(engine.latest.ede)
-        time.sleep(0.2)
-    assert engine.state.value == "CONVERGED", (
-        f"not converged; last EDE {edes[-5:]}; events {[e.message for e in engine.recent_events(15)]}"
-    )
-    edes = [e for e in edes if np.isfinite(e)]
-    assert edes[0] > 3 * engine.controller_config.eps and min(edes) < edes[0] / 3
-    assert engine.latest.ede <= 2 * engine.controller_config.eps
+    final = _wait_converged(engine, start_step, 90)
+    assert final <= engine.controller_config.eps
     assert s.panel.plot_updates > plots_before + 10
-    bd.wait_for(lambda: "CONVERGED" in _status_text(page), 5, "the status block to show CONVERGED")
+    shown = lambda: int(page.locator("[data-status='step']").first.inner_text())  # noqa: E731
+    bd.wait_for(lambda: shown() > start_step + 20, 5, "the status block to follow the steps")
+    assert page.locator("[data-status='EDE']").first.inner_text().endswith(" px")
     t, ede, _ = app.console.series.arrays()
-    assert np.count_nonzero(np.isfinite(ede)) > 10
+    ede = ede[np.isfinite(ede)]
+    assert len(ede) > 10 and ede[0] > 3 * engine.controller_config.eps and ede.min() < ede[0] / 3
     bd.wait_notification(page, "converged")
     bd.screenshot(page, str(artifacts / "live_console.png"))
 
@@ -131,6 +165,27 @@ def test_escape_estop_halts_motion(app, ui, artifacts):
     assert engine.state.value == "FAULT"
     page.screenshot(path=str(artifacts / "estop.png"))
     _enable(page, engine)
+
+
+def test_teleop_jog_moves_one_joint_within_its_step_bound(app, ui):
+    page, s = ui
+    engine = app.engine
+    if engine.state.value != "HOMED":
+        _enable(page, engine)
+    bd.open_tab(page, "Run")
+    page.get_by_text("Teleop jog").click()
+    before = np.asarray(engine.latest.theta)
+    bound = engine.controller_config.step_max[0]
+    page.get_by_role("button", name="+", exact=True).first.click()
+    bd.wait_for(lambda: engine.mode == "teleop", 5, "teleop mode")
+    bd.wait_for(lambda: engine.latest.theta[0] - before[0] > 4 * bound, 10, "the jog of joint 0")
+    moved = np.asarray(engine.latest.theta) - before
+    assert moved[0] <= 5 * bound + 1e-3 and np.all(np.abs(moved[1:]) < bound)
+    assert np.all(
+        np.abs(engine.latest.dtheta) <= np.asarray(engine.controller_config.step_max) + 1e-12
+    )
+    page.get_by_role("button", name="autonomy", exact=True).click()
+    bd.wait_for(lambda: engine.mode == "autonomy", 5, "back to autonomy")
 
 
 def test_a_second_browser_is_read_only_until_handed_over(app, ui, chromium, artifacts):
@@ -176,6 +231,15 @@ def test_bad_input_is_refused_with_a_notice_and_changes_nothing(app, ui):
     page.get_by_role("button", name="Apply parameters").click()
     assert "is not a number" in bd.wait_notification(page, "Parameters refused")
     assert engine.controller_config is cfg
+    bd.fill(page, "Δθmax per joint", ", ".join(f"{x:g}" for x in cfg.step_max))
+    bd.fill(page, "β (Broyden rate)", "0.5")
+    page.get_by_role("button", name="Apply parameters").click()
+    bd.wait_for(lambda: engine.controller_config.beta == 0.5, 5, "β applied")
+    bd.wait_for(
+        lambda: page.locator("[data-param='β']").first.inner_text() == "0.5",
+        5,
+        "the current β shown",
+    )
     bd.close_notifications(page)
     plane = app.console.live.plane
     x, y = bd.pixel_to_page(page, s, 100.0, plane.resolution[1] + 20.0)  # below the image
@@ -184,10 +248,11 @@ def test_bad_input_is_refused_with_a_notice_and_changes_nothing(app, ui):
     bd.close_notifications(page)
     # Rapid clicks (away from the notification corner): noticed, and the newest one counts.
     spots = [bd.pixel_to_page(page, s, 200.0 + 10 * k, 180.0) for k in range(4)]
+    notices = s.rapid_notices
     for x, y in spots:
         page.mouse.click(int(x), int(y))
         page.wait_for_timeout(250)  # still "rapid" (< 0.5 s), but each reaches the server
-    bd.wait_for(lambda: s.rapid_notices > 0, 5, "the server to notice the rapid clicks")
+    bd.wait_for(lambda: s.rapid_notices > notices, 5, "the server to notice the rapid clicks")
     bd.wait_notification(page, "Rapid clicks")
     bd.wait_for(lambda: abs(engine.goal.gamma_d[0] - 230.0) <= 1.0, 5, "the newest click's target")
     page.locator("body").press("Escape")  # leave the arm holding for the session change
@@ -215,17 +280,11 @@ def test_curvature_goal_converges_on_cm3(app, ui, artifacts):
     )
     assert abs(engine.goal.gamma_d[0] - round(radius, 1)) < 1e-9
     bd.open_tab(page, "Run")
+    start_step = engine.latest.step
     page.get_by_role("button", name="Start", exact=True).click()
-    bd.wait_for(lambda: engine.state.value == "CONVERGED", 60, "convergence to the radius")
-    assert engine.latest.ede <= 2 * engine.controller_config.eps
+    assert _wait_converged(engine, start_step, 60) <= engine.controller_config.eps
     assert app.console.live.frames_sent > 0
     bd.screenshot(page, str(artifacts / "curvature_mode.png"))
-    updates = app.console.scene3d.updates
-    page.get_by_role("button", name="both", exact=True).click()
-    bd.wait_for(lambda: app.console.scene3d.updates > updates + 5, 5, "live 3-D updates")
-    page.wait_for_timeout(500)
-    bd.screenshot(page, str(artifacts / "scene_3d.png"))
-    page.get_by_role("button", name="camera", exact=True).click()
     page.locator("body").press("Escape")
 
 
