@@ -34,7 +34,7 @@ def view_pose(console: Any, view: str, aspect: float) -> tuple[np.ndarray, np.nd
         return p.position, p.look_at, p.up
     if view == "3D":
         centre, size = console.scene3d.centre, console.scene3d.size
-        return centre + size * np.array([0.6, -1.3, 0.7]), centre, np.array([0.0, 0.0, 1.0])
+        return centre + size * np.array([0.4, -0.85, 0.5]), centre, np.array([0.0, 0.0, 1.0])
     # both: look at the middle of image and robot group, far enough for both.
     left = np.asarray(plane.position, float) - np.array([plane.render_width / 2, 0, 0])
     right = console.scene3d.centre + np.array([console.scene3d.size / 2, 0, 0])
