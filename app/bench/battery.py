@@ -36,7 +36,8 @@ class BatteryConfig:
     """Options of ``ddpmi bench battery``."""
 
     quick: bool = False
-    """A smoke-test battery (three scenes, one seed, short studies; a few minutes on 2 cores)."""
+    """A smoke-test battery: endowrist5 in free space and on the rigid plate, cm3 in free space
+    and shape control, one seed, short studies, 600-step budget (a few minutes on 2 cores)."""
     seeds: int = 3
     """Seeds per experiment and method (each: a camera perturbation and a target)."""
     study_seeds: int | None = None
@@ -57,7 +58,7 @@ class BatteryConfig:
     robots: tuple[str, ...] = bs.ROBOTS
     """Robots of the main experiments."""
     scenes: tuple[str, ...] | None = None
-    """Scenes of the main experiments; None: all eight (three with ``--quick``)."""
+    """Scenes of the main experiments; None: all eight (free and rigid_flat with ``--quick``)."""
     max_steps: int = 1500
     """Step budget of one run (success = EDE <= ε within it)."""
     rendered_seeds: int = 2
