@@ -56,7 +56,8 @@ class RunConfig:
     """Print one JSON object on stdout."""
     shape: Literal["c", "s", "mixed"] = "c"
     """Shape goal: ``c`` (the paper's one radius, ``--radius``), ``s`` (S-shape, ``--radii``),
-    ``mixed`` (tip and bend at once: ``--target U,V --radius R``, or ``--target random``)."""
+    ``mixed`` (tip and bend at once: ``--target random``; ``--target U,V --radius R`` is
+    mixed without it)."""
     radii: str | None = None
     """S-shape goal: ``R1,R2`` signed radii px of the two segments (opposite signs: an S), or
     ``random`` (a reachable pair); EDE in 1/kpx."""

@@ -153,8 +153,8 @@ def beyond_goal_command(cfg, engine) -> c.Command | None:
         return _sensor_command(cfg, engine, rng)
     if cfg.shape == "s":
         return _s_shape_command(cfg, engine, rng)
-    if cfg.shape == "mixed":
-        return _mixed_command(cfg, engine, rng)
+    if cfg.shape == "mixed" or (cfg.target is not None and cfg.radius is not None):
+        return _mixed_command(cfg, engine, rng)  # `--target U,V --radius R`: tip and bend at once
     if cfg.radii is not None:
         raise GoalOptionError("--radii needs --shape s")
     return None

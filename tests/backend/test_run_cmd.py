@@ -62,6 +62,13 @@ def test_rendered_run_with_fixed_target():
     _check(json.loads(p.stdout), "cm3", "free", "paper", 0)
 
 
+def test_target_and_radius_together_is_a_mixed_goal():
+    p = ddpmi("--robot", "cm3", "--target", "160,120", "--radius", "300", "--max-steps", "5",
+              "--no-render", "--json")  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["goal_kind"] == "mixed"
+
+
 def test_radius_goal():
     p = ddpmi("--robot", "cm3", "--radius", "300", "--max-steps", "10", "--no-render", "--json")
     assert p.returncode == 0, p.stderr
@@ -74,7 +81,7 @@ def test_radius_goal():
         (["--target", "1,2,3"], "U,V"),
         (["--target", "abc"], "U,V"),
         (["--target", "500,10"], "outside"),
-        (["--target", "10,10", "--radius", "300"], "exactly one"),
+        (["--target", "random", "--radius", "300"], "mixed"),
         ([], "exactly one"),
         (["--target", "random", "--method", "magic"], "unknown method"),
         (["--target", "random", "--robot", "nope"], "robot"),
