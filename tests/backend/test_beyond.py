@@ -183,7 +183,7 @@ def test_snapshot_has_the_fitted_arcs_and_the_path(engine_factory):
         (["--feedback", "fbg", "--target", "random", "--method", "yip2014"], "image points"),
         (["--path", "no_such_path.csv"], "no_such_path.csv"),
         (["--path", "circle", "--target", "1,2"], "goal of its own"),
-        (["--target", "10,10", "--radius", "300"], "exactly one"),  # the classic contract
+        (["--target", "random", "--radius", "300"], "mixed"),  # random tip with a fixed bend
     ],
 )
 def test_bad_goal_options_exit_2_with_a_message(args, message, capsys):
