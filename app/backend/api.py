@@ -51,6 +51,38 @@ class CurvatureBody(_Body):
     kappa: FiniteFloat | None = None
 
 
+class ShapeBody(_Body):
+    """S-shape goal: signed radii (px) of the two segments; ``eps`` in 1/kpx."""
+
+    radii: tuple[float, float]
+    eps: FiniteFloat | None = Field(default=None, gt=0.0)
+
+
+class MixedBody(_Body):
+    """Tip target (px) and radius of curvature (px) at once."""
+
+    u: FiniteFloat
+    v: FiniteFloat
+    radius_px: FiniteFloat
+    curvature_weight: FiniteFloat | None = Field(default=None, gt=0.0)
+
+
+class SensorTargetBody(_Body):
+    """3-D tip goal in the sensor frame (``--feedback em|fbg`` sessions), mm."""
+
+    x: FiniteFloat
+    y: FiniteFloat
+    z: FiniteFloat
+    eps: FiniteFloat | None = Field(default=None, gt=0.0)
+
+
+class PathBody(_Body):
+    """A moving target: rows ``[t_s, u, v]`` px (or ``[t_s, x, y, z]`` mm)."""
+
+    points: list[list[FiniteFloat]] = Field(min_length=2, max_length=100_000)
+    dynamic: bool = True
+
+
 class SessionBody(_Body):
     """Choose robot, scene and seed (any may be omitted)."""
 
@@ -157,6 +189,32 @@ def create_app(engine: Any, *, recordings_dir: str | pathlib.Path = "recordings"
         """``{radius_px}`` or ``{kappa}``."""
         return send(c.SetCurvature(radius_px=body.radius_px, kappa=body.kappa,
                                    source=src(x_ddpmi_client)))  # fmt: skip
+
+    @app.post("/api/shape")
+    def post_shape(body: ShapeBody, x_ddpmi_client: Client = None) -> CommandResponse:
+        """S-shape goal (two signed radii, px; ``inf`` for a straight segment)."""
+        return send(c.SetShape(radii=tuple(body.radii), eps=body.eps, source=src(x_ddpmi_client)))
+
+    @app.post("/api/mixed")
+    def post_mixed(body: MixedBody, x_ddpmi_client: Client = None) -> CommandResponse:
+        """Tip here, with this bend."""
+        return send(c.SetMixed(u=body.u, v=body.v, radius_px=body.radius_px,
+                               curvature_weight=body.curvature_weight,
+                               source=src(x_ddpmi_client)))  # fmt: skip
+
+    @app.post("/api/sensor_target")
+    def post_sensor_target(
+        body: SensorTargetBody, x_ddpmi_client: Client = None
+    ) -> CommandResponse:
+        """3-D goal for sensor feedback sessions, mm in the sensor frame."""
+        return send(c.SetSensorTarget(x=body.x, y=body.y, z=body.z, eps=body.eps,
+                                      source=src(x_ddpmi_client)))  # fmt: skip
+
+    @app.post("/api/path")
+    def post_path(body: PathBody, x_ddpmi_client: Client = None) -> CommandResponse:
+        """Follow a moving target (rows ``[t_s, u, v]``, strictly increasing time)."""
+        return send(c.SetPath(points=tuple(tuple(r) for r in body.points), dynamic=body.dynamic,
+                              source=src(x_ddpmi_client)))  # fmt: skip
 
     simple = {
         "start": c.Start, "pause": c.Pause, "resume": c.Resume, "stop": c.Stop,

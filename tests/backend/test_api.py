@@ -131,3 +131,18 @@ def test_stream_delivers_the_state(served):
     steps = [m["step"] for m in msgs]
     assert steps == sorted(steps) and steps[-1] > steps[0]  # live, not a replayed snapshot
     assert {"state", "phase", "ede", "ymm", "jacobian", "theta", "events"} <= set(msgs[-1])
+
+
+def test_goals_beyond_the_paper(served):
+    engine, _, client = served
+    assert client.post("/api/enable").status_code == 200
+    r = client.post("/api/mixed", json={"u": 150.0, "v": 100.0, "radius_px": 300.0})
+    assert r.status_code == 200, r.text
+    assert client.get("/api/state").json()["goal"]["kind"] == "mixed"
+    path = [[0.0, 150.0, 100.0], [1.0, 155.0, 100.0], [2.0, 160.0, 104.0]]
+    r = client.post("/api/path", json={"points": path})
+    assert r.status_code == 200, r.text
+    assert client.post("/api/path", json={"points": [[1.0, 5, 5], [0.5, 6, 6]]}).status_code == 422
+    assert client.post("/api/shape", json={"radii": [300, "x"]}).status_code == 422
+    r = client.post("/api/sensor_target", json={"x": 1.0, "y": 2.0, "z": 3.0})
+    assert r.status_code == 422 and "sensor" in r.json()["detail"]  # a camera session
