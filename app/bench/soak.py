@@ -7,7 +7,8 @@ the bench samples the resident memory (RSS) of this process and of the recorder'
 process, and the loop rate (control steps per wall-clock second since the last sample).
 
 ``--json`` prints ``rss_growth_mb`` (this process + logger, last sample minus the one
-after the warm-up), ``loop_hz_first`` / ``loop_hz_last`` (median of the first and last
+after the warm-up; also ``rss_growth_session_mb`` and ``rss_growth_logger_mb`` apart; each
+sample is ``[sim s, total MB, loop Hz, session MB, logger MB]``), ``loop_hz_first`` / ``loop_hz_last`` (median of the first and last
 tenth of the rate samples), ``rate_ratio`` (last / first; 1 = no decay), the pass flags
 against the targets (growth < 50 MB, ratio > 0.8), and the session's counts (steps,
 targets, convergences, faults, recording size and drops). ``--quick``: two minutes of
@@ -49,6 +50,8 @@ class SoakConfig:
     """Close the loop through the rendered camera and the tracker (False: ground truth)."""
     record: bool = True
     """Record the session (MCAP + ``.rrd``) into a temporary folder."""
+    rrd: bool = True
+    """Also write the Rerun ``.rrd`` (``--no-rrd``: MCAP only; tells the two apart)."""
     retarget_s: float = 40.0
     """A new target after this long without convergence, s of sim time."""
     sample_s: float = 30.0
@@ -105,7 +108,7 @@ def run(cfg: SoakConfig) -> dict[str, Any]:
             from app.backend.recording.engine_meta import meta_from_engine
             from app.backend.recording.recorder import Recorder
 
-            recorder = Recorder(RecorderConfig(root=Path(tmp.name)))
+            recorder = Recorder(RecorderConfig(root=Path(tmp.name), rrd=cfg.rrd))
             recorder.start()
             recorder.open(meta_from_engine(engine))
             engine.sinks.append(recorder)
@@ -113,7 +116,7 @@ def run(cfg: SoakConfig) -> dict[str, Any]:
                 pids.append(recorder.logger_pid)
         _submit(engine, c.Enable(home=True, source="soak"))
         counts = {"targets": 0, "converged": 0, "faults": 0, "unreachable": 0}
-        samples: list[tuple[float, float, float]] = []  # (sim s, rss MB, loop Hz)
+        samples: list[tuple[float, ...]] = []  # (sim s, RSS MB, loop Hz, session MB, logger MB)
         period = engine.period_s
         n_steps = int(round(sim_s / period))
         per_sample = max(1, int(round(sample_s / period)))
@@ -140,7 +143,9 @@ def run(cfg: SoakConfig) -> dict[str, Any]:
                     counts[ev.kind] += 1
             if (k + 1) % per_sample == 0:
                 now = time.perf_counter()
-                samples.append(((k + 1) * period, _rss_mb(pids), per_sample / (now - t_wall)))
+                own, logger = _rss_mb(pids[:1]), _rss_mb(pids[1:])
+                samples.append(((k + 1) * period, own + logger, per_sample / (now - t_wall),
+                                own, logger))  # fmt: skip
                 t_wall = now
         wall_s = time.perf_counter() - t_start
         health = recorder.health() if recorder is not None else None
@@ -164,6 +169,8 @@ def _figures(cfg, sim_s, samples, counts, wall_s, steps, health, size_mb) -> dic
     tenth = max(1, len(samples) // 10)
     warm = min(1, len(samples) - 1)  # the first sample still holds start-up allocations
     growth = float(rss[-1] - rss[warm]) if len(rss) else float("nan")
+    own = np.array([s[3] for s in samples])
+    logger = np.array([s[4] for s in samples])
     first, last = float(np.median(hz[:tenth])), float(np.median(hz[-tenth:]))
     ratio = last / first if first > 0 else float("nan")
     return {
@@ -176,6 +183,8 @@ def _figures(cfg, sim_s, samples, counts, wall_s, steps, health, size_mb) -> dic
         "rss_end_mb": round(float(rss[-1]), 1) if len(rss) else None,
         "rss_max_mb": round(float(rss.max()), 1) if len(rss) else None,
         "rss_growth_mb": round(growth, 1),
+        "rss_growth_session_mb": round(float(own[-1] - own[warm]), 1) if len(own) else None,
+        "rss_growth_logger_mb": round(float(logger[-1] - logger[warm]), 1) if len(own) else None,
         "loop_hz_first": round(first, 1),
         "loop_hz_last": round(last, 1),
         "rate_ratio": round(ratio, 3),
@@ -185,7 +194,7 @@ def _figures(cfg, sim_s, samples, counts, wall_s, steps, health, size_mb) -> dic
         "recording_mb": None if size_mb is None else round(size_mb, 1),
         "steps_dropped": None if health is None else health.steps_dropped,
         "frames_dropped": None if health is None else health.frames_dropped,
-        "samples": [[round(t, 1), round(m, 1), round(h, 1)] for t, m, h in samples],
+        "samples": [[round(x, 1) for x in sample] for sample in samples],
         "targets_limit": {"rss_growth_mb": 50.0, "rate_ratio": 0.8, "quick_wall_s": 50.0},
     }
 
