@@ -39,7 +39,10 @@ def open_session_stream(
     )
     sinks: list[object] = []
     if rrd_path is not None:
-        sinks.append(rr.FileSink(str(rrd_path)))
+        # No footer while streaming: a footer keeps per-chunk metadata in memory for the
+        # whole session (~2 kB per control step, +116 MB over a one-hour soak). The file is
+        # a valid RRD without it, and `optimize_rrd` at close writes it with a footer.
+        sinks.append(rr.FileSink(str(rrd_path), write_footer=False))
     if live_uri is not None:
         sinks.append(rr.GrpcSink(live_uri))
     rec.set_sinks(*sinks)
