@@ -31,6 +31,10 @@ from app.control.config import ControllerConfig, J0Config
 _CAN_START = (EngineState.HOMED, EngineState.PAUSED, EngineState.CONVERGED, EngineState.RUNNING)
 
 
+#: Largest per-step bound an operator may set, as a fraction of the joint's range.
+MAX_STEP_FRACTION = 0.05
+
+
 class CommandRejected(ValueError):
     """The command is not valid now; the message says why."""
 
@@ -102,6 +106,16 @@ class CommandHandlers(BeyondGoals):
             n = len(self.parts.arm.joint_names)
             if len(cmd.step_max) != n:
                 raise CommandRejected(f"step_max needs {n} entries, got {len(cmd.step_max)}")
+            limits = self.parts.arm.joint_limits
+            span = np.asarray(limits.upper, float) - np.asarray(limits.lower, float)
+            for name, x, cap in zip(self.parts.arm.joint_names, cmd.step_max,
+                                    MAX_STEP_FRACTION * span, strict=True):  # fmt: skip
+                if not (isinstance(x, int | float) and math.isfinite(x) and 0 < x <= cap):
+                    raise CommandRejected(
+                        f"step_max for {name} must be in (0, {cap:.4g}] ({MAX_STEP_FRACTION:.0%}"
+                        f" of the joint's range, so one step cannot trip the arm's tracking"
+                        f" fault), got {x!r}"
+                    )
             changes["step_max"] = tuple(float(x) for x in cmd.step_max)
             changes["step_min"] = None
         if cmd.j0_mode is not None or cmd.j0_scale is not None:

@@ -192,3 +192,12 @@ def test_parameter_change_mid_run_keeps_the_estimate(engine_factory):
     np.testing.assert_array_equal(engine.controller.jacobian, J)
     assert engine.submit_wait(c.SetParams(j0_mode="identity", source="test")).ok
     assert not np.array_equal(engine.controller.jacobian, J)  # a new J0 starts a new estimate
+
+
+def test_step_bound_beyond_a_safe_fraction_of_the_range_is_refused(engine_factory):
+    engine = engine_factory("cm3", "free")
+    before = engine.controller_config
+    res = engine.submit_wait(c.SetParams(step_max=(0.125, 5e-5, 0.02), source="test"))
+    assert not res.ok and "tendon" in res.message and "range" in res.message
+    assert engine.controller_config == before
+    assert engine.submit_wait(c.SetParams(step_max=(1e-4, 1e-4, 0.02), source="test")).ok
