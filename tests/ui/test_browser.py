@@ -213,12 +213,27 @@ def test_a_second_browser_is_read_only_until_handed_over(app, ui, chromium, arti
         bd.wait_for(lambda: engine.arbiter.holder == s2.source, 5, "the hand-over")
         bd.wait_for(lambda: page.get_by_role("button", name="Start", exact=True).is_disabled(), 5,
                     "the first browser to become read-only")  # fmt: skip
-        page.get_by_role("button", name="Take control").click()
-        bd.wait_for(
-            lambda: engine.arbiter.holder == s.source, 5, "control back to the first browser"
-        )
+        page2.wait_for_timeout(500)  # let the hand-over notices arrive, then clear them
+        bd.close_notifications(page2)
+        bd.click_pixel(page2, s2, 250.0, 200.0)  # clear of the notification corner
+        try:
+            bd.wait_for(lambda: engine.goal is not goal, 10, "the new operator's target")
+        except TimeoutError as exc:
+            page2.screenshot(path=str(artifacts / "read_only_click_failed.png"))
+            raise AssertionError(f"{exc}; notices {bd.notifications(page2)}; events "
+                                 f"{[e.message for e in engine.recent_events(8)]}") from None  # fmt: skip
+        page2.get_by_role("button", name="Start", exact=True).click()
+        bd.wait_for(lambda: engine.state.value == "RUNNING", 5, "the new operator's Start")
     finally:
         page2.context.close()
+    # Deadman: the operator's browser went away while running -> paused, control freed.
+    bd.wait_for(lambda: engine.state.value == "PAUSED", 10, "the pause on disconnect")
+    bd.wait_for(lambda: engine.arbiter.holder is None, 5, "control to be freed")
+    bd.wait_notification(page, "Control is free")
+    page.get_by_role("button", name="Take control").click()
+    bd.wait_for(lambda: engine.arbiter.holder == s.source, 5, "control back to the first browser")
+    page.get_by_role("button", name="Stop", exact=True).click()
+    bd.wait_for(lambda: engine.state.value == "HOMED", 5, "stopped")
 
 
 def test_bad_input_is_refused_with_a_notice_and_changes_nothing(app, ui):
