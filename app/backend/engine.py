@@ -338,7 +338,7 @@ class SessionEngine(CommandHandlers, ControlStep):
             delay = deadline - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
-            elif delay < -5 * period:  # far behind (e.g. homing): re-base, do not burst
+            else:  # late (load, homing): re-base; a burst of steps would double the speed
                 deadline = time.monotonic()
 
     def _camera_loop(self) -> None:

@@ -381,6 +381,8 @@ class CommandHandlers(BeyondGoals):
             self.parts = new_parts
             self._latest_sample = None
         old.close()
+        if new_parts.robot != old.robot:
+            self._preset_for(new_parts)
         self._clear_path()
         self._reset_session_state()
         self.phase_detector.reset()
@@ -393,6 +395,18 @@ class CommandHandlers(BeyondGoals):
             seed=seed,
         )
         return f"{robot} / {scene} / seed {seed}"
+
+    def _preset_for(self, parts) -> None:
+        """Another robot: its joints have other units and bounds, so take the method's preset."""
+        from app.backend.session_config import method_config
+
+        try:
+            cfg = method_config(self.config.method, parts.robot, len(parts.arm.joint_names))
+        except ValueError:
+            return  # a method we have no preset for: keep what the operator set
+        self.controller_config = cfg
+        self.emit("params", f"parameters: the {self.config.method} preset for {parts.robot}",
+                  config=dataclasses.asdict(cfg))  # fmt: skip
 
     def _on_AcquireControl(self, cmd: c.AcquireControl) -> str:
         msg = self.arbiter.acquire(cmd.source, force=cmd.force)

@@ -201,3 +201,16 @@ def test_step_bound_beyond_a_safe_fraction_of_the_range_is_refused(engine_factor
     assert not res.ok and "tendon" in res.message and "range" in res.message
     assert engine.controller_config == before
     assert engine.submit_wait(c.SetParams(step_max=(1e-4, 1e-4, 0.02), source="test")).ok
+
+
+def test_choosing_another_robot_takes_its_preset(engine_factory):
+    engine = engine_factory("endowrist5", "free")
+    assert engine.controller_config.step_max == (0.01, 0.01, 0.02)
+    assert engine.submit_wait(c.ChooseSession(robot="cm3", source="test")).ok
+    assert engine.parts.robot == "cm3" and engine.controller_config.step_max[0] == 5e-5
+    ready(engine)
+    engine.submit_wait(c.SetCurvature(radius_px=300, source="test"))
+    engine.submit_wait(c.Start(source="test"))
+    recs = _run(engine, 20)
+    assert engine.state is EngineState.RUNNING and not engine.fault_reason
+    assert np.abs(np.array([r.dtheta for r in recs])[:, :2]).max() <= 5e-5
