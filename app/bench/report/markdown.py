@@ -43,9 +43,10 @@ def cell_table(stats: Sequence[MethodStats], *, detection: bool = True) -> list[
         if detection:
             d = s.detection
             a = s.detection_armed
-            line += (f" {d.true_contacts} | {_pct(d.precision)} | {_pct(d.recall)} | "
-                     f"{_pct(a.recall)} of {a.true_contacts} | {_f(s.median_delay)} | "
-                     f"{_f(d.false_alarms_per_1000, 2)} |")  # fmt: skip
+            armed = f"{_pct(a.recall)} of {a.true_contacts}" if a.true_contacts else "–"
+            line += (f" {d.true_contacts} | {_pct(d.precision)} | "
+                     f"{_pct(d.recall) if d.true_contacts else '–'} | {armed} | "
+                     f"{_f(s.median_delay)} | {_f(d.false_alarms_per_1000, 2)} |")  # fmt: skip
         out.append(line)
     return out
 
@@ -162,8 +163,10 @@ def write_report(rows: Sequence[dict], out: pathlib.Path, meta: dict[str, Any],
                     study_orders.get("radius", ()))  # fmt: skip
     rendered = summarize(rows, "rendered")
     if rendered:
-        lines += ["## Rendered subset (camera + marker tracker in the loop)", "",
-                  *cell_table(rendered), ""]  # fmt: skip
+        lines += ["## Rendered subset (camera + marker tracker in the loop)", ""]
+        for exp in sorted({s.experiment for s in rendered}):
+            cells = [s for s in rendered if s.experiment == exp]
+            lines += [f"### {exp}, rendered", "", *cell_table(cells), ""]
     lines += ["## Crashed or failed runs", "", *_errors(rows)]
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
