@@ -88,6 +88,8 @@ class SessionEngine(CommandHandlers, ControlStep):
         self._latest: StepRecord | None = None
         self._latest_sample: FeatureSample | None = None
         self._sample_lock = threading.Lock()
+        # Viewers wait on this for the camera loop's next sample (wait_sample).
+        self._sample_ready = threading.Condition(self._sample_lock)
         self._source_lock = threading.Lock()
         self._thread: threading.Thread | None = None
         self._camera_thread: threading.Thread | None = None
@@ -172,6 +174,20 @@ class SessionEngine(CommandHandlers, ControlStep):
         """The newest feature sample (with its frame), for viewers."""
         with self._sample_lock:
             return self._latest_sample
+
+    def wait_sample(self, after: int | None, timeout_s: float) -> FeatureSample | None:
+        """The newest sample once its index differs from ``after``; None after ``timeout_s``.
+
+        The real-time camera loop wakes the waiters on every sample, so a viewer can push
+        each camera frame exactly once; lockstep samples do not notify (poll those).
+        """
+        with self._sample_ready:
+            self._sample_ready.wait_for(
+                lambda: self._latest_sample is not None and self._latest_sample.index != after,
+                max(0.0, timeout_s),
+            )
+            s = self._latest_sample
+        return s if s is not None and s.index != after else None
 
     def recent_events(self, limit: int = 50) -> list[SessionEvent]:
         """The newest events, oldest first."""
@@ -352,8 +368,9 @@ class SessionEngine(CommandHandlers, ControlStep):
                 log.error("camera/tracker failed: %s", exc)
                 sample = None
             if sample is not None:
-                with self._sample_lock:
+                with self._sample_ready:
                     self._latest_sample = sample
+                    self._sample_ready.notify_all()
                 for sink in list(self.sinks):
                     write_frame = getattr(sink, "write_frame", None)
                     if write_frame is not None:
