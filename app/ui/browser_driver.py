@@ -9,6 +9,7 @@ pose the console set for that browser (not from the lagging ``client.camera`` st
 from __future__ import annotations
 
 import math
+import re
 import time
 from typing import Any
 
@@ -143,10 +144,17 @@ def open_tab(page: Any, name: str) -> None:
 
 
 def field(page: Any, label: str) -> Any:
-    """The visible input whose row is labelled ``label`` (viser: label and input in one Flex row)."""
+    """The visible input whose row is labelled ``label`` (viser: label and input in one Flex row).
+
+    viser breaks labels after a ``/`` with ``<wbr>``, which ``text-is`` does not see through:
+    such a label is found by its text and its input by the label's ``for``.
+    """
     row = page.locator("div.mantine-Flex-root").filter(
         has=page.locator(f"label:text-is('{label}')")
     )
+    if row.count() == 0:
+        lab = page.locator("label").filter(has_text=re.compile(f"^{re.escape(label)}$")).first
+        return page.locator(f"[id='{lab.get_attribute('for')}']")
     return row.locator("input:not([type=hidden])").locator("visible=true").first
 
 

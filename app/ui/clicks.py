@@ -4,6 +4,10 @@
 * ``waypoints``: clicks collect a draft list; *Send waypoints* submits ``SetWaypoints``.
 * ``no-go``: two clicks give the opposite corners of a rectangle; it is added to the
   engine's current regions and sent as ``SetNoGo``.
+* ``mixed``: the click is the tip target of a mixed goal ("tip here, with this bend"); the
+  *Mixed* form's *Apply* sends it with the radius and the weight (``SetMixed``).
+* ``path``: clicks add vertices to a path draft (:class:`app.ui.path_draft.PathDraft`);
+  *Send path* submits ``SetPath``.
 """
 
 from __future__ import annotations
@@ -12,10 +16,11 @@ import dataclasses
 from typing import Literal, NamedTuple
 
 from app.backend import commands as c
+from app.ui.path_draft import PathDraft
 from app.ui.pixel import PixelHit
 
-ClickMode = Literal["target", "waypoints", "no-go"]
-CLICK_MODES: tuple[ClickMode, ...] = ("target", "waypoints", "no-go")
+ClickMode = Literal["target", "waypoints", "no-go", "mixed", "path"]
+CLICK_MODES: tuple[ClickMode, ...] = ("target", "waypoints", "no-go", "mixed", "path")
 
 #: Most waypoints one draft may hold (the API accepts up to 1000; a GUI list stays short).
 MAX_WAYPOINTS = 50
@@ -44,6 +49,10 @@ class ClickTool:
     """Draft waypoint list, px."""
     corner: tuple[float, float] | None = None
     """First corner of a no-go rectangle being drawn, px."""
+    mixed_tip: tuple[float, float] | None = None
+    """Tip target of the mixed goal being set, px (None: not clicked yet)."""
+    path: PathDraft = dataclasses.field(default_factory=PathDraft)
+    """The path being drawn."""
 
     def set_mode(self, mode: str) -> None:
         """Switch mode; an unfinished rectangle is dropped, a waypoint draft is kept."""
@@ -53,11 +62,16 @@ class ClickTool:
         self.corner = None
 
     def draft(self) -> tuple[tuple[float, float], ...]:
-        """Marks to draw: the waypoint draft, or the first no-go corner."""
+        """Marks to draw: the waypoint draft, the first no-go corner, the mixed tip or the
+        path draft (image paths only)."""
         if self.mode == "waypoints":
             return tuple(self.waypoints)
         if self.mode == "no-go" and self.corner is not None:
             return (self.corner,)
+        if self.mode == "mixed" and self.mixed_tip is not None:
+            return (self.mixed_tip,)
+        if self.mode == "path" and self.path.units == "px":
+            return tuple((p[0], p[1]) for p in self.path.points)
         return ()
 
     def click(self, hit: PixelHit | None, nogo: tuple[tuple[float, ...], ...]) -> ClickOutcome:
@@ -73,6 +87,15 @@ class ClickTool:
         p = (hit.u, hit.v)
         if self.mode == "target":
             return ClickOutcome(c.SetTarget(u=hit.u, v=hit.v, source=self.source), None)
+        if self.mode == "mixed":
+            self.mixed_tip = p
+            return ClickOutcome(None, f"Mixed goal tip at ({hit.u:.1f}, {hit.v:.1f}) px: set the"
+                                " radius and weight, then Apply mixed goal.")  # fmt: skip
+        if self.mode == "path":
+            try:
+                return ClickOutcome(None, self.path.add(hit.u, hit.v))
+            except ValueError as exc:
+                return ClickOutcome(None, str(exc))
         if self.mode == "waypoints":
             if len(self.waypoints) >= MAX_WAYPOINTS:
                 return ClickOutcome(None, f"At most {MAX_WAYPOINTS} waypoints: send or clear them.")

@@ -45,6 +45,9 @@ class ClientSession:
         self.view_pose: tuple = ()
         self.view_aspect = 0.0
         self.refreshers: list[Callable[[Any], None]] = []
+        """Called with the status view on every status tick (GUI thread)."""
+        self.after_click: list[Callable[[], None]] = []
+        """Called after each image click was handled by :attr:`tool` (panels show drafts)."""
         self._last_click = 0.0
         self._rapid_warned = 0.0
         self.rapid_notices = 0

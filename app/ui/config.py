@@ -13,8 +13,10 @@ from app.backend.engine_config import EngineConfig
 class GuiConfig:
     """How the viser GUI looks and how often it refreshes."""
 
-    image_hz: float = 25.0
-    """Live camera image refresh, Hz (the camera thread's rate)."""
+    image_hz: float = 30.0
+    """Most live images per second pushed to browsers, Hz. Every new camera frame (25 Hz) is
+    pushed once, as it arrives; one arriving sooner than 1/image_hz after the previous push
+    waits (the newest waiting frame wins). Also the replay's frame tick."""
     status_hz: float = 10.0
     """Status, plots and event log refresh, Hz."""
     plot_points: int = 600
@@ -51,6 +53,13 @@ class ConsoleConfig:
     """Built-in scene name or path to a scene .toml file."""
     arm: Literal["sim", "crtk"] = "sim"
     """``sim``: the embedded MuJoCo robot (real time); ``crtk``: a dVRK over CRTK."""
+    feedback: Literal["camera", "em", "fbg"] = "camera"
+    """Feature source: the camera (image clicks set goals), or a simulated 3-D sensor in its
+    own frame, mm (``em`` tracker coils, ``fbg`` shape-sensing fibre; ``--arm sim`` only): the
+    GUI then takes the goal as x, y, z."""
+    sensor_noise_mm: float | None = None
+    """With ``--feedback em|fbg``: the sensor's noise, mm (EM per-axis σ, FBG σ at the tip;
+    None: the defaults of sim.sensors)."""
     method: str = "ddpmi"
     """Controller preset: ``paper`` (the paper's configuration) or ``ddpmi`` (our default)."""
     seed: int = 0

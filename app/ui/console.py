@@ -1,9 +1,10 @@
 """The viser console: server, per-browser sessions, clicks on the image, the refresh thread.
 
 Thread model (see ../shared notes on viser): viser runs sync callbacks on its thread pool;
-they only validate and submit commands to the engine. One GUI thread refreshes the live
-image at ``image_hz`` (~25 Hz) and, every ``1/status_hz`` s (~10 Hz), the status, plots,
-event log, roles and the 3-D view; it reads the engine's published state only.
+they only validate and submit commands to the engine. One GUI thread
+(:mod:`app.ui.refresh`) pushes every new camera frame once, as the camera loop publishes
+it, and every ``1/status_hz`` s (~10 Hz) refreshes the status, plots, event log, roles and
+the 3-D view; it reads the engine's published state only.
 """
 
 from __future__ import annotations
@@ -11,7 +12,6 @@ from __future__ import annotations
 import logging
 import pathlib
 import threading
-import time
 from typing import Any
 
 import viser
@@ -25,6 +25,7 @@ from app.ui.layout import VIEWS, build_client_gui, set_view, watch_canvas
 from app.ui.live_image import LiveImage
 from app.ui.notices import EventWatcher
 from app.ui.pixel import ray_to_pixel
+from app.ui.refresh import RefreshThread
 from app.ui.rolling import RollingSeries
 from app.ui.scene3d import Scene3D
 from app.ui.status_view import read_status
@@ -83,10 +84,8 @@ class Console:
         estop.on_trigger(lambda ev: self.estop(ev.client_id))
         self.server.on_client_connect(self._on_connect)
         self.server.on_client_disconnect(self._on_disconnect)
-        self._stop = threading.Event()
-        self.ticks = 0
-        self._thread = threading.Thread(target=self._run, name="ddpmi-gui", daemon=True)
-        self._thread.start()
+        self.refresher = RefreshThread(self)
+        self.refresher.start()
 
     # ------------------------------------------------------------------ server facts
     @property
@@ -174,39 +173,45 @@ class Console:
                 "Read-only", f"{holder} has control: take control to set targets.", "warning", 4
             )
             return
+        if getattr(self.engine, "point_dim", 2) != 2:
+            s.notify("3-D sensor session", "Image clicks set nothing here: the feedback is in mm."
+                     " Enter the tip's goal in the Goal tab (x, y, z).", "warning", 6)  # fmt: skip
+            return
         s.rapid_click()
         out = s.tool.click(hit, tuple(self.engine.nogo))
-        self.live.set_draft(s.tool.draft())
+        self.show_draft(s)
+        for hook in s.after_click:
+            hook()
         if out.notice:
             s.notify("Click", out.notice, "info" if hit.inside else "warning", 4)
         if out.command is not None:
             s.submit(out.command)
 
-    # ------------------------------------------------------------------ refresh thread
-    def _run(self) -> None:
-        period = 1.0 / self.gui.image_hz
-        every = max(1, round(self.gui.image_hz / self.gui.status_hz))
-        last = time.monotonic()
-        while not self._stop.is_set():
-            t0 = time.monotonic()
-            try:
-                self._tick(t0 - last, self.ticks % every == 0)
-            except Exception:  # noqa: BLE001 - the GUI thread must survive anything
-                log.exception("GUI refresh failed")
-            last = t0
-            self.ticks += 1
-            self._stop.wait(max(0.0, period - (time.monotonic() - t0)))
+    def show_draft(self, s: ClientSession) -> None:
+        """Draw this browser's pending clicks over the live image."""
+        self.live.set_draft(s.tool.draft(), path=s.tool.mode == "path")
 
-    def _tick(self, dt: float, status: bool) -> None:
+    # ------------------------------------------------------------------ refresh (GUI thread)
+    def _check_session(self) -> None:
         if self.engine.parts is not self._parts:
             self._on_new_session()
-        self.live.refresh(self.engine)
-        sessions = self.all_sessions()
-        for s in sessions:
+
+    def push_frame(self, now: float) -> None:
+        """A new camera sample: draw and push it (GUI thread)."""
+        self._check_session()
+        self.live.refresh(self.engine, now)
+
+    def replay_tick(self, dt: float) -> None:
+        """Advance the replays of the browsers that replay (GUI thread)."""
+        for s in self.all_sessions():
             if s.replay is not None:
                 s.replay.tick(dt)
-        if not status:
-            return
+
+    def status_tick(self, now: float) -> None:
+        """Status, plots, events, roles, 3-D view; the overlay of a still camera (GUI thread)."""
+        self._check_session()
+        self.live.refresh(self.engine, now)
+        sessions = self.all_sessions()
         view = read_status(self.engine)
         if self.engine.latest is not None:
             self.series.add(view.step, view.t_s, view.ede, view.ymm)
@@ -237,10 +242,12 @@ class Console:
             set_view(s, s.view)
             s.notify("New session", f"{parts.robot} in {parts.scene}, seed {parts.seed}", "info", 4)
 
+    @property
+    def ticks(self) -> int:
+        """Status ticks done by the GUI thread."""
+        return self.refresher.ticks
+
     def stop(self) -> None:
         """Stop the refresh thread and the server (idempotent)."""
-        self._stop.set()
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join(timeout=2)
-        self._thread = None
+        self.refresher.stop()
         self.server.stop()

@@ -24,7 +24,8 @@ def _banner(urls: Any, cfg: ConsoleConfig) -> str:
         f"  GUI    {urls.gui}",
         f"  API    {urls.api}  (docs: {urls.api}/docs)",
         f"  Rerun  {urls.rerun or urls.rerun_note}",
-        f"  robot {cfg.robot}, scene {cfg.scene}, arm {cfg.arm}, method {cfg.method}, "
+        f"  robot {cfg.robot}, scene {cfg.scene}, arm {cfg.arm}, feedback {cfg.feedback}, "
+        f"method {cfg.method}, "
         f"recordings {cfg.recordings if cfg.record else 'off'}",
         "  Ctrl-C to stop.",
     ]

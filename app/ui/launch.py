@@ -65,7 +65,8 @@ class ConsoleApp:
         cfg = self.cfg
         hz = cfg.engine.control_hz
         parts, factory = build_parts(cfg.arm, cfg.robot, cfg.scene, cfg.seed, render=True,
-                                     realtime=cfg.arm == "sim", control_hz=hz)  # fmt: skip
+                                     realtime=cfg.arm == "sim", control_hz=hz, feedback=cfg.feedback,
+                                     sensor_noise_mm=cfg.sensor_noise_mm)  # fmt: skip
         try:
             ctrl = method_config(
                 cfg.method, cfg.robot, len(parts.arm.joint_names), period_s=1.0 / hz

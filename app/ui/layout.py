@@ -92,6 +92,7 @@ def build_client_gui(s: ClientSession) -> None:
     gui.reset()
     s.controls.clear()
     s.refreshers.clear()
+    s.after_click.clear()
     s.operator = None
     status_panel = gui.add_panel()
     with status_panel.add_tab("Status", viser.Icon.ACTIVITY):

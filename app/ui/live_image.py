@@ -2,19 +2,27 @@
 
 One shared scene node for every browser (the frame is JPEG-encoded once per update).
 Reads only what the engine publishes: the newest feature sample (frame + points), the
-goal, the waypoints and the no-go regions.
+goal, the waypoints, the path and the no-go regions.
+
+Each camera frame is drawn and encoded once, when it arrives. A change of the overlay alone
+(a new goal, a draft mark) redraws the current frame only when no newer frame is due, i.e.
+when the last one is older than :attr:`LiveImage.stale_s` (a still or lockstep camera);
+with a live camera the next frame shows it.
 """
 
 from __future__ import annotations
 
 import collections
 import threading
+import time
 from typing import Any
 
 import numpy as np
 import viser
 
+from app.backend.goals import GoalError, goal_indices
 from app.backend.rerun_log.geometry import circumcircle, shape_points
+from app.backend.shape_overlay import fitted_arcs
 from app.ui.overlay import OverlayData, render_overlay
 from app.ui.pixel import ImagePlane
 
@@ -33,34 +41,63 @@ def tip_index(parts: Any) -> int | None:
     return int(tip[0]) if len(tip) else None
 
 
-def overlay_for(engine: Any, sample: Any, trace: np.ndarray | None, draft=()) -> OverlayData:
-    """Overlay data of the live view from the engine's published state."""
+def _shape_fit(goal: Any, roles: dict, points: np.ndarray, valid: np.ndarray) -> tuple:
+    """``(circle, circle_points, arcs)`` of the goal's body points (None, None, () if none)."""
+    if goal is None or goal.kind not in ("curvature", "radius", "s_shape", "mixed"):
+        return None, None, ()
+    try:
+        idx = list(goal_indices(goal, roles))
+    except GoalError:
+        return None, None, ()
+    if goal.kind in ("curvature", "radius"):
+        if len(idx) < 3 or not np.all(valid[idx]):
+            return None, None, ()
+        pts = shape_points(points[idx])
+        return circumcircle(*pts), pts, ()
+    body = np.where(valid[idx, None], points[idx], np.nan)
+    arcs = tuple(np.asarray(a["points"], dtype=float) for a in fitted_arcs(goal.kind, body))
+    shown = body[1:] if goal.kind == "mixed" else body  # mixed: [tip, c1, c2, c3]
+    return None, shown, arcs
+
+
+def _goal_target(goal: Any) -> tuple[float, float] | None:
+    """The tip pixel a goal asks for (a target, a path's current point, a mixed goal's tip)."""
+    if goal is None or goal.kind not in ("target", "mixed"):
+        return None
+    return float(goal.gamma_d[0]), float(goal.gamma_d[1])
+
+
+def overlay_for(engine: Any, sample: Any, trace: np.ndarray | None, draft=(),
+                draft_path: bool = False) -> OverlayData:  # fmt: skip
+    """Overlay data of the live view from the engine's published state.
+
+    In a 3-D sensor session (points in mm) no point is drawn: they are not pixels.
+    """
     parts = engine.parts
     goal, waypoints, nogo = engine.goal, list(engine.waypoints), tuple(engine.nogo)
     points = valid = circle = circle_pts = None
-    if sample is not None:
+    arcs: tuple = ()
+    if sample is not None and np.shape(sample.points)[-1] == 2:
         points = np.asarray(sample.points, dtype=float)
         valid = np.array([getattr(s, "value", s) == "ok" for s in sample.status], dtype=bool)
-        if goal is not None and goal.role == "curvature":
-            idx = list(parts.roles.get("curvature", ()))
-            if len(idx) >= 3 and np.all(valid[idx]):
-                circle_pts = shape_points(points[idx])
-                circle = circumcircle(*circle_pts)
-    target = None
-    if goal is not None and goal.kind == "target":
-        target = (float(goal.gamma_d[0]), float(goal.gamma_d[1]))
+        circle, circle_pts, arcs = _shape_fit(goal, parts.roles, points, valid)
+    path = getattr(engine, "path", None)
+    route = None if path is None or path.units != "px" else np.asarray(path.points, dtype=float)
     wps = tuple((float(w.gamma_d[0]), float(w.gamma_d[1])) for w in waypoints if w.kind == "target")
     return OverlayData(
         points=points,
         valid=valid,
         tip_index=tip_index(parts),
-        target=target,
+        target=_goal_target(goal),
         waypoints=wps,
-        trace=trace,
+        trace=None if points is None else trace,
         circle=circle,
         circle_points=circle_pts,
+        arcs=arcs,
+        path=route,
         nogo=nogo,
         draft=tuple(draft),
+        draft_path=draft_path,
     )
 
 
@@ -68,16 +105,30 @@ class LiveImage:
     """Owns the image node, the trajectory trace and the operator's draft marks."""
 
     def __init__(self, server: viser.ViserServer, resolution: tuple[int, int], *, scale: int,
-                 jpeg_quality: int, trace_points: int) -> None:  # fmt: skip
+                 jpeg_quality: int, trace_points: int, stale_s: float = 0.25) -> None:  # fmt: skip
         self.server = server
         self.scale = scale
         self.jpeg_quality = jpeg_quality
+        self.stale_s = stale_s
+        """An overlay change redraws the current frame once it is this old, s (a newer frame
+        would show the change otherwise; the camera runs at 25 Hz)."""
         self._trace: collections.deque[tuple[float, float]] = collections.deque(maxlen=trace_points)
         self._lock = threading.Lock()
         self._draft: tuple[tuple[float, float], ...] = ()
-        self._last_key: tuple | None = None
+        self._draft_path = False
+        self._last_index: int | None | bool = False  # False: nothing drawn yet
+        self._last_overlay: tuple | None = None
+        self._drawn_at = -np.inf
         self.frames_sent = 0
         """Images actually sent to the browsers (identical frames are not resent)."""
+        self.frames_encoded = 0
+        """Images drawn and JPEG-encoded."""
+        self.redraws = 0
+        """Encodes of a camera frame that was already encoded (its overlay changed while no
+        newer frame came)."""
+        self.last_drawn: tuple[OverlayData, np.ndarray] | None = None
+        """What was drawn last: the overlay data and the image (upscaled frame with the
+        overlays, before encoding), assigned together."""
         self.plane = ImagePlane(resolution)
         self.handle = self._add_node(placeholder(resolution))
 
@@ -92,48 +143,64 @@ class LiveImage:
         """A new session: forget the trace; rebuild the node if the resolution changed."""
         with self._lock:
             self._trace.clear()
-            self._draft = ()
-            self._last_key = None
+            self._draft, self._draft_path = (), False
+            self._last_index, self._last_overlay = False, None
         if tuple(resolution) != self.plane.resolution:
             self.plane = ImagePlane(tuple(resolution))
             self.handle.remove()
             self.handle = self._add_node(placeholder(self.plane.resolution))
 
-    def set_draft(self, points: tuple[tuple[float, float], ...]) -> None:
-        """Marks of the operator's pending clicks (a waypoint list, a no-go corner)."""
+    def set_draft(self, points: tuple[tuple[float, float], ...], *, path: bool = False) -> None:
+        """Marks of the operator's pending clicks; ``path``: joined by a line."""
         with self._lock:
-            self._draft = tuple(points)
-            self._last_key = None
+            self._draft, self._draft_path = tuple(points), bool(path)
+            self._drawn_at = -np.inf  # show it now, even on a still camera
 
-    def refresh(self, engine: Any) -> bool:
-        """Draw and push the newest frame if anything changed; True when an image was sent."""
-        sample = engine.latest_sample()
-        frame = None if sample is None or sample.frame is None else sample.frame
+    @staticmethod
+    def _overlay_key(engine: Any) -> tuple:
         goal = engine.goal
-        key = (
-            None if sample is None else sample.index,
+        return (
             None if goal is None else (goal.kind, goal.gamma_d),
             tuple(w.gamma_d for w in engine.waypoints),
             tuple(engine.nogo),
-            self._draft,
+            id(getattr(engine, "path", None)),
         )
-        if key == self._last_key:
+
+    def refresh(self, engine: Any, now: float | None = None) -> bool:
+        """Draw and push the newest frame when it is new, or when only the overlay changed
+        and the frame is stale (see the module docstring); True when an image was sent.
+
+        Args:
+            engine: the session engine (read only).
+            now: monotonic time, s (None: now).
+        """
+        now = time.monotonic() if now is None else now
+        sample = engine.latest_sample()
+        index = None if sample is None else sample.index
+        overlay = (*self._overlay_key(engine), self._draft, self._draft_path)
+        new_frame = index != self._last_index
+        if not new_frame and (overlay == self._last_overlay or now - self._drawn_at < self.stale_s):
             return False
-        tip = tip_index(engine.parts)
-        with self._lock:
-            if sample is not None and key[0] != (self._last_key or (None,))[0] and tip is not None:
-                p = np.asarray(sample.points, dtype=float)
-                if tip < len(p) and np.all(np.isfinite(p[tip])):
-                    self._trace.append((float(p[tip, 0]), float(p[tip, 1])))
-            trace = np.asarray(self._trace, dtype=float) if self._trace else None
-            draft = self._draft
-            self._last_key = key
+        frame = None if sample is None else sample.frame
         image = frame.image if frame is not None else placeholder(self.plane.resolution)
         if image.shape[1::-1] != self.plane.resolution:
             return False  # a frame of the previous session; the next tick has the new one
+        tip = tip_index(engine.parts)
+        with self._lock:
+            p = None if sample is None else np.asarray(sample.points, dtype=float)
+            if new_frame and p is not None and p.shape[-1] == 2 and tip is not None:
+                if tip < len(p) and np.all(np.isfinite(p[tip])):
+                    self._trace.append((float(p[tip, 0]), float(p[tip, 1])))
+            trace = np.asarray(self._trace, dtype=float) if self._trace else None
+            draft, draft_path = self._draft, self._draft_path
+        self.redraws += not new_frame and self._last_index is not False
+        self._last_index, self._last_overlay, self._drawn_at = index, overlay, now
+        data = overlay_for(engine, sample, trace, draft, draft_path)
+        drawn = render_overlay(image, data, scale=self.scale)
+        self.last_drawn = (data, drawn)
         before = self.handle._data
-        self.handle.image = render_overlay(image, overlay_for(engine, sample, trace, draft),
-                                           scale=self.scale)  # fmt: skip
+        self.handle.image = drawn
+        self.frames_encoded += 1
         # viser sends nothing when the JPEG bytes did not change (a still scene).
         if self.handle._data is before:
             return False

@@ -1,4 +1,5 @@
-"""Overlays drawn into the camera image: features, target, waypoints, trace, circle, no-go.
+"""Overlays drawn into the camera image: features, target, waypoints, trace, shape fits, path,
+no-go regions.
 
 Drawn server-side into the pixels (OpenCV, sub-pixel fixed point) so that what the
 operator sees is exactly registered with what the click mapping uses. The frame is first
@@ -27,6 +28,9 @@ TARGET = (255, 60, 200)
 WAYPOINT = (255, 150, 40)
 TRACE = (0, 200, 255)
 CIRCLE = (120, 160, 255)
+#: Fitted arcs of a shape goal, per segment (base segment first).
+ARCS = (CIRCLE, (90, 230, 190))
+PATH = (200, 110, 255)
 NOGO = (255, 40, 40)
 DRAFT = (255, 255, 255)
 
@@ -50,11 +54,17 @@ class OverlayData:
     circle: Circle | None = None
     """Fitted circle through the curvature points (shape mode)."""
     circle_points: np.ndarray | None = None
-    """The three points the circle goes through ``(3, 2)``."""
+    """The body points the circle or the arcs are fitted to ``(P, 2)``."""
+    arcs: tuple[np.ndarray, ...] = ()
+    """Fitted arcs of an S-shape (one per segment) or mixed goal, each ``(n, 2)`` px."""
+    path: np.ndarray | None = None
+    """The moving target's route ``(K, 2)`` px (its current point is :attr:`target`)."""
     nogo: tuple[tuple[float, float, float, float], ...] = ()
     """No-go rectangles ``(u_min, v_min, u_max, v_max)``."""
     draft: tuple[tuple[float, float], ...] = ()
-    """Operator clicks not sent yet (a waypoint list or a no-go corner)."""
+    """Operator clicks not sent yet (a waypoint list, a no-go corner, a mixed tip, a path)."""
+    draft_path: bool = False
+    """Join the draft marks by a line (a path being drawn)."""
     caption: str = ""
     """Text in the top-left corner (e.g. ``"REPLAY step 120"``)."""
 
@@ -82,6 +92,15 @@ def _x(img: np.ndarray, p: Sequence[float], size: float, colour, scale: int, t: 
         cv2.line(img, _fx(*a, scale), _fx(*b, scale), colour, t, cv2.LINE_AA, _SHIFT)
 
 
+def _polyline(img: np.ndarray, pts: np.ndarray, colour, scale: int, t: int) -> None:
+    """An open polyline through the finite rows of ``pts`` ``(K, 2)`` camera px."""
+    q = [
+        _fx(u, v, scale) for u, v in np.asarray(pts, dtype=float).reshape(-1, 2) if _finite((u, v))
+    ]
+    if len(q) > 1:
+        cv2.polylines(img, [np.array(q, np.int32)], False, colour, t, cv2.LINE_AA, _SHIFT)
+
+
 def render_overlay(frame: np.ndarray, data: OverlayData, scale: int = 2) -> np.ndarray:
     """A new ``(H*scale, W*scale, 3) uint8`` image: ``frame`` upscaled with ``data`` drawn on it.
 
@@ -104,10 +123,15 @@ def render_overlay(frame: np.ndarray, data: OverlayData, scale: int = 2) -> np.n
         cv2.rectangle(shade, a, b, NOGO, -1, cv2.LINE_AA, _SHIFT)
         cv2.addWeighted(shade, 0.25, img, 0.75, 0, dst=img)
         cv2.rectangle(img, a, b, NOGO, t, cv2.LINE_AA, _SHIFT)
-    if data.trace is not None and len(data.trace) > 1:
-        pts = [_fx(u, v, s) for u, v in np.asarray(data.trace, dtype=float) if _finite((u, v))]
-        if len(pts) > 1:
-            cv2.polylines(img, [np.array(pts, np.int32)], False, TRACE, t, cv2.LINE_AA, _SHIFT)
+    if data.trace is not None:
+        _polyline(img, data.trace, TRACE, s, t)
+    if data.path is not None and len(data.path):
+        _polyline(img, data.path, PATH, s, t)
+        start = np.asarray(data.path, dtype=float)[0]
+        if _finite(start):
+            cv2.circle(img, _fx(*start, s), 3 * s * _ONE, PATH, t, cv2.LINE_AA, _SHIFT)
+    for i, arc in enumerate(data.arcs):
+        _polyline(img, arc, ARCS[i % len(ARCS)], s, t + 1)
     if data.circle is not None:
         c = data.circle
         centre = _fx(float(c.center[0]), float(c.center[1]), s)
@@ -128,6 +152,8 @@ def render_overlay(frame: np.ndarray, data: OverlayData, scale: int = 2) -> np.n
         if i > 0:
             cv2.putText(img, str(i), (round(p[0] * s) + 6 * s, round(p[1] * s) - 4 * s),
                         cv2.FONT_HERSHEY_SIMPLEX, 0.35 * s, colour, t, cv2.LINE_AA)  # fmt: skip
+    if data.draft_path and len(data.draft) > 1:
+        _polyline(img, np.asarray(data.draft, dtype=float), DRAFT, s, t)
     for i, p in enumerate(data.draft):
         _x(img, p, 5 * s, DRAFT, s, t)
         cv2.putText(img, f"d{i + 1}", (round(p[0] * s) + 5 * s, round(p[1] * s) + 10 * s),

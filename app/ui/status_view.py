@@ -10,6 +10,8 @@ import html
 import math
 from typing import Any, NamedTuple
 
+import numpy as np
+
 from app.backend.telemetry import SessionEvent
 
 #: Phase -> badge colour (the paper's phases; idle is grey).
@@ -70,6 +72,60 @@ class StatusView(NamedTuple):
     """Names of the controlled inputs."""
     theta: tuple[float, ...]
     """Measured controlled inputs (rad or m)."""
+    unit: str = "px"
+    """Unit of the EDE: the goal's (px, 1/kpx, mm, 1/px)."""
+    path: str = ""
+    """Path phase, time and tracking error (RMS and max), or ``""`` without a path."""
+    shape: str = ""
+    """Signed radii of the arcs fitted to the goal's body points, or ``""``."""
+    feedback: str = "camera"
+    """Feature source: ``camera``, or a 3-D sensor (``em``, ``fbg``)."""
+
+
+def _stats(t: Any, unit: str) -> str:
+    d = t.as_dict() if t is not None else {"n": 0}
+    if not d["n"]:
+        return ""
+    return f"RMS {d['rms']:.2f} {unit}, max {d['max']:.2f} {unit}"
+
+
+def path_text(engine: Any) -> str:
+    """Phase, path time and tracking error, ``""`` without a path, e.g.
+    ``"follow 3.2/15.0 s; tracked RMS 0.50 px, max 1.36 px; true tip RMS …"``.
+
+    *tracked*: the error the controller sees (the tracker's tip); *true tip*: the
+    simulator's (absent on hardware).
+    """
+    path = getattr(engine, "path", None)
+    if path is None:
+        return ""
+    unit = path.units
+    text = (
+        f"{engine.path_phase} {min(engine.path_t_s, path.duration_s):.1f}/{path.duration_s:.1f} s"
+    )
+    measured, true = _stats(engine.tracking_measured, unit), _stats(engine.tracking, unit)
+    for label, stats in (("tracked", measured), ("true tip", true)):
+        if stats:
+            text += f"; {label} {stats}"
+    return text
+
+
+def shape_text(goal: Any, sample: Any, roles: dict) -> str:
+    """Signed radii of the arcs fitted to the newest points of a shape goal, or ``""``."""
+    if goal is None or goal.kind not in ("s_shape", "mixed") or sample is None:
+        return ""
+    from app.backend.goals import GoalError, goal_indices
+    from app.backend.shape_overlay import fitted_arcs
+
+    pts = np.asarray(sample.points, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        return ""
+    try:
+        arcs = fitted_arcs(goal.kind, pts[list(goal_indices(goal, roles))])
+    except GoalError:
+        return ""
+    radii = [a["signed_radius_px"] for a in arcs]
+    return ", ".join("straight" if r is None else f"R {r:+.0f} px" for r in radii)
 
 
 def read_status(engine: Any) -> StatusView:
@@ -96,6 +152,10 @@ def read_status(engine: Any) -> StatusView:
         arm_kind=parts.arm_kind,
         joint_names=tuple(parts.arm.joint_names),
         theta=() if rec is None else tuple(float(x) for x in rec.theta),
+        unit=getattr(parts.source, "units", "px") if goal is None else goal.unit,
+        path=path_text(engine),
+        shape=shape_text(goal, engine.latest_sample(), parts.roles),
+        feedback=getattr(parts.source, "kind", "camera"),
     )
 
 
@@ -117,12 +177,15 @@ def status_html(s: StatusView, role: str) -> str:
     state = _badge(s.state, STATE_COLOURS.get(s.state, "#868e96"))
     rows = [
         ("step", str(s.step)),
-        ("EDE", f"{_fmt(s.ede)} px"),
+        ("EDE", f"{_fmt(s.ede)} {s.unit}"),
         ("YMM", _fmt(s.ymm, 4)),
         ("loop", f"{_fmt(s.loop_hz, 1)} Hz"),
         ("mode", s.mode),
         ("goal", s.goal),
+        *((("fit", s.shape),) if s.shape else ()),
+        *((("path", s.path),) if s.path else ()),
         ("arm", f"{s.arm_kind}: {s.robot} / {s.scene}"),
+        *((("feedback", s.feedback),) if s.feedback != "camera" else ()),
     ]
     if s.theta:
         joints = ", ".join(

@@ -8,10 +8,10 @@ import pytest
 
 from app.backend import commands as c
 from app.ui.clicks import MAX_WAYPOINTS, ClickTool
-from app.ui.panels.goal import CURVATURE_UNITS, curvature_command
 from app.ui.panels.params import params_command, parse_step_max
 from app.ui.panels.run import jog_delta
 from app.ui.panels.session import session_command
+from app.ui.panels.shape import CURVATURE_UNITS, curvature_command
 from app.ui.pixel import PixelHit
 
 IN = PixelHit(100.5, 50.25, True)

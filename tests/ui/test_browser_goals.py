@@ -1,0 +1,143 @@
+"""Issue 10's goals from a real browser: a mixed goal with its fitted arc, a drawn path followed.
+
+One console (real-time MuJoCo EndoWrist, no recorder) and one headless Chromium page serve
+the module; the tests run in order as an operator would: a mixed goal (tip clicked, radius
+and weight applied), then a path drawn by clicks, sent, and followed after Start.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.backend.engine_config import EngineConfig
+from app.control.shape_features import KPX
+from app.ui import browser_driver as bd
+from app.ui import overlay as ov
+from app.ui.config import ConsoleConfig, GuiConfig
+from app.ui.launch import ConsoleApp
+
+pytestmark = [pytest.mark.browser, pytest.mark.timeout(180)]
+
+
+@pytest.fixture(scope="module")
+def app():
+    engine = EngineConfig(tracking_timeout_s=5.0, max_frame_latency_s=0.5)
+    cfg = ConsoleConfig(method="paper", port=0, api_port=0, record=False, engine=engine,
+                        gui=GuiConfig(image_hz=12.5, status_hz=6.25, rapid_click_s=1.5))  # fmt: skip
+    console_app = ConsoleApp(cfg)
+    console_app.start()
+    yield console_app
+    console_app.stop()
+
+
+@pytest.fixture(scope="module")
+def ui(app, chromium):
+    page = bd.open_console(chromium, app.urls.gui)
+    session = bd.session_for(app.console, set())
+    bd.wait_for(lambda: app.engine.arbiter.holder == session.source, 5, "control")
+    bd.wait_view_settled(session)
+    bd.open_tab(page, "Goal")
+    yield page, session
+    page.context.close()
+
+
+def drawn_after(live, encoded: int, timeout_s: float = 10.0):
+    """``(overlay data, image)`` of the first image drawn after ``encoded`` images."""
+    bd.wait_for(lambda: live.frames_encoded > encoded, timeout_s, "a newly drawn image")
+    return live.last_drawn
+
+
+def share_coloured(img: np.ndarray, pts: np.ndarray, colour, scale: int, r: int = 2) -> float:
+    """Share of ``pts`` (camera px) with ``colour`` within ``r`` px in the upscaled ``img``."""
+    hits = 0
+    for u, v in np.asarray(pts, dtype=float):
+        x, y = round(u * scale), round(v * scale)
+        patch = img[max(0, y - r) : y + r + 1, max(0, x - r) : x + r + 1].reshape(-1, 3)
+        hits += bool(np.any(np.all(np.abs(patch.astype(int) - colour) < 40, axis=1)))
+    return hits / max(1, len(pts))
+
+
+def set_click_mode(page, s, mode: str) -> None:
+    page.get_by_role("button", name=mode, exact=True).click()
+    bd.wait_for(lambda: s.tool.mode == mode, 5, f"click mode {mode}")
+
+
+def test_a_mixed_goal_from_the_gui_reaches_the_engine_and_its_arc_is_drawn(app, ui, artifacts):
+    page, s = ui
+    engine, live = app.engine, app.console.live
+    set_click_mode(page, s, "mixed")
+    tip = np.asarray(engine.latest_sample().points[engine.parts.roles["tip"][0]])
+    u, v = float(tip[0]) - 6.3, float(tip[1]) - 3.7
+    bd.close_notifications(page)
+    bd.click_pixel(page, s, u, v)
+    bd.wait_for(lambda: s.tool.mixed_tip is not None, 5, "the mixed tip in the draft")
+    mu, mv = s.tool.mixed_tip
+    assert abs(mu - u) <= 0.5 and abs(mv - v) <= 0.5
+    field = bd.field(page, "Tip (u, v) px")
+    bd.wait_for(lambda: field.input_value() == f"{mu:.2f}, {mv:.2f}", 5, "the tip in the form")
+    bd.fill(page, "Radius (px)", "250")
+    bd.fill(page, "Curvature weight w", "4")
+    page.wait_for_timeout(300)
+    assert engine.goal is None  # typing sends nothing: the form commits on Apply
+    page.get_by_role("button", name="Apply mixed goal").click()
+    bd.wait_for(lambda: engine.goal is not None and engine.goal.kind == "mixed", 5, "SetMixed")
+    gu, gv, kappa = engine.goal.gamma_d
+    assert (gu, gv) == pytest.approx((mu, mv), abs=0.005)  # what the form shows (2 decimals)
+    assert kappa == pytest.approx(KPX / 250.0) and engine.goal.weights == (1.0, 1.0, 4.0)
+    data, img = drawn_after(live, live.frames_encoded)
+    assert len(data.arcs) == 1 and data.target == (gu, gv)
+    # The arc through the curvature points, and the tip target's cross, are in the pixels.
+    assert share_coloured(img, data.arcs[0], ov.ARCS[0], live.scale) > 0.8
+    assert share_coloured(img, [(gu, gv)], ov.TARGET, live.scale) == 1.0
+    bd.wait_for(
+        lambda: "R " in page.locator("[data-status='fit']").first.inner_text(), 5, "the fit"
+    )
+    bd.screenshot(page, str(artifacts / "mixed_goal.png"))
+
+
+def test_a_drawn_path_is_sent_as_setpath_and_followed(app, ui, artifacts):
+    page, s = ui
+    engine, live = app.engine, app.console.live
+    bd.open_tab(page, "Run")
+    page.get_by_role("button", name="Enable + home").click()
+    bd.wait_for(lambda: engine.state.value == "HOMED", 30, "the arm to be enabled and homed")
+    bd.open_tab(page, "Goal")
+    set_click_mode(page, s, "path")
+    # A short hook towards more bend (inside the EndoWrist's image workspace from home).
+    tip = np.asarray(engine.latest_sample().points[engine.parts.roles["tip"][0]])
+    clicks = [tip + d for d in ((-8.0, -4.0), (-14.0, -10.0), (-20.0, -6.0))]
+    for k, (u, v) in enumerate(clicks):
+        bd.close_notifications(page)
+        bd.click_pixel(page, s, u, v)
+        bd.wait_for(lambda k=k: len(s.tool.path) == k + 1, 5, f"path point {k + 1}")
+    drawn = np.asarray(s.tool.path.points)
+    assert np.abs(drawn - np.asarray(clicks)).max() <= 0.5
+    data, img = drawn_after(live, live.frames_encoded)
+    assert data.draft_path and share_coloured(img, data.draft, ov.DRAFT, live.scale) == 1.0
+    bd.fill(page, "Speed (px/s)", "5")
+    page.wait_for_timeout(300)
+    assert engine.path is None
+    page.get_by_role("button", name="Send path").click()
+    bd.wait_for(lambda: engine.path is not None, 5, "SetPath")
+    lengths = np.linalg.norm(np.diff(drawn, axis=0), axis=1)
+    assert np.allclose(engine.path.points, drawn)
+    assert np.allclose(engine.path.times, np.concatenate([[0.0], np.cumsum(lengths)]) / 5.0)
+    assert engine.path_dynamic and len(s.tool.path) == 0  # accepted: the draft is cleared
+    data, img = drawn_after(live, live.frames_encoded)
+    p = engine.path.points  # along its segments (the start is under the target's cross)
+    along = [a + f * (b - a) for a, b in zip(p[:-1], p[1:], strict=True) for f in (0.3, 0.5, 0.7)]
+    assert share_coloured(img, along, ov.PATH, live.scale) == 1.0
+    bd.open_tab(page, "Run")
+    page.get_by_role("button", name="Start", exact=True).click()
+    bd.wait_for(lambda: engine.path_phase == "follow", 60, "the approach to the path's start")
+    data, _ = drawn_after(live, live.frames_encoded)
+    assert data.path is not None and data.target is not None  # the moving goal on its route
+    status = page.locator("[data-status='path']").first
+    bd.wait_for(lambda: "RMS" in status.inner_text(), 10, "the tracking error in the status")
+    bd.wait_for(lambda: engine.path_phase == "done", 30, "the end of the path")
+    measured = engine.tracking_measured.as_dict()
+    assert measured["n"] > 20 and measured["rms"] < 3.0 and measured["max"] < 6.0, measured
+    bd.wait_for(lambda: status.inner_text().startswith("done"), 5, "the final figures shown")
+    bd.screenshot(page, str(artifacts / "path_follow.png"))
+    page.locator("body").press("Escape")
