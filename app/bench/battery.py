@@ -161,6 +161,11 @@ def run(cfg: BatteryConfig, argv: list[str]) -> tuple[pathlib.Path, list[dict]]:
         "EDE progress for 15 s: hold), which is off so that every method gets the whole step "
         "budget (the paper's singularity phases last over 400 steps).",
     }
+    previous = cfg.out / "results.json"
+    if cfg.report_only and previous.exists():  # keep what the runs were made with
+        old = json.loads(previous.read_text()).get("meta", {})
+        meta.update({k: old[k] for k in ("command", "date", "machine", "executor", "workers")
+                     if k in old})  # fmt: skip
     orders = {
         "j0": [f"J0 x{s:g}" for s in bs.J0_SCALES],
         "beta": [f"beta {b:g}" for b in bs.BETAS],
