@@ -124,7 +124,9 @@ def write_report(rows: Sequence[dict], out: pathlib.Path, meta: dict[str, Any],
     """Write ``results.json``, the figures and ``report.md`` into ``out``; returns report.md."""
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(
-        json.dumps({"meta": meta, "runs": [_strip(r) for r in rows]}, indent=1, default=str)
+        json.dumps(
+            {"meta": meta, "runs": [_strip(r) for r in rows]}, separators=(",", ":"), default=str
+        )
     )
     main = summarize(rows, "main")
     figs = _figures_for("main", rows, out)
