@@ -12,7 +12,10 @@ Debian Chromium through Playwright:
 * ``image_hz``: camera images decoded by the browser per second (JPEG blobs whose texture
   load finished, counted by wrapping ``URL.createObjectURL``/``revokeObjectURL``) while the
   robot moves (a still view sends no images: viser skips identical bytes) and the server
-  pushes the 25 Hz camera; ``server_image_hz`` is what the server actually sent.
+  pushes the 25 Hz camera; ``server_image_hz`` is what the server actually sent,
+  ``camera_hz`` the camera samples the engine produced, ``encoded_hz`` the images the GUI
+  drew and encoded (each camera frame at most once: ``redraws`` counts the exceptions, an
+  overlay change on a frame older than 0.25 s).
 
 The session is operated as a user would: Enable, a click on the image, Start; then the
 timed clicks set new targets while the robot moves.
@@ -25,6 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import time
 from typing import Any
 
@@ -108,8 +112,9 @@ def run(cfg: GuiBenchConfig) -> dict[str, Any]:
     from app.ui.launch import ConsoleApp
 
     app = ConsoleApp(
-        ConsoleConfig(robot=cfg.robot, seed=cfg.seed, port=0, api_port=0, record=False)
+        ConsoleConfig(robot=cfg.robot, seed=cfg.seed, port=0, api_port=0, record=False, gui=cfg.gui)
     )
+    load_before = os.getloadavg()
     app.start()
     try:
         engine, console = app.engine, app.console
@@ -139,12 +144,16 @@ def run(cfg: GuiBenchConfig) -> dict[str, Any]:
             received0 = len(probe.received)
             # New targets while the robot moves: click latency, and the image rate of a
             # changing camera view (a still scene sends no images at all).
-            sent0, t0 = console.live.frames_sent, time.monotonic()
+            live = console.live
+            sent0, enc0, redraws0 = live.frames_sent, live.frames_encoded, live.redraws
+            cam0, t0 = engine.latest_sample().index, time.monotonic()
             for u, v in targets[1:]:
                 bd.click_pixel(page, session, u, v)
                 page.wait_for_timeout(cfg.click_spacing_s * 1000)
             dt = time.monotonic() - t0
-            sent = console.live.frames_sent - sent0
+            sent, encoded = live.frames_sent - sent0, live.frames_encoded - enc0
+            camera = engine.latest_sample().index - cam0
+            redraws = live.redraws - redraws0
             decoded = page.evaluate("() => window.__ddpmi.decoded.length")
             ups = page.evaluate("() => window.__ddpmi.pointerUps")
             version = browser.version
@@ -168,7 +177,12 @@ def run(cfg: GuiBenchConfig) -> dict[str, Any]:
         "clicks_received": len(received),
         "image_hz": round(decoded / dt, 2),
         "server_image_hz": round(sent / dt, 2),
+        "encoded_hz": round(encoded / dt, 2),
+        "camera_hz": round(camera / dt, 2),
+        "redraws": redraws,
+        "image_cap_hz": cfg.gui.image_hz,
         "window_s": round(dt, 2),
+        "load_average": [round(x, 2) for x in (*load_before, *os.getloadavg())],
         "browser": f"Chromium {version} headless, software WebGL",
         "machine": _machine(),
     }
@@ -185,7 +199,8 @@ def main(argv: list[str]) -> int:
     print(f"click -> SetTarget received: p95 {result['click_to_command_ms_p95']} ms, "
           f"median {result['click_to_command_ms_median']} ms ({result['clicks_received']}/{cfg.clicks} clicks)")  # fmt: skip
     print(f"click -> applied by the loop: p95 {result['click_to_applied_ms_p95']} ms")
-    print(
-        f"image: {result['image_hz']} Hz decoded in the browser, {result['server_image_hz']} Hz sent"
-    )
+    print(f"image: {result['image_hz']} Hz decoded in the browser, {result['server_image_hz']} Hz sent,"
+          f" {result['encoded_hz']} Hz encoded, camera {result['camera_hz']} Hz"
+          f" ({result['redraws']} redraws)")  # fmt: skip
+    print(f"load average before (1, 5, 15 min) and after: {result['load_average']}")
     return 0

@@ -152,9 +152,8 @@ class LiveImage:
 
     def set_draft(self, points: tuple[tuple[float, float], ...], *, path: bool = False) -> None:
         """Marks of the operator's pending clicks; ``path``: joined by a line."""
-        with self._lock:
+        with self._lock:  # the next frame shows it (or the status tick, on a still camera)
             self._draft, self._draft_path = tuple(points), bool(path)
-            self._drawn_at = -np.inf  # show it now, even on a still camera
 
     @staticmethod
     def _overlay_key(engine: Any) -> tuple:

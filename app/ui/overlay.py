@@ -155,8 +155,12 @@ def render_overlay(frame: np.ndarray, data: OverlayData, scale: int = 2) -> np.n
     if data.draft_path and len(data.draft) > 1:
         _polyline(img, np.asarray(data.draft, dtype=float), DRAFT, s, t)
     for i, p in enumerate(data.draft):
-        _x(img, p, 5 * s, DRAFT, s, t)
-        cv2.putText(img, f"d{i + 1}", (round(p[0] * s) + 5 * s, round(p[1] * s) + 10 * s),
+        # A path's vertices are dense: small marks, only its start labelled.
+        _x(img, p, (3 if data.draft_path else 5) * s, DRAFT, s, t)
+        if data.draft_path and i > 0:
+            continue
+        label = "start" if data.draft_path else f"d{i + 1}"
+        cv2.putText(img, label, (round(p[0] * s) + 5 * s, round(p[1] * s) + 10 * s),
                     cv2.FONT_HERSHEY_SIMPLEX, 0.3 * s, DRAFT, t, cv2.LINE_AA)  # fmt: skip
     if data.points is not None:
         pts = np.asarray(data.points, dtype=float).reshape(-1, 2)

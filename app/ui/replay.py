@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 
 from app.backend.rerun_log.geometry import circumcircle, shape_points
+from app.backend.shape_overlay import fitted_arcs
 from app.backend.telemetry import SessionEvent
 from app.ui.overlay import OverlayData
 
@@ -80,6 +81,8 @@ class ReplayData:
     """Recorded events, in order."""
     resolution: tuple[int, int]
     """``(W, H)`` of the recorded frames, px."""
+    roles: dict[str, tuple[int, ...]] = dataclasses.field(default_factory=dict)
+    """Marker roles of the session (``s_shape``, ``mixed`` ... -> point indices)."""
 
     @property
     def length(self) -> int:
@@ -96,7 +99,7 @@ class ReplayData:
         pts, valid = self.points[k], self.valid[k]
         kind = self.goal_kind[k]
         target = None
-        if kind == "target" and np.all(np.isfinite(self.gamma_d[k, :2])):
+        if kind in ("target", "mixed") and np.all(np.isfinite(self.gamma_d[k, :2])):
             target = (float(self.gamma_d[k, 0]), float(self.gamma_d[k, 1]))
         lo = max(0, k + 1 - trace_len)
         trace = self.points[lo : k + 1, self.tip] if self.tip < self.points.shape[1] else None
@@ -105,9 +108,20 @@ class ReplayData:
         if kind in ("radius", "curvature") and len(idx) >= 3 and np.all(valid[idx]):
             cpts = shape_points(pts[idx])
             circle = circumcircle(*cpts)
+        arcs = self._arcs(kind, pts, valid)
         return OverlayData(points=pts, valid=valid, tip_index=self.tip, target=target,
-                           trace=trace, circle=circle, circle_points=cpts,
+                           trace=trace, circle=circle, circle_points=cpts, arcs=arcs,
                            caption=f"REPLAY  step {int(self.steps[k])}  t {self.t[k]:.1f} s")  # fmt: skip
+
+    def _arcs(self, kind: str, pts: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Fitted arcs of an S-shape or mixed goal at one row (as the live view draws them)."""
+        idx = self.roles.get(kind, ())
+        if kind == "mixed" and not idx:
+            idx = (self.tip, *self.curvature)
+        if kind not in ("s_shape", "mixed") or not idx or max(idx) >= len(pts):
+            return ()
+        body = np.where(valid[list(idx), None], pts[list(idx)], np.nan)
+        return tuple(np.asarray(a["points"], dtype=float) for a in fitted_arcs(kind, body))
 
     def events_until(self, k: int, limit: int) -> list[SessionEvent]:
         """The last ``limit`` recorded events at or before row ``k``."""
@@ -159,7 +173,8 @@ def load_replay(directory: str | pathlib.Path) -> ReplayData:
         tip=int(roles["tip"][0]) if roles.get("tip") else (
             names.index("tip") if "tip" in names else max(0, m - 1)),
         curvature=tuple(int(i) for i in roles.get("curvature", ())),
-        frame_steps=frame_steps, frames=frames, events=list(rec.events), resolution=resolution)  # fmt: skip
+        frame_steps=frame_steps, frames=frames, events=list(rec.events), resolution=resolution,
+        roles={k: tuple(int(i) for i in v) for k, v in roles.items()})  # fmt: skip
 
 
 @dataclasses.dataclass

@@ -2,15 +2,19 @@
 
 One console (real-time MuJoCo EndoWrist, no recorder) and one headless Chromium page serve
 the module; the tests run in order as an operator would: a mixed goal (tip clicked, radius
-and weight applied), then a path drawn by clicks, sent, and followed after Start.
+and weight applied), then a path drawn by clicks, sent, and followed after Start, then path
+files saved (download) and loaded (upload).
 """
 
 from __future__ import annotations
+
+import pathlib
 
 import numpy as np
 import pytest
 
 from app.backend.engine_config import EngineConfig
+from app.backend.paths import parse_path
 from app.control.shape_features import KPX
 from app.ui import browser_driver as bd
 from app.ui import overlay as ov
@@ -141,3 +145,24 @@ def test_a_drawn_path_is_sent_as_setpath_and_followed(app, ui, artifacts):
     bd.wait_for(lambda: status.inner_text().startswith("done"), 5, "the final figures shown")
     bd.screenshot(page, str(artifacts / "path_follow.png"))
     page.locator("body").press("Escape")
+
+
+def test_path_files_download_and_upload_through_the_browser(app, ui, tmp_path):
+    page, s = ui
+    engine = app.engine
+    bd.open_tab(page, "Goal")
+    with page.expect_download() as download:  # the draft is empty: the path just followed
+        page.get_by_role("button", name="Save path file").click()
+    saved = parse_path(pathlib.Path(download.value.path()).read_text(), "csv")
+    assert np.allclose(saved.points, engine.path.points, atol=1e-3)
+    assert np.allclose(saved.times, engine.path.times, atol=1e-4)
+    mine = tmp_path / "mine.csv"
+    mine.write_text("# a hook\nt_s,u,v\n0,150,100\n2.5,170,100\n4,170,120\n")
+    page.locator("input[type=file]").first.set_input_files(str(mine))
+    bd.wait_for(lambda: len(s.tool.path) == 3, 10, "the uploaded path in the draft")
+    assert s.tool.mode == "path" and s.tool.path.times(5.0).tolist() == [0.0, 2.5, 4.0]
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t_s,u,v\n0,150,100\n0,170,100\n")
+    page.locator("input[type=file]").first.set_input_files(str(bad))
+    assert "increase strictly" in bd.wait_notification(page, "Path file refused")
+    assert len(s.tool.path) == 3  # the refused file changed nothing

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -69,3 +71,19 @@ def test_cursor_plays_in_session_time_pauses_and_scrubs():
     assert cur.index == 9 and not cur.playing  # stops at the end
     cur.play()
     assert cur.index == 0 and cur.playing  # play at the end restarts
+
+
+def test_a_replayed_mixed_goal_shows_its_tip_target_and_fitted_arc(recording):
+    directory, steps = recording
+    data = load_replay(directory)
+    m, t = data.points.shape[1], data.length
+    assert m >= 3
+    mixed = dataclasses.replace(data, goal_kind=["mixed"] * t,
+                                gamma_d=np.tile([150.0, 100.0, 3.3], (t, 1)),
+                                roles={"mixed": (m - 1, 0, m // 2, m - 1)})  # fmt: skip
+    k = int(np.argmax(data.valid.all(axis=1)))
+    ov = mixed.overlay_at(k)
+    assert ov.target == (150.0, 100.0) and len(ov.arcs) == 1
+    ends = ov.arcs[0][[0, -1]]
+    np.testing.assert_allclose(ends, data.points[k][[0, m - 1]], atol=0.01)
+    assert data.overlay_at(k).arcs == ()  # a target goal has no arcs

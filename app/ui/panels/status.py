@@ -37,7 +37,7 @@ class StatusPanel:
 
     def __init__(self, gui: viser.GuiApi, rerun_url: str | None, rerun_note: str) -> None:
         self.status = gui.add_html("<div>connecting to the session…</div>")
-        self.ede_plot = _plot(gui, "EDE (px)", "#1c7ed6", "EDE ‖Γ − Γd‖ (px)")
+        self.ede_plot = _plot(gui, "EDE", "#1c7ed6", "EDE ‖Γ − Γd‖ (px)")
         self.ymm_plot = _plot(gui, "YMM", "#f08c00", "YMM √det(ĴĴᵀ)")
         with gui.add_folder("Event log"):
             self.events = gui.add_html(events_html([]))
@@ -48,12 +48,16 @@ class StatusPanel:
             gui.add_html(
                 f'<div style="font-size:0.85em;color:#868e96">Rerun viewer: {html.escape(rerun_note)}</div>'
             )
+        self._unit = "px"
         self._last_status = ""
         self._last_events: tuple[int, ...] = ()
         self.plot_updates = 0
 
     def show_status(self, view: StatusView, source: str, prefix: str = "") -> None:
         """Update the status block (only when its text changed)."""
+        if view.unit != self._unit:  # the EDE's unit follows the goal (px, 1/kpx, mm)
+            self._unit = view.unit
+            self.ede_plot.title = f"EDE ‖Γ − Γd‖ ({view.unit})"
         text = prefix + status_html(view, role_text(source, view.holder))
         if text != self._last_status:
             self._last_status = text
