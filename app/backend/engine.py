@@ -354,8 +354,9 @@ class SessionEngine(CommandHandlers, ControlStep):
             delay = deadline - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
-            else:  # late (load, homing): re-base; a burst of steps would double the speed
-                deadline = time.monotonic()
+            else:  # late (load, homing): a full period from now; catching up would burst
+                deadline = time.monotonic() + period
+                time.sleep(period)
 
     def _camera_loop(self) -> None:
         period = 1.0 / self.config.camera_hz
