@@ -16,6 +16,9 @@ class EngineConfig:
     """Camera/tracking rate in real-time mode, Hz (the paper's 25 Hz)."""
     tracking_timeout_s: float = 1.0
     """Tracking lost longer than this while running -> FAULT, s (shorter losses only hold)."""
+    frame_gap_report_s: float = 0.25
+    """A gap without new camera frames is reported once it lasts this long, s (shorter gaps
+    only hold: a frame late by one period under load is not worth an operator's attention)."""
     converged_resume_factor: float = 2.0
     """In CONVERGED, control resumes only when EDE exceeds this many ε (hysteresis)."""
     event_history: int = 500

@@ -77,7 +77,11 @@ class Watchdogs:
             self._last_valid_t = now
         if now - self._last_valid_t > self.config.tracking_timeout_s:
             self.fault(f"no camera frame for more than {self.config.tracking_timeout_s:g} s")
-        elif self.frame_gap.steps >= 2 and not self.frame_gap.reported:
+        elif (
+            duration >= self.config.frame_gap_report_s
+            and self.frame_gap.steps >= 2
+            and not self.frame_gap.reported
+        ):
             self.frame_gap.reported = True
             self.emit("tracking", f"no new camera frame for {duration:.2f} s: holding", "warning")
         return "no_frame"
