@@ -17,7 +17,11 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "bench": ("app.bench", "main", "benchmarks: step, sim, record, gui, crtk, battery, soak, perf"),
     "replay": ("app.backend.replay_cmd", "main", "replay a recording: view, recompute, rerun-sim"),
     "export": ("app.backend.export_cmd", "main", "export a recording's per-step table"),
-    "dvrk-sim": ("app.backend.crtk.dvrk_sim", "main", "a simulated dVRK PSM on ROS 1 (CRTK topics)"),
+    "dvrk-sim": (
+        "app.backend.crtk.dvrk_sim",
+        "main",
+        "a simulated dVRK PSM on ROS 1 (CRTK topics)",
+    ),
 }
 
 
