@@ -121,4 +121,7 @@ class LoggerClient:
         self._proc.join(timeout_s)
         if self._proc.is_alive():
             self._proc.terminate()  # SIGTERM: the logger still closes its files
+            self._proc.join(lp.TERM_GRACE_S + 5)
+        if self._proc.is_alive():
+            self._proc.kill()
             self._proc.join(5)

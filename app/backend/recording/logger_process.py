@@ -10,8 +10,10 @@ ports stay bound. Messages:
   ``("close", no, outcome, n_sent)`` -> ``("closed", manifest)``; ``("shutdown",)``;
 * report queue: ``(level, message)`` from the logger to the parent.
 
-The process ignores SIGINT (the parent closes the session on Ctrl-C); on SIGTERM, or when
-the parent dies (SIGKILL), it closes the open session properly and exits.
+The process ignores SIGINT (the parent closes the session on Ctrl-C). On SIGTERM it gives a
+living parent :data:`TERM_GRACE_S` to close the session itself (a SIGTERM to the whole process
+group, from ``timeout`` or systemd, reaches both: the parent's close carries the real outcome),
+then closes the open session properly and exits; so it does when the parent dies (SIGKILL).
 """
 
 from __future__ import annotations
@@ -26,6 +28,9 @@ from typing import Any
 
 from app.backend.recording.meta import SessionMeta
 from app.backend.rerun_log.config import RerunLogConfig, ViewerConfig
+
+#: After SIGTERM, how long a living parent has to close the session itself, s.
+TERM_GRACE_S = 5.0
 
 #: Indices into the shared counter array.
 STEPS_WRITTEN, FRAMES_WRITTEN, RERUN_FRAMES_SKIPPED, WRITE_ERRORS, STEPS_LOST = range(5)
@@ -167,8 +172,11 @@ def logger_main(
     loop = _Loop(settings, data_q, ctrl, reports, counters)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
-    def on_term(signum: int, _frame: Any) -> None:
-        loop.stop_reason = f"logger received {signal.Signals(signum).name}"
+    term_at: list[float] = []  # monotonic time of the first SIGTERM
+
+    def on_term(_signum: int, _frame: Any) -> None:
+        if not term_at:
+            term_at.append(time.monotonic())
 
     signal.signal(signal.SIGTERM, on_term)
     if settings.viewer is not None:
@@ -193,6 +201,8 @@ def logger_main(
         loop.pump(timeout=0.05)
         if parent is not None and not parent.is_alive():
             loop.stop_reason = "parent process died"
+        elif term_at and (parent is None or time.monotonic() - term_at[0] > TERM_GRACE_S):
+            loop.stop_reason = "logger received SIGTERM"
     if loop.session is not None:
         reason = loop.stop_reason or "logger shut down"
         status = "aborted" if "died" in reason or "pipe" in reason else "terminated"

@@ -86,12 +86,15 @@ def test_sigkill_of_the_session_process_lets_the_logger_close_the_files(tmp_path
     assert rerun_bindings.check_for_rrd_footer(str(d / "session.rrd"))
 
 
+@pytest.mark.parametrize("group", [False, True], ids=["process", "process-group"])
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_sigterm_and_sigint_close_both_files_properly(tmp_path, start_child, sig):
+def test_sigterm_and_sigint_close_both_files_properly(tmp_path, start_child, sig, group):
+    # to the process group too: Ctrl-C in a terminal, `timeout` and systemd signal the
+    # logger process as well, and the session's own close must still win
     d = tmp_path / "rec"
     proc = start_child(d, "--handlers")
     _wait_for_steps(proc, d / "session.mcap", 30)
-    os.kill(proc.pid, sig)
+    (os.killpg if group else os.kill)(proc.pid, sig)
     code = proc.wait(30)
     assert code == (143 if sig == signal.SIGTERM else 130), proc.stderr.read()
     m = json.loads((d / "manifest.json").read_text())
