@@ -20,7 +20,7 @@ from typing import Literal
 
 import numpy as np
 
-from app.backend.crtk._rospy import RosUnavailable, master_uri, require_master
+from app.backend.crtk._rospy import RosUnavailable, master_reachable, master_uri, require_master
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,7 +58,8 @@ class DvrkSimArgs:
     ros_master_uri: str | None = None
     """ROS 1 master; None uses $ROS_MASTER_URI or http://127.0.0.1:11311."""
     start_master: bool = False
-    """Run a ROS master in this process (on the --ros-master-uri port, or a free one)."""
+    """Run a ROS master in this process: on the --ros-master-uri port; without it on
+    $ROS_MASTER_URI's or 11311 when free, else on a free port (printed with its export line)."""
     duration_s: float = 0.0
     """Stop after this long, s (0: until Ctrl-C / SIGTERM)."""
 
@@ -95,6 +96,18 @@ def _truth_loop(world, topic: str, rate_hz: float, seed: int, stop: threading.Ev
     pub.close()
 
 
+def _port_free(port: int, host: str = "127.0.0.1") -> bool:
+    """True when nothing listens on ``host:port``."""
+    import socket
+
+    with socket.socket() as s:
+        try:
+            s.bind((host, port))
+        except OSError:
+            return False
+    return True
+
+
 def run(args: DvrkSimArgs) -> int:
     """Serve until stopped; returns the exit code."""
     from app.backend.crtk.jointmap import load_joint_map
@@ -102,13 +115,18 @@ def run(args: DvrkSimArgs) -> int:
 
     master = None
     uri = master_uri(args.ros_master_uri)
+    standard = master_uri(None)  # what clients use without a setting (before a master sets it)
     if args.start_master:
         import urllib.parse
 
-        from app.backend.crtk.master import LocalMaster
+        from app.backend.crtk.master import LocalMaster, free_port
 
-        port = urllib.parse.urlparse(uri).port if args.ros_master_uri else 0
-        master = LocalMaster(port or 0).start()
+        # the standard URI ($ROS_MASTER_URI or :11311) when free, so that clients need no
+        # setting; a free port when another master holds it (said below, with the export line)
+        port = urllib.parse.urlparse(uri).port or 11311
+        if not args.ros_master_uri and (master_reachable(uri) or not _port_free(port)):
+            port = free_port()
+        master = LocalMaster(port).start()
         uri = master.uri
     require_master(uri)
     jm = load_joint_map(args.joint_map or ROBOT_JOINT_MAPS[args.robot])
@@ -126,6 +144,8 @@ def run(args: DvrkSimArgs) -> int:
         )
         closers.append(node.close)
         lines = [f"dvrk-sim: {args.arm} ({args.robot}, {args.physics}, {jm.source}) on {uri}"]
+        if uri != standard:
+            lines.append(f"dvrk-sim: clients: export ROS_MASTER_URI={uri}")
         if camera is not None:
             from app.backend.crtk.image_publisher import ImagePublisher, ImagePublisherConfig
 

@@ -276,23 +276,34 @@ def test_stale_feedback_holds_and_reports(ros_node, arm_ns, bridge, wire, wait_u
         hold, sent = wire(f"/{arm_ns}/hold", "std_msgs/Empty"), wire(f"/{arm_ns}/servo_jp")
         hold.wait_connected(b._pub["hold"])
         sent.wait_connected(b._pub["servo_jp"])
-        fresh = lambda: time.monotonic() - b.measured_js_full().received_s < 0.02  # noqa: E731
-        assert wait_until(fresh)
-        b.servo_jp(b.setpoint_js().position)
-        assert len(sent.wait_count(1)) == 1
+
+        def send_until(n: int) -> int:
+            # a loaded machine may stall us past the 50 ms between the check and the send:
+            # that command is held (correctly); try again until one goes out
+            def one() -> bool:
+                if len(sent.snapshot()) < n:
+                    b.servo_jp(b.setpoint_js().position)
+                    time.sleep(0.02)
+                return len(sent.snapshot()) >= n
+
+            assert wait_until(one)
+            time.sleep(0.1)  # let anything in flight arrive
+            return len(sent.snapshot())
+
+        n0 = send_until(1)
+        held0, holds0 = b.counters["held"], len(hold.snapshot())
+        b.drain_events()
         fake.running.clear()
         time.sleep(0.1)  # feedback stops: older than the 50 ms default
         for _ in range(3):
             b.servo_jp(b.setpoint_js().position)
         time.sleep(0.1)
-        assert len(sent.snapshot()) == 1  # nothing sent on stale feedback
-        assert len(hold.snapshot()) == 1  # hold published once per episode
-        assert b.counters["held"] == 3
+        assert len(sent.snapshot()) == n0  # nothing sent on stale feedback
+        assert len(hold.snapshot()) == holds0 + 1  # hold published once per episode
+        assert b.counters["held"] == held0 + 3
         assert any("stale feedback" in e.message for e in b.drain_events())
         fake.running.set()  # fresh again: streaming resumes
-        assert wait_until(fresh)
-        b.servo_jp(b.setpoint_js().position)
-        assert len(sent.wait_count(2)) == 2
+        send_until(n0 + 1)
         assert any("streaming resumed" in e.message for e in b.drain_events())
     finally:
         fake.close()
