@@ -221,8 +221,10 @@ class ControlStep(Watchdogs):
         dtheta_f = state.theta_f - prev.theta_f
         dgamma_f = state.gamma_f - prev.gamma_f
         pred = prev.J @ dtheta_f
+        # the engine holds CONVERGED until EDE passes its resume threshold: so does the label
+        converged = bool(state.converged) or self.state is EngineState.CONVERGED
         upd = self.phase_detector.update(
-            dgamma=dgamma_f, prediction=pred, ymm=state.ymm, converged=state.converged
+            dgamma=dgamma_f, prediction=pred, ymm=state.ymm, converged=converged
         )
         phase = _PHASES[upd.phase]
         if state.probing:

@@ -26,7 +26,9 @@ State machine (see ``shared/notes/control.md``):
 * CONTACT: CUSUM on release :math:`S \leftarrow \max(0, S + \max(0, r_\parallel - 1) - k)`;
   back to CONVERGING when :math:`S > h` or YMM recovers above ``ymm_drop`` times its
   contact value;
-* CONVERGED whenever the controller reports EDE ≤ ε; leaving it re-enters CONVERGING.
+* CONVERGED whenever the controller reports EDE ≤ ε; it is left (for CONVERGING) only after
+  ``converged_exit_steps`` consecutive steps without, so that pixel noise around ε does not
+  flip the label every step.
 """
 
 from __future__ import annotations
@@ -60,6 +62,8 @@ class PhaseConfig:
     """Contact when YMM falls below the free-motion reference divided by this (0 disables)."""
     ymm_ema: float = 0.1
     """EMA weight of the free-motion YMM reference."""
+    converged_exit_steps: int = 3
+    """Consecutive steps with EDE > ε before CONVERGED is left (1: at once)."""
 
 
 class PhaseUpdate(NamedTuple):
@@ -90,6 +94,7 @@ class PhaseDetector:
         self._w_ref: float | None = None
         self._w_contact: float | None = None
         self._armed = False
+        self._not_converged = 0
 
     @property
     def armed(self) -> bool:
@@ -123,6 +128,9 @@ class PhaseDetector:
         if converged:
             self.phase = CONVERGED
             self._cusum = 0.0
+            self._not_converged = 0
+        elif self.phase == CONVERGED and self._not_converged + 1 < cfg.converged_exit_steps:
+            self._not_converged += 1
         elif not self._armed:
             if informative:
                 self._good = self._good + 1 if nu < cfg.nu_learned else 0

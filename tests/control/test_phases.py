@@ -61,7 +61,16 @@ def test_converged_flag_wins_and_leaving_it_resumes():
     det = PhaseDetector()
     _feed(det, 1.0, 6)
     assert _feed(det, 1.0, 1, converged=True) == [CONVERGED]
-    assert _feed(det, 1.0, 1) == [CONVERGING]
+    assert _feed(det, 1.0, 3) == [CONVERGED, CONVERGED, CONVERGING]
+
+
+def test_noise_around_eps_does_not_flip_the_converged_label():
+    det = PhaseDetector()
+    _feed(det, 1.0, 6)
+    labels = []
+    for k in range(30):  # EDE dithering around ε: reported converged every other step
+        labels += _feed(det, 1.0, 1, converged=k % 2 == 0)
+    assert labels == [CONVERGED] * 30
 
 
 def test_nan_signals_are_not_informative():
