@@ -12,12 +12,16 @@ from app.backend.telemetry import SessionEvent
 from app.ui.status_view import StatusView, events_html, role_text, status_html
 
 
-def _plot(gui: viser.GuiApi, label: str, colour: str, title: str) -> viser.GuiUplotHandle:
+def _plot(
+    gui: viser.GuiApi, label: str, colour: str, title: str, y_axis_px: int = 50
+) -> viser.GuiUplotHandle:
+    """A rolling plot; ``y_axis_px`` is the width of the value axis (uPlot cuts longer labels)."""
     z = np.zeros(1)
     return gui.add_uplot(
         data=(z, z),
         series=(vu.Series(label="t (s)"), vu.Series(label=label, stroke=colour, width=2)),
         scales={"x": vu.Scale(time=False, auto=True), "y": vu.Scale(auto=True)},
+        axes=(vu.Axis(scale="x"), vu.Axis(scale="y", size=y_axis_px)),
         title=title,
         aspect=2.0,
     )
@@ -38,7 +42,8 @@ class StatusPanel:
     def __init__(self, gui: viser.GuiApi, rerun_url: str | None, rerun_note: str) -> None:
         self.status = gui.add_html("<div>connecting to the session…</div>")
         self.ede_plot = _plot(gui, "EDE", "#1c7ed6", "EDE ‖Γ − Γd‖ (px)")
-        self.ymm_plot = _plot(gui, "YMM", "#f08c00", "YMM √det(ĴĴᵀ)")
+        # YMM reaches 1e8 on the cm3 (Ĵ in px/m): room for "100,000,000"
+        self.ymm_plot = _plot(gui, "YMM", "#f08c00", "YMM √det(ĴĴᵀ)", y_axis_px=84)
         with gui.add_folder("Event log"):
             self.events = gui.add_html(events_html([]))
         if rerun_url:
