@@ -25,7 +25,7 @@ State machine (see ``shared/notes/control.md``):
   (``w_ref`` an EMA of YMM while converging);
 * CONTACT: CUSUM on release :math:`S \leftarrow \max(0, S + \max(0, r_\parallel - 1) - k)`;
   back to CONVERGING when :math:`S > h` or YMM recovers above ``ymm_drop`` times its
-  contact value;
+  contact value, once CONTACT has lasted ``contact_min_steps``;
 * CONVERGED whenever the controller reports EDE ≤ ε; it is left (for CONVERGING) only after
   ``converged_exit_steps`` consecutive steps without, so that pixel noise around ε does not
   flip the label every step.
@@ -64,6 +64,9 @@ class PhaseConfig:
     """EMA weight of the free-motion YMM reference."""
     converged_exit_steps: int = 3
     """Consecutive steps with EDE > ε before CONVERGED is left (1: at once)."""
+    contact_min_steps: int = 6
+    """Steps CONTACT lasts at least before a release ends it (the cm3's dead band made the
+    label flip every few steps; the battery merges contacts closer than 5 steps anyway)."""
 
 
 class PhaseUpdate(NamedTuple):
@@ -95,6 +98,7 @@ class PhaseDetector:
         self._w_contact: float | None = None
         self._armed = False
         self._not_converged = 0
+        self._contact_steps = 0
 
     @property
     def armed(self) -> bool:
@@ -160,6 +164,7 @@ class PhaseDetector:
         if self._cusum > cfg.cusum_threshold or ymm_alarm:
             self.phase = CONTACT
             self._cusum = 0.0
+            self._contact_steps = 0
             self._w_contact = ymm if np.isfinite(ymm) else None
         elif np.isfinite(ymm) and informative:
             w = self._w_ref
@@ -178,7 +183,9 @@ class PhaseDetector:
             and self._w_contact > 0
             and ymm > cfg.ymm_drop * self._w_contact
         )
-        if self._cusum > cfg.cusum_threshold or ymm_release:
+        self._contact_steps += 1
+        held = self._contact_steps < cfg.contact_min_steps
+        if not held and (self._cusum > cfg.cusum_threshold or ymm_release):
             self.phase = CONVERGING
             self._cusum = 0.0
             if np.isfinite(ymm):
