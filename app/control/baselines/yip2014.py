@@ -55,7 +55,7 @@ from app.control.metrics import ede as ede_of
 from app.control.metrics import ymm
 from app.control.probing import Prober, StallMonitor
 from app.control.protocol import ControllerState, StepOutput
-from app.control.step import constrained_step
+from app.control.step import StepResult, constrained_step
 
 
 def task_step(e: np.ndarray, kp: float, s_max: float) -> np.ndarray:
@@ -73,6 +73,31 @@ def min_effort_problem(
     R = np.vstack([math.sqrt(rho) * J, np.diag(1.0 / weights)])
     c = np.concatenate([-math.sqrt(rho) * dx_d, np.zeros(n)])
     return R, c
+
+
+def min_effort_step(
+    J: np.ndarray,
+    dx_d: np.ndarray,
+    weights: np.ndarray,
+    rho: float,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    G: np.ndarray | None = None,
+    h: np.ndarray | None = None,
+    *,
+    backend: str = "daqp",
+) -> StepResult:
+    """argmin ‖W⁻¹Δθ‖² + ρ‖ĴΔθ − Δx_d‖² s.t. lb ≤ Δθ ≤ ub, GΔθ ≤ h; Δθ in joint units.
+
+    Solved in z = W⁻¹Δθ (each joint in units of its step bound), the same problem: in joint
+    units the cm3's shape Jacobian (4e5 px per m of tendon) beside its roll column made the
+    Hessian so ill-conditioned that DAQP hit its iteration limit (exitflag -4).
+    """
+    w = np.asarray(weights, dtype=float)
+    R, c = min_effort_problem(J, dx_d, w, rho)
+    res = constrained_step(R * w, c, lb / w, ub / w, None if G is None else G * w, h,
+                           backend=backend)  # fmt: skip
+    return res._replace(dtheta=res.dtheta * w)
 
 
 class YipCamarilloController:
@@ -272,9 +297,9 @@ class YipCamarilloController:
         parts += [c.inequality(self._gamma_f, self._J) for c in self._feature_constraints]
         ineq = stack(parts)
         G, h = (None, None) if ineq is None else ineq
-        R, c = min_effort_problem(self._J, task_step(e, cfg.kp, cfg.max_task_step), self._w,
-                                  cfg.rho)  # fmt: skip
-        res = constrained_step(R, c, bounds.lb, bounds.ub, G, h, backend=cfg.qp_backend)
+        dx_d = task_step(e, cfg.kp, cfg.max_task_step)
+        res = min_effort_step(self._J, dx_d, self._w, cfg.rho, bounds.lb, bounds.ub, G, h,
+                              backend=cfg.qp_backend)  # fmt: skip
         self._solve_time = res.solve_time_s
         if res.status == "optimal":
             self._failures = 0

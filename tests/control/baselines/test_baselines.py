@@ -14,9 +14,10 @@ from app.control.baselines import (
     pmd_controller,
     yip_config_from,
 )
-from app.control.baselines.yip2014 import min_effort_problem, task_step
+from app.control.baselines.yip2014 import min_effort_problem, min_effort_step, task_step
 from app.control.config import paper_config
 from app.control.features import Overlay, RadiusOfCurvature
+from app.control.step import constrained_step
 
 A = np.array([[220.0, -40.0, 60.0], [30.0, 180.0, -90.0]])  # px per joint unit
 P0 = np.array([160.0, 120.0])
@@ -122,6 +123,24 @@ def test_yip_respects_joint_limits():
         out = ctrl.step(theta, _plant(theta))
         theta = theta + out.dtheta
         assert np.all(theta <= 0.05 + 1e-12) and np.all(theta >= -0.05 - 1e-12)
+
+
+def test_min_effort_step_solves_joints_in_mixed_units():
+    # a step of a battery run (cm3, shape goal): radius px per m of tendon beside a roll in
+    # rad; solved in joint units DAQP hit its iteration limit here and, step after step, the
+    # controller faulted (16 of 20 runs)
+    J = np.array([[-3.9997e5, -2.1945e3, 1.1035e3]])
+    w = np.array([5e-5, 5e-5, 0.02])
+    dx = np.array([-15.0])
+    R, c = min_effort_problem(J, dx, w, 1e4)
+    assert constrained_step(R, c, -w, w).status != "optimal"  # the failure this fixes
+    res = min_effort_step(J, dx, w, 1e4, -w, w)
+    assert res.status == "optimal"
+    assert np.all(np.abs(res.dtheta) <= w * (1 + 1e-9))
+    cost = lambda x: np.sum((R @ x + c) ** 2)  # noqa: E731
+    rng = np.random.default_rng(0)
+    others = rng.uniform(-w, w, size=(2000, 3))
+    assert cost(res.dtheta) <= min(cost(x) for x in others) + 1e-9
 
 
 @settings(deadline=None, max_examples=30)
