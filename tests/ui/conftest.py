@@ -48,3 +48,49 @@ def artifacts() -> pathlib.Path:
     """Folder for screenshots."""
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     return ARTIFACTS
+
+
+def _start_console(**overrides):
+    """A started console for a browser test module (the caller stops it).
+
+    Other test suites share the two cores: late camera frames are allowed for, the image is
+    refreshed at half rate to leave the CPU to the simulator (software WebGL is costly), and
+    "rapid" clicks are widened to 1.5 s (a loaded browser needs up to a second per click).
+    Method "paper": the "ddpmi" preset does not converge on cm3 shape goals in real time (it
+    does in lockstep); see the README's console limitations.
+    """
+    from app.backend.engine_config import EngineConfig
+    from app.ui.config import ConsoleConfig, GuiConfig
+    from app.ui.launch import ConsoleApp
+
+    engine = EngineConfig(tracking_timeout_s=5.0, max_frame_latency_s=0.5)
+    gui = GuiConfig(image_hz=12.5, status_hz=6.25, rapid_click_s=1.5)
+    app = ConsoleApp(ConsoleConfig(method="paper", port=0, api_port=0, engine=engine, gui=gui,
+                                   **overrides))  # fmt: skip
+    app.start()
+    return app
+
+
+def _operator(app, chromium):
+    """``(page, session)`` of the first browser on ``app``, once it holds control."""
+    from app.ui import browser_driver as bd
+
+    page = bd.open_console(chromium, app.urls.gui)
+    session = bd.session_for(app.console, set())
+    bd.wait_for(
+        lambda: app.engine.arbiter.holder == session.source, 5, "the first browser to get control"
+    )
+    bd.wait_view_settled(session)
+    return page, session
+
+
+@pytest.fixture(scope="session")
+def start_console():
+    """``start_console(**ConsoleConfig overrides) -> ConsoleApp``, started (stop it yourself)."""
+    return _start_console
+
+
+@pytest.fixture(scope="session")
+def operator():
+    """``operator(app, chromium) -> (page, session)``: the first browser, holding control."""
+    return _operator

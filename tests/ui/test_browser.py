@@ -13,40 +13,23 @@ import time
 import numpy as np
 import pytest
 
-from app.backend.engine_config import EngineConfig
 from app.ui import browser_driver as bd
-from app.ui.config import ConsoleConfig, GuiConfig
-from app.ui.launch import ConsoleApp
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(240)]
 
 
 @pytest.fixture(scope="module")
-def app(tmp_path_factory, free_port):
-    # Other test suites share the two cores: allow for late camera frames, and refresh the
-    # image at half rate to leave the CPU to the simulator (software WebGL is costly); a
-    # loaded browser needs up to a second per click, so "rapid" is widened to 1.5 s.
-    engine = EngineConfig(tracking_timeout_s=5.0, max_frame_latency_s=0.5)
-    # method "paper": the "ddpmi" preset does not converge on cm3 shape goals in real time
-    # (it does in lockstep); see the GUI notes.
-    cfg = ConsoleConfig(method="paper", port=0, api_port=0, rerun_port=free_port(), rerun_grpc_port=free_port(),
-                        recordings=tmp_path_factory.mktemp("recordings"), engine=engine,
-                        gui=GuiConfig(image_hz=12.5, status_hz=6.25, rapid_click_s=1.5))  # fmt: skip
-    console_app = ConsoleApp(cfg)
-    console_app.start()
+def app(tmp_path_factory, free_port, start_console):
+    console_app = start_console(rerun_port=free_port(), rerun_grpc_port=free_port(),
+                                recordings=tmp_path_factory.mktemp("recordings"))  # fmt: skip
     yield console_app
     console_app.stop()
 
 
 @pytest.fixture(scope="module")
-def ui(app, chromium):
+def ui(app, chromium, operator):
     """The operator's page and its session on the console."""
-    page = bd.open_console(chromium, app.urls.gui)
-    session = bd.session_for(app.console, set())
-    bd.wait_for(
-        lambda: app.engine.arbiter.holder == session.source, 5, "the first browser to get control"
-    )
-    bd.wait_view_settled(session)
+    page, session = operator(app, chromium)
     yield page, session
     page.context.close()
 

@@ -13,34 +13,24 @@ import pathlib
 import numpy as np
 import pytest
 
-from app.backend.engine_config import EngineConfig
 from app.backend.paths import parse_path
 from app.control.shape_features import KPX
 from app.ui import browser_driver as bd
 from app.ui import overlay as ov
-from app.ui.config import ConsoleConfig, GuiConfig
-from app.ui.launch import ConsoleApp
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(180)]
 
 
 @pytest.fixture(scope="module")
-def app():
-    engine = EngineConfig(tracking_timeout_s=5.0, max_frame_latency_s=0.5)
-    cfg = ConsoleConfig(method="paper", port=0, api_port=0, record=False, engine=engine,
-                        gui=GuiConfig(image_hz=12.5, status_hz=6.25, rapid_click_s=1.5))  # fmt: skip
-    console_app = ConsoleApp(cfg)
-    console_app.start()
+def app(start_console):
+    console_app = start_console(record=False)
     yield console_app
     console_app.stop()
 
 
 @pytest.fixture(scope="module")
-def ui(app, chromium):
-    page = bd.open_console(chromium, app.urls.gui)
-    session = bd.session_for(app.console, set())
-    bd.wait_for(lambda: app.engine.arbiter.holder == session.source, 5, "control")
-    bd.wait_view_settled(session)
+def ui(app, chromium, operator):
+    page, session = operator(app, chromium)
     bd.open_tab(page, "Goal")
     yield page, session
     page.context.close()
