@@ -1,6 +1,6 @@
 # ddpmi-console: two commands do all the set-up on a fresh Debian 12 machine (as root):
 #   make console   installs what is missing, then opens the console on the simulated robot
-#   make test      installs what is missing, then runs the whole test suite
+#   make test      installs what is missing, then runs the checks (ruff, mypy) and the whole test suite
 SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
@@ -9,7 +9,7 @@ STAMP := $(VENV)/.ddpmi-installed
 CONSOLE_ARGS ?=
 PYTEST_ARGS ?=
 
-.PHONY: console test lint format bench system system-console venv clean-venv
+.PHONY: console test check lint typecheck format bench system system-console venv clean-venv
 
 # --- set-up -------------------------------------------------------------------------------------
 system:            ## every Debian package (rendering, browser, ROS 1)
@@ -32,13 +32,18 @@ venv: $(STAMP)
 console: system-console venv
 	$(VENV)/bin/ddpmi console $(CONSOLE_ARGS)
 
-test: system venv
+test: system venv check
 	$(VENV)/bin/python -m pytest $(PYTEST_ARGS)
 
 # --- development --------------------------------------------------------------------------------
+check: lint typecheck  ## what CI checks before the tests
+
 lint: venv
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+
+typecheck: venv    ## mypy, configured in pyproject.toml (strict on app/control)
+	$(VENV)/bin/mypy
 
 format: venv
 	$(VENV)/bin/ruff format .

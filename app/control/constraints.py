@@ -88,7 +88,9 @@ class FeatureConstraint(Protocol):
         ...
 
 
-def _feature_rows(C: np.ndarray, d: np.ndarray, gamma, J, relax: bool) -> LinearInequality:
+def _feature_rows(
+    C: np.ndarray, d: np.ndarray, gamma: np.ndarray, J: np.ndarray, relax: bool
+) -> LinearInequality:
     h = d - C @ gamma
     if relax:
         h = np.maximum(h, 0.0)

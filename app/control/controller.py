@@ -27,6 +27,7 @@ import math
 from collections.abc import Iterable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from app.control.config import ControllerConfig
 from app.control.constraints import (
@@ -53,7 +54,7 @@ from app.control.step import solve_validated
 __all__ = ["STATUSES", "Controller", "ControllerState", "DDPMIController", "StepOutput"]
 
 
-def _vector(x, n: int, what: str) -> np.ndarray:
+def _vector(x: ArrayLike, n: int, what: str) -> np.ndarray:
     a = np.asarray(x, dtype=float)
     if a.shape != (n,):
         raise ValueError(f"{what} must have shape ({n},), got {a.shape}")
@@ -282,6 +283,7 @@ class DDPMIController:
         if self._prober is None:
             # columns that cannot be probed keep the current Ĵ (scale·ones before the first)
             cfg = self._cfg.j0
+            assert self._probe_deltas is not None  # the config requires a probing move size
             self._prober = Prober(self._J, self._probe_deltas, cfg.probe_settle_calls,
                                   cfg.probe_min_motion)  # fmt: skip
             self._probe_pending = False
@@ -393,7 +395,7 @@ class DDPMIController:
     def state(self) -> ControllerState:
         """Snapshot after the last call (copies; computing it costs a few µs)."""
 
-        def cp(x):
+        def cp(x: np.ndarray | None) -> np.ndarray | None:
             return None if x is None else x.copy()
 
         upd = self._update

@@ -156,4 +156,5 @@ class DynamicDDPMIController(DDPMIController):
         if dyn.feedforward:
             goal = goal + self._rate * (self._cfg.period_s + dyn.lead_s)
         gamma = self._feature(points).gamma if dyn.raw_error else self._gamma_f
+        assert gamma is not None  # filtered before the step
         return feature_error(gamma, goal)

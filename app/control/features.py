@@ -46,10 +46,15 @@ class FeatureFunction(Protocol):
     controller reads ``getattr(feature, "point_dim", 2)``.
     """
 
-    num_points: int
-    """M, the number of image points the feature needs."""
-    dim: int
-    """N, the dimension of Γ."""
+    @property
+    def num_points(self) -> int:
+        """M, the number of image points the feature needs."""
+        ...
+
+    @property
+    def dim(self) -> int:
+        """N, the dimension of Γ."""
+        ...
 
     def __call__(self, points: np.ndarray) -> FeatureValue:
         """Evaluate Γ and dΓ/dv at ``points`` of shape ``(M, 2)`` px."""
@@ -66,7 +71,8 @@ def feature_error(gamma: np.ndarray, gamma_d: np.ndarray) -> np.ndarray:
     Returns:
         ``e``, shape ``(N,)``; the controller drives it to zero by asking for ``ΔΓ = −e``.
     """
-    return gamma - gamma_d
+    e: np.ndarray = gamma - gamma_d
+    return e
 
 
 def _check_points(points: np.ndarray, m: int, d: int = 2) -> np.ndarray:

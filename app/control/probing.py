@@ -97,9 +97,9 @@ class Prober:
     def _choose_move(self, lb: np.ndarray, ub: np.ndarray) -> float:
         i, d = self._joint, self._deltas[self._joint]
         if ub[i] >= d:
-            return d
+            return float(d)
         if -lb[i] >= d:
-            return -d
+            return float(-d)
         return float(ub[i]) if ub[i] >= -lb[i] else float(lb[i])
 
     def step(

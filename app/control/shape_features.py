@@ -211,7 +211,8 @@ def arc_through(p: np.ndarray, n: int = 24) -> np.ndarray:
     fit = circle_through(p)
     t = np.linspace(0.0, 1.0, n)
     if fit is None or fit[1] > 1e5:
-        return p[0] + t[:, None] * (p[2] - p[0])
+        line: np.ndarray = p[0] + t[:, None] * (p[2] - p[0])
+        return line
     centre, radius = fit
     ang = np.arctan2(p[:, 1] - centre[1], p[:, 0] - centre[0])
     # sweep from a0 to a2 in the direction that passes a1

@@ -22,7 +22,7 @@ from __future__ import annotations
 import functools
 import math
 import time
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import daqp
 import numpy as np
@@ -34,7 +34,7 @@ import numpy as np
 _DAQP_EPS_PROX = 1e-6
 #: solver settings passed through qpsolvers: with PIQP's defaults (eps and duality-gap
 #: tolerances 1e-8 / 1e-9) the step is up to ~5e-6 off the reference on damped problems
-_SETTINGS: dict[str, dict[str, float]] = {
+_SETTINGS: dict[str, dict[str, Any]] = {
     "piqp": {
         "eps_abs": 1e-10,
         "eps_rel": 1e-10,
@@ -65,13 +65,21 @@ def _fail(n: int, status: str, reason: str, t: float = 0.0) -> StepResult:
     return StepResult(np.zeros(n), status, reason, t)
 
 
-def _solve_daqp(J, e, lb, ub, G, h, damping) -> tuple[np.ndarray | None, str]:
+def _solve_daqp(
+    J: np.ndarray,
+    e: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    G: np.ndarray | None,
+    h: np.ndarray | None,
+    damping: float,
+) -> tuple[np.ndarray | None, str]:
     """DAQP on H = ĴᵀĴ + λI, f = Ĵᵀe; simple bounds first, then the rows of G (±inf allowed)."""
     n = J.shape[1]
     H = np.dot(J.T, J)
     if damping > 0.0:
         H.flat[:: n + 1] += damping
-    if G is None:
+    if G is None or h is None:  # given together (checked before)
         A, bu, bl = _no_rows(n), ub, lb
     else:
         A, bu = G, np.concatenate((ub, h))
@@ -94,7 +102,16 @@ def _minus_inf(m: int) -> np.ndarray:
     return a
 
 
-def _solve_qpsolvers(J, e, lb, ub, G, h, damping, solver) -> tuple[np.ndarray | None, str]:
+def _solve_qpsolvers(
+    J: np.ndarray,
+    e: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    G: np.ndarray | None,
+    h: np.ndarray | None,
+    damping: float,
+    solver: str,
+) -> tuple[np.ndarray | None, str]:
     import qpsolvers
 
     R, s = J, -e
@@ -108,16 +125,23 @@ def _solve_qpsolvers(J, e, lb, ub, G, h, damping, solver) -> tuple[np.ndarray | 
     return np.asarray(x, dtype=float), ""
 
 
-def _check_inputs(J, e, lb, ub, G, h) -> str:
+def _check_inputs(
+    J: np.ndarray,
+    e: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    G: np.ndarray | None,
+    h: np.ndarray | None,
+) -> str:
     N, n = J.shape if J.ndim == 2 else (-1, -1)
     if n < 1 or e.shape != (N,) or lb.shape != (n,) or ub.shape != (n,):
         return f"shape mismatch: J {J.shape}, e {e.shape}, lb {lb.shape}, ub {ub.shape}"
     if (G is None) != (h is None):
         return "G and h must be given together"
-    if G is not None and (G.ndim != 2 or G.shape[1] != n or h.shape != (G.shape[0],)):
-        return f"shape mismatch: G {G.shape}, h {h.shape} for n = {n}"
     finite = np.isfinite(J).all() and np.isfinite(e).all()
-    if G is not None:
+    if G is not None and h is not None:
+        if G.ndim != 2 or G.shape[1] != n or h.shape != (G.shape[0],):
+            return f"shape mismatch: G {G.shape}, h {h.shape} for n = {n}"
         finite = finite and np.isfinite(G).all() and not np.isnan(h).any()
     if not finite or np.isnan(lb).any() or np.isnan(ub).any():
         return "non-finite J, e, G or h (or NaN bounds)"
@@ -204,7 +228,7 @@ def solve_validated(
     if x.shape != (n,) or not math.isfinite(np.dot(x, x)):
         return _fail(n, "failed", f"{backend} returned a non-finite step", t)
     x = np.minimum(np.maximum(x, lb), ub)  # exact bounds: DAQP's primal tolerance is 1e-6
-    if G is not None:
+    if G is not None and h is not None:  # given together (checked above)
         viol = np.dot(G, x) - h
         if max(viol.tolist()) > _INEQ_TOL:
             tol = _INEQ_TOL * np.maximum(1.0, np.abs(np.where(np.isfinite(h), h, 0.0)))

@@ -41,6 +41,7 @@ from collections.abc import Iterable
 import numpy as np
 
 from app.control.baselines.yip_config import YipConfig
+from app.control.config import ControllerConfig
 from app.control.constraints import (
     Bounds,
     FeatureConstraint,
@@ -146,7 +147,7 @@ class YipCamarilloController:
         """The current parameters."""
         return self._cfg
 
-    def set_config(self, config) -> None:
+    def set_config(self, config: YipConfig | ControllerConfig) -> None:
         """Take a :class:`YipConfig`, or the shared fields (ε, Λ, dt, Δθmax, solver) of a
         DD-PMI ``ControllerConfig`` (what the console's parameter panel sends)."""
         if not isinstance(config, YipConfig):
@@ -199,7 +200,9 @@ class YipCamarilloController:
         self._probe_pending = True
         self._stall.reset()
         self._k = self._failures = 0
-        self._theta_f = self._gamma_f = self._error = None
+        self._theta_f: np.ndarray | None = None
+        self._gamma_f: np.ndarray | None = None
+        self._error: np.ndarray | None = None
         self._ede = math.nan
         self._update: JacobianUpdate | None = None
         self._bounds: Bounds | None = None
@@ -230,7 +233,7 @@ class YipCamarilloController:
         if upd.reason not in ("tiny_step", "not_informative"):
             self._anchor = (theta_f, gamma_f)
 
-    def _probe(self, theta, points, bounds: Bounds) -> StepOutput | None:
+    def _probe(self, theta: np.ndarray, points: np.ndarray, bounds: Bounds) -> StepOutput | None:
         if self._prober is None:
             cfg = self._cfg
             self._prober = Prober(np.ones((self._N, self._n)), self._w,
@@ -294,6 +297,7 @@ class YipCamarilloController:
     def _solve(self, e: np.ndarray, bounds: Bounds) -> StepOutput:
         cfg = self._cfg
         parts = [] if self._joint_ineq is None else [self._joint_ineq]
+        assert self._gamma_f is not None  # filtered by step() before the solve
         parts += [c.inequality(self._gamma_f, self._J) for c in self._feature_constraints]
         ineq = stack(parts)
         G, h = (None, None) if ineq is None else ineq
@@ -319,7 +323,7 @@ class YipCamarilloController:
     def state(self) -> ControllerState:
         """Snapshot after the last call (copies)."""
 
-        def cp(x):
+        def cp(x: np.ndarray | None) -> np.ndarray | None:
             return None if x is None else x.copy()
 
         upd = self._update

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 from app.control.config import ControllerConfig, QPBackend
 
@@ -66,7 +67,7 @@ class YipConfig:
             raise ValueError("max_consecutive_solver_failures must be >= 1")
 
 
-def yip_config_from(cfg: ControllerConfig, **overrides) -> YipConfig:
+def yip_config_from(cfg: ControllerConfig, **overrides: Any) -> YipConfig:
     """A :class:`YipConfig` sharing ε, Λ, dt, Δθmax and the solver of a DD-PMI config.
 
     Raises:
