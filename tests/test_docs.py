@@ -90,7 +90,9 @@ def _dotted_exists(name: str) -> bool:
     if _module_file(parts):
         return True
     module = _module_file(parts[:-1])  # the last part: a name defined or imported there
-    return module is not None and re.search(rf"\b{parts[-1]}\b", module.read_text()) is not None
+    name = re.escape(parts[-1])
+    defined = rf"^\s*(?:def|class)\s+{name}\b|^{name}\s*[:=]|^\s*(?:from|import)\s.*\b{name}\b"
+    return module is not None and re.search(defined, module.read_text(), re.MULTILINE) is not None
 
 
 def _path_exists(path: str) -> bool:
