@@ -29,7 +29,7 @@ import dataclasses
 
 import numpy as np
 
-from app.backend.arm import JointLimits
+from app.interfaces.arm import JointLimits
 from sim.robots import RobotDesign, get_design
 
 #: Width of the hysteresis loop in input space per newton of cable friction, in units of

@@ -1,6 +1,6 @@
 """The simulated arm: the dVRK's operating-state machine over the simulated drive.
 
-Implements :class:`app.backend.arm.Arm` and :class:`app.backend.arm.Steppable`.
+Implements :class:`app.interfaces.arm.Arm` and :class:`app.interfaces.arm.Steppable`.
 
 State machine (as the dVRK console): ``DISABLED --enable()--> ENABLED --home()--> homed``;
 ``servo_jp`` is accepted only when ENABLED, homed and not busy (a ``move_jp`` or homing in
@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from app.backend.arm import ArmEvent, ArmState, JointLimits, JointState, OperatingState
+from app.interfaces.arm import ArmEvent, ArmState, JointLimits, JointState, OperatingState
 from sim.actuation import InputSpec
 from sim.moves import JointMove, MoveHandle, Plant
 

@@ -30,7 +30,6 @@ import numpy as np
 
 from app.backend import commands as c
 from app.backend.arbiter import Arbiter, ControlDenied
-from app.backend.arm import ArmState, Steppable
 from app.backend.engine_commands import CommandHandlers, CommandRejected
 from app.backend.engine_config import EngineConfig
 from app.backend.engine_guards import GapWatch, JumpGate, LatencyWatch, StallWatch
@@ -41,6 +40,7 @@ from app.backend.sources import FeatureSample
 from app.backend.telemetry import EngineState, Phase, SessionEvent, StepRecord
 from app.control.config import ControllerConfig
 from app.control.phases import PhaseDetector
+from app.interfaces.arm import ArmState, Steppable
 
 log = logging.getLogger(__name__)
 

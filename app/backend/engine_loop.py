@@ -7,11 +7,11 @@ from typing import Any
 
 import numpy as np
 
-from app.backend.arm import ArmState, JointState
 from app.backend.engine_watch import ACTIVE, Watchdogs
 from app.backend.sources import FeatureSample
 from app.backend.telemetry import EngineState, Phase, StepRecord
 from app.control.phases import CONTACT, CONVERGED, CONVERGING, LEARNING
+from app.interfaces.arm import ArmState, JointState
 
 _PHASES = {LEARNING: Phase.LEARNING, CONVERGING: Phase.CONVERGING, CONTACT: Phase.CONTACT,
            CONVERGED: Phase.CONVERGED}  # fmt: skip
@@ -295,7 +295,7 @@ class ControlStep(Watchdogs):
         try:
             js, sp = arm.measured_js(), arm.setpoint_js()
         except Exception:  # noqa: BLE001 - the arm may be gone; record zeros
-            from app.backend.arm import JointState
+            from app.interfaces.arm import JointState
 
             z = np.zeros(len(arm.joint_names))
             js = sp = JointState(tuple(arm.joint_names), z, 0.0, 0.0)

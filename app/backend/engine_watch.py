@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from app.backend.arm import JointState
 from app.backend.telemetry import EngineState
+from app.interfaces.arm import JointState
 
 log = logging.getLogger(__name__)
 

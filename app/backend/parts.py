@@ -10,8 +10,8 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
-from app.backend.arm import Arm
 from app.backend.sources import FeatureSource
+from app.interfaces.arm import Arm
 
 
 @dataclasses.dataclass

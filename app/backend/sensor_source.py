@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.backend.arm import PointStatus
 from app.backend.sources import FeatureSample
+from app.interfaces.arm import PointStatus
 
 
 class SensorSource:

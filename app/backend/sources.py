@@ -16,7 +16,7 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from app.backend.arm import Camera, Frame, PointStatus, Tracker
+from app.interfaces.arm import Camera, Frame, PointStatus, Tracker
 
 
 class FeatureSample(NamedTuple):

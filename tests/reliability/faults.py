@@ -22,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from app.backend.arm import ArmFault, JointState, PointStatus
 from app.backend.sources import FeatureSample
+from app.interfaces.arm import ArmFault, JointState, PointStatus
 
 FAULTS = ("lost", "swap", "outliers", "nan", "drop", "latency")
 

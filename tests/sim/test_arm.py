@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from app.backend.arm import Arm, ArmState, Camera, Steppable
+from app.interfaces.arm import Arm, ArmState, Camera, Steppable
 from sim import SimWorld
 
 from .conftest import ready_world

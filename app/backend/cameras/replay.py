@@ -1,6 +1,6 @@
 """A camera that plays given frames: arrays, encoded images (JPEG/PNG bytes) or :class:`Frame`\\ s.
 
-For offline tests and recorded sessions. Each item becomes a :class:`~app.backend.arm.Frame`:
+For offline tests and recorded sessions. Each item becomes a :class:`~app.interfaces.arm.Frame`:
 
 * an ``(H, W, 3) uint8`` RGB array;
 * ``bytes``: an encoded image, decoded with ``cv2.imdecode``; JPEG bytes are also passed
@@ -23,8 +23,8 @@ from collections.abc import Iterable, Iterator, Sequence
 import cv2
 import numpy as np
 
-from app.backend.arm import Frame
 from app.backend.cameras.events import CameraError, CameraEvent, EventLog
+from app.interfaces.arm import Frame
 
 Item = np.ndarray | bytes | Frame
 """What :class:`ReplayCamera` plays."""
@@ -53,7 +53,7 @@ def decode_item(item: Item, index: int) -> tuple[np.ndarray, bytes | None]:
 
 
 class ReplayCamera:
-    """Plays a sequence of images; implements :class:`app.backend.arm.Camera`.
+    """Plays a sequence of images; implements :class:`app.interfaces.arm.Camera`.
 
     Args:
         items: The frames, in order (a sequence, or any iterable: read lazily).

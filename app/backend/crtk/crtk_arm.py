@@ -1,4 +1,4 @@
-"""``CrtkArm``: the :class:`~app.backend.arm.Arm` protocol on a dVRK PSM over CRTK topics.
+"""``CrtkArm``: the :class:`~app.interfaces.arm.Arm` protocol on a dVRK PSM over CRTK topics.
 
 The controller speaks in its ``n`` inputs (the joint map's ``[[input]]`` list); the PSM in all
 ``N`` joints of ``measured_js``. Every ``servo_jp`` goes through the bridge's safety layer:
@@ -20,7 +20,6 @@ import time
 
 import numpy as np
 
-from app.backend.arm import ArmEvent, ArmFault, ArmState, JointLimits, JointState, OperatingState
 from app.backend.crtk import state_request
 from app.backend.crtk import transport as tp
 from app.backend.crtk.config import CrtkConfig
@@ -31,10 +30,11 @@ from app.backend.crtk.move import CrtkMoveHandle
 from app.backend.crtk.msgconv import stamp_to_dict
 from app.backend.crtk.safety import check_finite
 from app.backend.crtk.streamer import ServoStreamer
+from app.interfaces.arm import ArmEvent, ArmFault, ArmState, JointLimits, JointState, OperatingState
 
 
 class CrtkArm:
-    """A dVRK PSM (or the simulated one) as an :class:`~app.backend.arm.Arm`.
+    """A dVRK PSM (or the simulated one) as an :class:`~app.interfaces.arm.Arm`.
 
     Args:
         config: Where the arm is and how to reach it.

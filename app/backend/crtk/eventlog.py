@@ -1,4 +1,4 @@
-"""A bounded, thread-safe queue of :class:`~app.backend.arm.ArmEvent` with per-key throttling."""
+"""A bounded, thread-safe queue of :class:`~app.interfaces.arm.ArmEvent` with per-key throttling."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import collections
 import threading
 import time
 
-from app.backend.arm import ArmEvent
+from app.interfaces.arm import ArmEvent
 
 
 class EventLog:

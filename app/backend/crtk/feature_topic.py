@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from app.backend.arm import PointStatus
 from app.backend.crtk import transport as tp
 from app.backend.crtk.msgconv import stamp_from_dict
 from app.backend.sources import FeatureSample
+from app.interfaces.arm import PointStatus
 
 POLYGON_STAMPED = "geometry_msgs/PolygonStamped"
 

@@ -14,11 +14,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from app.backend.arm import ArmState, OperatingState
 from app.backend.crtk.eventlog import EventLog
 from app.backend.crtk.jointmap import JointMap, NameStyle
 from app.backend.crtk.msgconv import stamp_from_dict
 from app.backend.crtk.transport import Message
+from app.interfaces.arm import ArmState, OperatingState
 
 
 class FullJointState(NamedTuple):

@@ -1,4 +1,4 @@
-"""Publish a :class:`~app.backend.arm.Camera` as ROS image topics (image_transport layout).
+"""Publish a :class:`~app.interfaces.arm.Camera` as ROS image topics (image_transport layout).
 
 ``<topic>`` carries ``sensor_msgs/Image`` (rgb8) and ``<topic>/compressed`` a JPEG
 ``sensor_msgs/CompressedImage``; each is encoded only while someone subscribes. Frames that
@@ -12,10 +12,10 @@ import threading
 import time
 from typing import Literal
 
-from app.backend.arm import Camera, Frame
 from app.backend.crtk._rospy import ensure_node
 from app.backend.crtk.image_codec import encode_jpeg
 from app.backend.crtk.msgconv import message_class
+from app.interfaces.arm import Camera, Frame
 
 
 @dataclasses.dataclass(frozen=True)

@@ -33,7 +33,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from app.backend.arm import JointLimits
+from app.interfaces.arm import JointLimits
 
 NameStyle = Literal["plain", "outer"]
 

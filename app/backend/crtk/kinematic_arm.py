@@ -17,9 +17,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from app.backend.arm import ArmEvent, ArmFault, ArmState, JointLimits, JointState, OperatingState
 from app.backend.crtk.eventlog import EventLog
 from app.backend.crtk.jointmap import JointMap
+from app.interfaces.arm import ArmEvent, ArmFault, ArmState, JointLimits, JointState, OperatingState
 
 
 @dataclasses.dataclass(frozen=True)
@@ -88,7 +88,7 @@ class _Move:
 
 
 class KinematicArm:
-    """An :class:`~app.backend.arm.Arm` with first-order joint tracking (see module docstring).
+    """An :class:`~app.interfaces.arm.Arm` with first-order joint tracking (see module docstring).
 
     Args:
         config: Inputs, limits, dynamics.

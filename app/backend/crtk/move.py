@@ -7,8 +7,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from app.backend.arm import ArmState
 from app.backend.crtk.feedback import FeedbackStore
+from app.interfaces.arm import ArmState
 
 
 class CrtkMoveHandle:

@@ -1,4 +1,4 @@
-"""A simulated dVRK PSM on ROS 1: any :class:`~app.backend.arm.Arm` behind the CRTK topics.
+"""A simulated dVRK PSM on ROS 1: any :class:`~app.interfaces.arm.Arm` behind the CRTK topics.
 
 The node publishes what a dVRK 2.x PSM publishes and obeys what it obeys (topic names, types,
 rates, naming style and message texts as in ``../shared/notes/crtk-dvrk.md``):
@@ -27,10 +27,10 @@ from typing import Any, Literal
 
 import numpy as np
 
-from app.backend.arm import Arm, ArmFault, ArmState, OperatingState
 from app.backend.crtk._rospy import ensure_node
 from app.backend.crtk.jointmap import JointMap, load_joint_map
 from app.backend.crtk.msgconv import message_class
+from app.interfaces.arm import Arm, ArmFault, ArmState, OperatingState
 
 
 @dataclasses.dataclass(frozen=True)

@@ -11,8 +11,8 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-from app.backend.arm import ArmFault, ArmState
 from app.backend.crtk.feedback import FeedbackStore
+from app.interfaces.arm import ArmFault, ArmState
 
 #: ``done(seq0, t0)``: the request's goal, given the state counter and time when it was sent.
 Done = Callable[[int, float], bool]

@@ -10,10 +10,10 @@ from collections.abc import Iterator
 import numpy as np
 import pandas as pd
 
-from app.backend.arm import Frame
 from app.backend.recording.reader import Recording
 from app.backend.recording.table import vector
 from app.backend.telemetry import EngineState, Phase, SessionEvent, StepRecord
+from app.interfaces.arm import Frame
 
 
 def _col(row: pd.Series, name: str, default: object) -> object:

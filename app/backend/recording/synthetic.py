@@ -12,9 +12,9 @@ from collections.abc import Iterator
 import cv2
 import numpy as np
 
-from app.backend.arm import Frame
 from app.backend.recording.meta import SessionMeta
 from app.backend.telemetry import EngineState, Phase, SessionEvent, StepRecord
+from app.interfaces.arm import Frame
 
 _PHASES = (Phase.LEARNING, Phase.CONVERGING, Phase.CONTACT, Phase.CONVERGED)
 

@@ -22,8 +22,8 @@ from typing import Literal, Protocol
 import cv2
 import numpy as np
 
-from app.backend.arm import Frame, PointStatus, Tracker, TrackResult
 from app.backend.tracking._frames import check_points, check_rgb
+from app.interfaces.arm import Frame, PointStatus, Tracker, TrackResult
 
 _CV_OFFSET = 0.5
 """OpenCV puts pixel centres at integer coordinates; ours are at ``i + 0.5``."""
@@ -71,7 +71,7 @@ class Redetector(Protocol):
 
 
 class TrackerRedetector:
-    """Use another :class:`~app.backend.arm.Tracker` (e.g. a ``MarkerTracker``) as the hook.
+    """Use another :class:`~app.interfaces.arm.Tracker` (e.g. a ``MarkerTracker``) as the hook.
 
     Only the points that tracker reports OK are taken.
     """
@@ -87,7 +87,7 @@ class TrackerRedetector:
 
 
 class LucasKanadeTracker:
-    """Follows ``num_points`` given points; implements :class:`app.backend.arm.Tracker`.
+    """Follows ``num_points`` given points; implements :class:`app.interfaces.arm.Tracker`.
 
     Args:
         num_points: ``M``.

@@ -26,10 +26,10 @@ from typing import Any
 import cv2
 import numpy as np
 
-from app.backend.arm import Frame, PointStatus, TrackResult
 from app.backend.tracking._frames import check_points, check_rgb
 from app.backend.tracking.blobs import Blob, find_components, find_in_roi
 from app.backend.tracking.color import ColorMarker
+from app.interfaces.arm import Frame, PointStatus, TrackResult
 
 
 @dataclasses.dataclass(frozen=True)
@@ -97,7 +97,7 @@ def _distance(blob: Blob, point: tuple[float, float]) -> float:
 
 
 class MarkerTracker:
-    """Tracks ``M`` coloured markers; implements :class:`app.backend.arm.Tracker`.
+    """Tracks ``M`` coloured markers; implements :class:`app.interfaces.arm.Tracker`.
 
     Args:
         markers: One colour window per feature point, in feature-point order.

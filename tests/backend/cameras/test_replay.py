@@ -8,8 +8,8 @@ import cv2
 import numpy as np
 import pytest
 
-from app.backend.arm import Camera, Frame
 from app.backend.cameras import CameraError, ReplayCamera
+from app.interfaces.arm import Camera, Frame
 
 
 def images(n: int) -> list[np.ndarray]:

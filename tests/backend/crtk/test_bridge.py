@@ -7,10 +7,10 @@ import time
 import numpy as np
 import pytest
 
-from app.backend.arm import Arm, ArmFault, ArmState
 from app.backend.crtk.config import CrtkConfig, SafetyConfig
 from app.backend.crtk.crtk_arm import CrtkArm
 from app.backend.crtk.jointmap import load_joint_map
+from app.interfaces.arm import Arm, ArmFault, ArmState
 
 pytestmark = pytest.mark.ros
 

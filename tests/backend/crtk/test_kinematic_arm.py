@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.backend.arm import Arm, ArmFault, ArmState
 from app.backend.crtk.jointmap import load_joint_map
 from app.backend.crtk.kinematic_arm import KinematicArm, KinematicArmConfig
+from app.interfaces.arm import Arm, ArmFault, ArmState
 
 
 class Clock:

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from app.backend import commands as c
-from app.backend.arm import PointStatus
 from app.backend.engine import EngineConfig, SessionEngine
 from app.backend.recording.config import RecorderConfig
 from app.backend.recording.engine_meta import meta_from_engine
@@ -19,6 +18,7 @@ from app.backend.recording.recorder import Recorder
 from app.backend.replay_cmd import main as replay_main
 from app.backend.session_config import method_config
 from app.backend.session_factory import build_parts
+from app.interfaces.arm import PointStatus
 
 N_STEPS = 200
 

@@ -6,7 +6,6 @@ import cv2
 import numpy as np
 import pytest
 
-from app.backend.arm import Frame, PointStatus, Tracker
 from app.backend.tracking import (
     ColorMarker,
     LucasKanadeConfig,
@@ -15,6 +14,7 @@ from app.backend.tracking import (
     TrackerRedetector,
 )
 from app.backend.tracking.synthetic import Band, draw_bands, textured_background, textured_patch
+from app.interfaces.arm import Frame, PointStatus, Tracker
 
 W, H = 320, 240
 BG = textured_background(W, H, seed=3)

@@ -10,9 +10,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from app.backend.arm import Frame, PointStatus, Tracker, TrackResult
 from app.backend.tracking import ColorMarker, MarkerTracker, MarkerTrackerConfig
 from app.backend.tracking.synthetic import MARKER_RGB, Band, marker_frame, textured_background
+from app.interfaces.arm import Frame, PointStatus, Tracker, TrackResult
 
 OK, LOST, OCC, OUT, IMPL = (
     PointStatus.OK,
