@@ -6,7 +6,7 @@ Public API::
     world = SimWorld("free", robot="cm3", seed=0, render=True, realtime=False,
                      control_period_s=1 / 15, resolution=(320, 240))
     world.arm                      # app.interfaces.arm.Arm + Steppable (advance(dt) steps physics)
-    world.camera                   # app.interfaces.arm.Camera (headless: resolution, read() -> None)
+    world.camera                   # app.interfaces.camera.Camera (headless: resolution, read() -> None)
     world.markers                  # MarkerSpec per band (colour, HSV windows), feature-point order
     world.feature_indices(role)    # "tip" (1), "curvature" (3), "s_shape" (5, cm3)
     world.true_points()            # (M, 2) px where each band appears (visible-band centroid)

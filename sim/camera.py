@@ -1,6 +1,6 @@
 """The simulated endoscope: offscreen ``mujoco.Renderer`` frames with drops and latency.
 
-Implements :class:`app.interfaces.arm.Camera`. In lockstep mode ``read()`` renders the state at
+Implements :class:`app.interfaces.camera.Camera`. In lockstep mode ``read()`` renders the state at
 the current simulation time; in real-time mode the physics thread keeps stepping and
 ``read()`` copies the scene under the world's lock, then renders outside it.
 
@@ -20,7 +20,7 @@ import cv2
 import mujoco
 import numpy as np
 
-from app.interfaces.arm import Frame
+from app.interfaces.camera import Frame
 from sim.scene import NoiseSpec
 
 cv2.setNumThreads(1)  # 2 cores: llvmpipe already uses threads (vision notes)

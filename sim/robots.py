@@ -19,10 +19,8 @@ import math
 
 import numpy as np
 
+from app.interfaces.robots import ROBOTS  # the registry; designs below, one per name
 from sim.markers import MarkerSpec, make_marker
-
-ROBOTS: tuple[str, ...] = ("endowrist5", "cm3")
-"""Names of the built-in robots."""
 
 
 @dataclasses.dataclass(frozen=True)

@@ -22,6 +22,7 @@ from app.backend.session_config import SIM_ONLY, controller_factory, method_conf
 from app.backend.session_factory import build_parts
 from app.backend.telemetry import EngineState, Phase, StepRecord
 from app.control.phase_scoring import intervals_from_flags
+from app.interfaces.robots import RobotName
 
 SOURCE = "cli"
 
@@ -30,7 +31,7 @@ SOURCE = "cli"
 class RunConfig:
     """One headless session (the options of ``ddpmi run``)."""
 
-    robot: Literal["endowrist5", "cm3"] = "endowrist5"
+    robot: RobotName = "endowrist5"
     """Which manipulator."""
     scene: str = "free"
     """Built-in scene name or path to a scene .toml file."""

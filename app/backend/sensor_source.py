@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from app.backend.sources import FeatureSample
-from app.interfaces.arm import PointStatus
+from app.interfaces.tracker import PointStatus
 
 
 class SensorSource:

@@ -37,6 +37,16 @@ class SimOptions:
     (None: the defaults of :mod:`sim.sensors`)."""
 
 
+def builtin_scenes() -> tuple[str, ...]:
+    """The simulator's built-in scene names; empty where the simulator cannot be imported."""
+    try:
+        from sim.scene_parse import list_scenes
+
+        return tuple(list_scenes())
+    except Exception:  # noqa: BLE001 - a hardware-only install has no simulator
+        return ()
+
+
 def scene_text(scene: str) -> str | None:
     """The text of the scene file (built-in name or path), or None when unreadable."""
     try:

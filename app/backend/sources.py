@@ -16,7 +16,8 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from app.interfaces.arm import Camera, Frame, PointStatus, Tracker
+from app.interfaces.camera import Camera, Frame
+from app.interfaces.tracker import PointStatus, Tracker
 
 
 class FeatureSample(NamedTuple):

@@ -11,7 +11,7 @@ import enum
 
 import numpy as np
 
-from app.interfaces.arm import Frame
+from app.interfaces.camera import Frame
 
 
 class EngineState(enum.StrEnum):

@@ -29,6 +29,7 @@ import tyro
 from app.bench import battery_specs as bs
 from app.bench.battery_exec import known_goals, stream_specs, with_shared_goals
 from app.bench.battery_store import RowStore, spec_key
+from app.interfaces.robots import ROBOTS
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,7 +56,7 @@ class BatteryConfig:
     """Directory for report.md, the PNG figures and results.json."""
     methods: tuple[str, ...] = ("paper", "ddpmi", "yip2014", "oracle", "pmd")
     """Methods of the main experiments."""
-    robots: tuple[str, ...] = bs.ROBOTS
+    robots: tuple[str, ...] = ROBOTS
     """Robots of the main experiments."""
     scenes: tuple[str, ...] | None = None
     """Scenes of the main experiments; None: all eight (free and rigid_flat with ``--quick``)."""

@@ -24,7 +24,6 @@ SCENES = (
     "heart_phantom",
     "deformable_object",
 )
-ROBOTS = ("endowrist5", "cm3")
 QUICK_SCENES = ("free", "rigid_flat")
 #: Step budget of every ``--quick`` run (keeps the smoke test to a few minutes).
 QUICK_MAX_STEPS = 600

@@ -28,8 +28,10 @@ from typing import Any
 import numpy as np
 import tyro
 
+from app.interfaces import robots
+
 EXPERIMENTS = ("s_shape", "true_s", "mixed", "weights", "sensors", "noise", "paths")
-ROBOTS = ("cm3", "endowrist5")
+ROBOTS = tuple(sorted(robots.ROBOTS))  # cm3 first, as in the published tables
 METHODS = ("paper", "ddpmi")
 EM_NOISE_MM = (0.02, 0.05, 0.1, 0.2)
 MIXED_WEIGHTS = (0.5, 2.0, 8.0)

@@ -91,7 +91,7 @@ def _sim_source(seed: int) -> tuple[list[StepRecord], SessionMeta]:
 
 def _paced_steps(source: list[StepRecord], n: int, hz: float, noise: float, seed: int):
     """``n`` records cycled from ``source``, re-stamped as a live session at ``hz``."""
-    from app.interfaces.arm import Frame
+    from app.interfaces.camera import Frame
 
     rng = np.random.default_rng(seed)
     t0 = time.time()

@@ -34,7 +34,8 @@ import numpy as np
 import tyro
 
 import sim
-from sim import ROBOTS, SimWorld, list_scenes
+from app.interfaces.robots import ROBOTS
+from sim import SimWorld, list_scenes
 
 STEP_MAX = {"cm3": (0.0001, 0.0001, 0.03), "endowrist5": (0.03, 0.03, 0.03)}
 """Per-step bound Δθmax of the closed loops (cable m / rad)."""

@@ -1,7 +1,7 @@
-"""Backend protocols: the arm (shaped after CRTK), the camera and the feature tracker.
+"""The arm protocol (shaped after CRTK) and its value types.
 
 The simulated arm (:mod:`sim.arm`) and the dVRK bridge (:mod:`app.backend.crtk`) both
-implement :class:`Arm`; the session engine only ever talks to these protocols.
+implement :class:`Arm`; the session engine only ever talks to this protocol.
 
 Conventions:
     * Joint vectors are the *controlled inputs* only (``n`` of them, ordered as
@@ -10,9 +10,6 @@ Conventions:
     * Stamps are seconds on the arm's own clock (simulation time in the simulator,
       the ROS header stamp for CRTK); ``received_s`` is the local ``time.monotonic()``
       at which the data arrived, used for staleness checks.
-    * Images are ``(H, W, 3) uint8`` RGB; pixel ``(u, v)`` has its origin at the
-      top-left corner of the image, ``u`` to the right, ``v`` down, and pixel ``i``
-      covers ``[i, i + 1)``.
 """
 
 from __future__ import annotations
@@ -176,87 +173,4 @@ class Steppable(Protocol):
 
     def advance(self, duration_s: float) -> None:
         """Advance the arm's clock (and physics) by ``duration_s`` seconds."""
-        ...
-
-
-@dataclasses.dataclass(frozen=True)
-class Frame:
-    """One camera image."""
-
-    image: np.ndarray
-    """``(H, W, 3) uint8`` RGB."""
-    stamp_s: float
-    """Capture time on the source's clock (sim time, header stamp or capture time), s."""
-    index: int
-    """Frame counter of the source, starting at 0."""
-    jpeg: bytes | None = None
-    """The frame as JPEG when the source already delivered it compressed (pass-through)."""
-
-
-@runtime_checkable
-class Camera(Protocol):
-    """A source of frames."""
-
-    @property
-    def resolution(self) -> tuple[int, int]:
-        """``(width, height)`` in px."""
-        ...
-
-    def read(self) -> Frame | None:
-        """The newest frame, or None when no new frame is available (dropped or not yet)."""
-        ...
-
-    def close(self) -> None:
-        """Release the device; idempotent."""
-        ...
-
-
-class PointStatus(enum.StrEnum):
-    """Why a tracked point is or is not valid."""
-
-    OK = "ok"
-    LOST = "lost"
-    OCCLUDED = "occluded"
-    OUT_OF_FRAME = "out_of_frame"
-    IMPLAUSIBLE = "implausible"
-    UNINITIALISED = "uninitialised"
-
-
-@dataclasses.dataclass(frozen=True)
-class TrackResult:
-    """Feature pixels with a validity flag per point; invalid points are never guessed."""
-
-    points: np.ndarray
-    """``(M, 2)`` float px ``(u, v)``; rows of invalid points are NaN."""
-    status: tuple[PointStatus, ...]
-    """One status per point."""
-    stamp_s: float
-    """Stamp of the frame the points were found in, s."""
-
-    @property
-    def valid(self) -> np.ndarray:
-        """``(M,) bool``: True where the point was found."""
-        return np.array([s is PointStatus.OK for s in self.status], dtype=bool)
-
-    @property
-    def all_valid(self) -> bool:
-        """True when every point was found."""
-        return all(s is PointStatus.OK for s in self.status)
-
-
-@runtime_checkable
-class Tracker(Protocol):
-    """Finds the feature points in a frame."""
-
-    @property
-    def num_points(self) -> int:
-        """``M``, the number of points tracked."""
-        ...
-
-    def track(self, frame: Frame) -> TrackResult:
-        """Locate every point in ``frame``; unknown points are reported, never guessed."""
-        ...
-
-    def reset(self, points: np.ndarray | None = None) -> None:
-        """Forget history; optionally (re)initialise at ``points`` ``(M, 2)`` px."""
         ...

@@ -7,6 +7,7 @@ import pathlib
 from typing import Literal
 
 from app.backend.engine_config import EngineConfig
+from app.interfaces.robots import RobotName
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,7 +48,7 @@ class GuiConfig:
 class ConsoleConfig:
     """``ddpmi console``: engine, GUI, API and Rerun viewer in one process."""
 
-    robot: Literal["endowrist5", "cm3"] = "endowrist5"
+    robot: RobotName = "endowrist5"
     """Which manipulator."""
     scene: str = "free"
     """Built-in scene name or path to a scene .toml file."""

@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 
 from app.backend.sources import FeatureSample
-from app.interfaces.arm import ArmFault, JointState, PointStatus
+from app.interfaces.arm import ArmFault, JointState
+from app.interfaces.tracker import PointStatus
 
 FAULTS = ("lost", "swap", "outliers", "nan", "drop", "latency")
 

@@ -9,7 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from app.interfaces.arm import Arm, ArmState, Camera, Steppable
+from app.interfaces.arm import Arm, ArmState, Steppable
+from app.interfaces.camera import Camera
 from sim import SimWorld
 
 from .conftest import ready_world

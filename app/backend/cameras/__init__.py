@@ -1,6 +1,6 @@
 """Camera sources for real video: OpenCV ``VideoCapture`` and replay of given frames.
 
-Both implement :class:`app.interfaces.arm.Camera`. (The ROS image-topic camera lives with the
+Both implement :class:`app.interfaces.camera.Camera`. (The ROS image-topic camera lives with the
 CRTK bridge in :mod:`app.backend.crtk`.)
 """
 

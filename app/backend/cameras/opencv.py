@@ -1,4 +1,4 @@
-"""``cv2.VideoCapture`` as a :class:`~app.interfaces.arm.Camera`: USB device, capture card, file, URL.
+"""``cv2.VideoCapture`` as a :class:`~app.interfaces.camera.Camera`: USB device, capture card, file, URL.
 
 Live sources (devices, streams) and files played in ``"realtime"`` are read by a thread
 that keeps only the newest frame: ``read()`` never returns a queued, stale image, and the
@@ -27,7 +27,7 @@ import numpy as np
 
 from app.backend.cameras.events import CameraError, CameraEvent, EventLog
 from app.backend.cameras.source import open_capture, parse_source
-from app.interfaces.arm import Frame
+from app.interfaces.camera import Frame
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,7 +68,7 @@ class OpenCVCameraConfig:
 
 
 class OpenCVCamera:
-    """A camera read through OpenCV; implements :class:`app.interfaces.arm.Camera`.
+    """A camera read through OpenCV; implements :class:`app.interfaces.camera.Camera`.
 
     Args:
         config: A config, or just the source (device index, path or URL).

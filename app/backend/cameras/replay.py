@@ -1,6 +1,6 @@
 """A camera that plays given frames: arrays, encoded images (JPEG/PNG bytes) or :class:`Frame`\\ s.
 
-For offline tests and recorded sessions. Each item becomes a :class:`~app.interfaces.arm.Frame`:
+For offline tests and recorded sessions. Each item becomes a :class:`~app.interfaces.camera.Frame`:
 
 * an ``(H, W, 3) uint8`` RGB array;
 * ``bytes``: an encoded image, decoded with ``cv2.imdecode``; JPEG bytes are also passed
@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 
 from app.backend.cameras.events import CameraError, CameraEvent, EventLog
-from app.interfaces.arm import Frame
+from app.interfaces.camera import Frame
 
 Item = np.ndarray | bytes | Frame
 """What :class:`ReplayCamera` plays."""
@@ -53,7 +53,7 @@ def decode_item(item: Item, index: int) -> tuple[np.ndarray, bytes | None]:
 
 
 class ReplayCamera:
-    """Plays a sequence of images; implements :class:`app.interfaces.arm.Camera`.
+    """Plays a sequence of images; implements :class:`app.interfaces.camera.Camera`.
 
     Args:
         items: The frames, in order (a sequence, or any iterable: read lazily).

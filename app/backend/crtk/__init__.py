@@ -2,7 +2,7 @@
 
 * :class:`CrtkArm` - the :class:`~app.interfaces.arm.Arm` protocol on a dVRK 2.x PSM over ROS 1
   (rospy) or rosbridge (roslibpy), with the bridge's own safety layer.
-* :class:`RosImageCamera` - the :class:`~app.interfaces.arm.Camera` protocol on a ROS image topic.
+* :class:`RosImageCamera` - the :class:`~app.interfaces.camera.Camera` protocol on a ROS image topic.
 * :func:`load_joint_map` - which PSM joints are the controller's inputs (TOML, ``jointmaps/``).
 * ``ddpmi dvrk-sim`` (:mod:`.dvrk_sim`) - a simulated PSM (:class:`.psm_node.PsmNode`) backed
   by the MuJoCo robot; :mod:`.rosbridge_server` - a rosbridge v2 server for it and the tests.

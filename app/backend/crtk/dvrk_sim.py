@@ -21,13 +21,14 @@ from typing import Literal
 import numpy as np
 
 from app.backend.crtk._rospy import RosUnavailable, master_reachable, master_uri, require_master
+from app.interfaces.robots import RobotName
 
 
 @dataclasses.dataclass(frozen=True)
 class DvrkSimArgs:
     """A simulated dVRK PSM speaking CRTK over ROS 1."""
 
-    robot: Literal["endowrist5", "cm3"] = "endowrist5"
+    robot: RobotName = "endowrist5"
     """Robot on the PSM (the joint map follows unless --joint-map is given)."""
     scene: str = "free"
     """Built-in scene name or path to a scene file."""

@@ -16,7 +16,7 @@ import numpy as np
 from app.backend.crtk import transport as tp
 from app.backend.crtk.msgconv import stamp_from_dict
 from app.backend.sources import FeatureSample
-from app.interfaces.arm import PointStatus
+from app.interfaces.tracker import PointStatus
 
 POLYGON_STAMPED = "geometry_msgs/PolygonStamped"
 

@@ -1,4 +1,4 @@
-"""Publish a :class:`~app.interfaces.arm.Camera` as ROS image topics (image_transport layout).
+"""Publish a :class:`~app.interfaces.camera.Camera` as ROS image topics (image_transport layout).
 
 ``<topic>`` carries ``sensor_msgs/Image`` (rgb8) and ``<topic>/compressed`` a JPEG
 ``sensor_msgs/CompressedImage``; each is encoded only while someone subscribes. Frames that
@@ -15,7 +15,7 @@ from typing import Literal
 from app.backend.crtk._rospy import ensure_node
 from app.backend.crtk.image_codec import encode_jpeg
 from app.backend.crtk.msgconv import message_class
-from app.interfaces.arm import Camera, Frame
+from app.interfaces.camera import Camera, Frame
 
 
 @dataclasses.dataclass(frozen=True)

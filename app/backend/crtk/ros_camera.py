@@ -1,10 +1,10 @@
-"""``RosImageCamera``: the :class:`~app.interfaces.arm.Camera` protocol on a ROS image topic.
+"""``RosImageCamera``: the :class:`~app.interfaces.camera.Camera` protocol on a ROS image topic.
 
 Reads ``sensor_msgs/Image`` (rgb8, bgr8, rgba8, bgra8, mono8) or ``sensor_msgs/CompressedImage``
 (JPEG, PNG), e.g. the ECM's endoscope or ``ddpmi dvrk-sim``'s camera, over either transport.
 Only the newest message is kept and it is decoded when read (dropped frames cost nothing).
 The frame's stamp is the message's header stamp; JPEG bytes are passed through in
-:attr:`~app.interfaces.arm.Frame.jpeg` so that recording and display need not re-encode.
+:attr:`~app.interfaces.camera.Frame.jpeg` so that recording and display need not re-encode.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from typing import Any, Literal
 from app.backend.crtk import transport as tp
 from app.backend.crtk.image_codec import decode_compressed, decode_raw
 from app.backend.crtk.msgconv import stamp_from_dict
-from app.interfaces.arm import Frame
+from app.interfaces.camera import Frame
 
 
 @dataclasses.dataclass(frozen=True)

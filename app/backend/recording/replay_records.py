@@ -13,7 +13,7 @@ import pandas as pd
 from app.backend.recording.reader import Recording
 from app.backend.recording.table import vector
 from app.backend.telemetry import EngineState, Phase, SessionEvent, StepRecord
-from app.interfaces.arm import Frame
+from app.interfaces.camera import Frame
 
 
 def _col(row: pd.Series, name: str, default: object) -> object:

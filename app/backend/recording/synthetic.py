@@ -14,7 +14,7 @@ import numpy as np
 
 from app.backend.recording.meta import SessionMeta
 from app.backend.telemetry import EngineState, Phase, SessionEvent, StepRecord
-from app.interfaces.arm import Frame
+from app.interfaces.camera import Frame
 
 _PHASES = (Phase.LEARNING, Phase.CONVERGING, Phase.CONTACT, Phase.CONVERGED)
 

@@ -1,6 +1,6 @@
 """Feature trackers: coloured markers (simulation, marked tools) and Lucas-Kanade (real video).
 
-Both implement :class:`app.interfaces.arm.Tracker` and report a status per point instead of a
+Both implement :class:`app.interfaces.tracker.Tracker` and report a status per point instead of a
 wrong position.
 """
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.interfaces.arm import Frame
+from app.interfaces.camera import Frame
 
 
 def check_rgb(frame: Frame) -> np.ndarray:
@@ -15,7 +15,7 @@ def check_rgb(frame: Frame) -> np.ndarray:
         ValueError: the image has another shape or dtype.
     """
     if not isinstance(frame, Frame):
-        raise TypeError(f"expected an app.interfaces.arm.Frame, got {type(frame).__name__}")
+        raise TypeError(f"expected an app.interfaces.camera.Frame, got {type(frame).__name__}")
     image = frame.image
     if not isinstance(image, np.ndarray) or image.ndim != 3 or image.shape[2] != 3:
         shape = getattr(image, "shape", None)

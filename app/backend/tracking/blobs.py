@@ -1,6 +1,6 @@
 """Colour blobs: a windowed centroid and a full-frame connected-components search.
 
-Pixel convention (see :mod:`app.interfaces.arm`): pixel ``i`` covers ``[i, i + 1)``, so the
+Pixel convention (see :mod:`app.interfaces.camera`): pixel ``i`` covers ``[i, i + 1)``, so the
 centroid of a set of pixel indices is shifted by ``+0.5`` px:
 
 .. math:: u = \\frac{1}{A}\\sum_{(i, j) \\in \\text{blob}} i + 0.5, \\qquad

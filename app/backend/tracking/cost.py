@@ -10,7 +10,8 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from app.interfaces.arm import Frame, Tracker
+from app.interfaces.camera import Frame
+from app.interfaces.tracker import Tracker
 
 
 def track_cost_ms(tracker: Tracker, frames: Iterable[Frame | np.ndarray]) -> float:
@@ -21,7 +22,7 @@ def track_cost_ms(tracker: Tracker, frames: Iterable[Frame | np.ndarray]) -> flo
     call ``tracker.reset(...)`` first if the figure should include acquisition.
 
     Args:
-        tracker: Any :class:`~app.interfaces.arm.Tracker`.
+        tracker: Any :class:`~app.interfaces.tracker.Tracker`.
         frames: Frames, or ``(H, W, 3) uint8`` RGB arrays (wrapped with stamps 0, 1, ...).
 
     Raises:

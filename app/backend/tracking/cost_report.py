@@ -22,7 +22,8 @@ from app.backend.tracking.cost import track_cost_ms
 from app.backend.tracking.lk import LucasKanadeTracker
 from app.backend.tracking.markers import MarkerTracker
 from app.backend.tracking.synthetic import MARKER_RGB, Band, marker_frame, textured_background
-from app.interfaces.arm import Frame, Tracker, TrackResult
+from app.interfaces.camera import Frame
+from app.interfaces.tracker import Tracker, TrackResult
 
 
 def moving_band_frames(width: int, height: int, count: int, seed: int = 0) -> list[Frame]:

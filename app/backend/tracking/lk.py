@@ -23,7 +23,8 @@ import cv2
 import numpy as np
 
 from app.backend.tracking._frames import check_points, check_rgb
-from app.interfaces.arm import Frame, PointStatus, Tracker, TrackResult
+from app.interfaces.camera import Frame
+from app.interfaces.tracker import PointStatus, Tracker, TrackResult
 
 _CV_OFFSET = 0.5
 """OpenCV puts pixel centres at integer coordinates; ours are at ``i + 0.5``."""
@@ -71,7 +72,7 @@ class Redetector(Protocol):
 
 
 class TrackerRedetector:
-    """Use another :class:`~app.interfaces.arm.Tracker` (e.g. a ``MarkerTracker``) as the hook.
+    """Use another :class:`~app.interfaces.tracker.Tracker` (e.g. a ``MarkerTracker``) as the hook.
 
     Only the points that tracker reports OK are taken.
     """
@@ -87,7 +88,7 @@ class TrackerRedetector:
 
 
 class LucasKanadeTracker:
-    """Follows ``num_points`` given points; implements :class:`app.interfaces.arm.Tracker`.
+    """Follows ``num_points`` given points; implements :class:`app.interfaces.tracker.Tracker`.
 
     Args:
         num_points: ``M``.

@@ -29,7 +29,8 @@ import numpy as np
 from app.backend.tracking._frames import check_points, check_rgb
 from app.backend.tracking.blobs import Blob, find_components, find_in_roi
 from app.backend.tracking.color import ColorMarker
-from app.interfaces.arm import Frame, PointStatus, TrackResult
+from app.interfaces.camera import Frame
+from app.interfaces.tracker import PointStatus, TrackResult
 
 
 @dataclasses.dataclass(frozen=True)
@@ -97,7 +98,7 @@ def _distance(blob: Blob, point: tuple[float, float]) -> float:
 
 
 class MarkerTracker:
-    """Tracks ``M`` coloured markers; implements :class:`app.interfaces.arm.Tracker`.
+    """Tracks ``M`` coloured markers; implements :class:`app.interfaces.tracker.Tracker`.
 
     Args:
         markers: One colour window per feature point, in feature-point order.

@@ -3,7 +3,7 @@
 The background is a smooth, low-saturation texture (tissue-like, below the trackers'
 saturation floor); each band is a filled ellipse drawn with sub-pixel precision and a
 brightness gradient (shading changes value, not hue). Centres are in the convention of
-:mod:`app.interfaces.arm` (pixel ``i`` covers ``[i, i + 1)``); OpenCV's drawing functions
+:mod:`app.interfaces.camera` (pixel ``i`` covers ``[i, i + 1)``); OpenCV's drawing functions
 put pixel centres at integers, hence the ``-0.5`` below.
 """
 
@@ -14,7 +14,7 @@ import dataclasses
 import cv2
 import numpy as np
 
-from app.interfaces.arm import Frame
+from app.interfaces.camera import Frame
 
 _SHIFT = 4
 """Fractional bits of OpenCV's sub-pixel drawing (1/16 px)."""
@@ -33,7 +33,7 @@ class Band:
     """One coloured band seen side-on: a filled ellipse."""
 
     center: tuple[float, float]
-    """``(u, v)`` px, pixel-centre convention of :mod:`app.interfaces.arm`."""
+    """``(u, v)`` px, pixel-centre convention of :mod:`app.interfaces.camera`."""
     rgb: tuple[int, int, int]
     """Colour, ``[0, 255]`` each."""
     half_length_px: float = 6.0

@@ -2,28 +2,19 @@
 
 from __future__ import annotations
 
-import logging
 from typing import Any
 
 import viser
 
 from app.backend import commands as c
+from app.backend import session_factory
+from app.interfaces.robots import ROBOTS, check_robot
 from app.ui.client import ClientSession
-
-log = logging.getLogger(__name__)
-
-ROBOTS = ("endowrist5", "cm3")
 
 
 def builtin_scenes(current: str) -> tuple[str, ...]:
     """The simulator's built-in scene names (plus ``current`` if it is not one of them)."""
-    try:
-        from sim.scene_parse import list_scenes
-
-        names = list(list_scenes())
-    except Exception as exc:  # noqa: BLE001 - hardware sessions have no simulator
-        log.debug("no scene list: %s", exc)
-        names = []
+    names = list(session_factory.builtin_scenes())
     if current not in names:
         names.append(current)
     return tuple(names)
@@ -35,8 +26,7 @@ def session_command(robot: str, scene: str, path: str, seed: Any, source: str) -
     Raises:
         ValueError: for an unknown robot or a seed that is not a non-negative integer.
     """
-    if robot not in ROBOTS:
-        raise ValueError(f"robot must be one of {ROBOTS}, got {robot!r}")
+    check_robot(robot)
     try:
         seed_i = int(seed)
     except (TypeError, ValueError):

@@ -7,7 +7,7 @@ import time
 import pytest
 
 from app.backend.cameras import CameraError, OpenCVCamera, OpenCVCameraConfig
-from app.interfaces.arm import Camera
+from app.interfaces.camera import Camera
 
 
 def wait_for(predicate, timeout_s: float = 10.0, poll_s: float = 0.01):

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from app.backend.cameras import CameraError, ReplayCamera
-from app.interfaces.arm import Camera, Frame
+from app.interfaces.camera import Camera, Frame
 
 
 def images(n: int) -> list[np.ndarray]:

@@ -18,7 +18,7 @@ from app.backend.recording.recorder import Recorder
 from app.backend.replay_cmd import main as replay_main
 from app.backend.session_config import method_config
 from app.backend.session_factory import build_parts
-from app.interfaces.arm import PointStatus
+from app.interfaces.tracker import PointStatus
 
 N_STEPS = 200
 

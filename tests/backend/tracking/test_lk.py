@@ -14,7 +14,8 @@ from app.backend.tracking import (
     TrackerRedetector,
 )
 from app.backend.tracking.synthetic import Band, draw_bands, textured_background, textured_patch
-from app.interfaces.arm import Frame, PointStatus, Tracker
+from app.interfaces.camera import Frame
+from app.interfaces.tracker import PointStatus, Tracker
 
 W, H = 320, 240
 BG = textured_background(W, H, seed=3)

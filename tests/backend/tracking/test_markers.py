@@ -12,7 +12,8 @@ from hypothesis import strategies as st
 
 from app.backend.tracking import ColorMarker, MarkerTracker, MarkerTrackerConfig
 from app.backend.tracking.synthetic import MARKER_RGB, Band, marker_frame, textured_background
-from app.interfaces.arm import Frame, PointStatus, Tracker, TrackResult
+from app.interfaces.camera import Frame
+from app.interfaces.tracker import PointStatus, Tracker, TrackResult
 
 OK, LOST, OCC, OUT, IMPL = (
     PointStatus.OK,
