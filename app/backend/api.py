@@ -18,9 +18,9 @@ from typing import Annotated, Any
 from fastapi import FastAPI, Header, HTTPException, WebSocket, WebSocketDisconnect
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat
 
-from app.backend import commands as c
+from app.backend.engine import commands as c
+from app.backend.engine.snapshot import state_dict
 from app.backend.recordings_index import RecordingNameError, list_recordings, recording_info
-from app.backend.snapshot import state_dict
 
 log = logging.getLogger(__name__)
 

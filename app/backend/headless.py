@@ -14,13 +14,13 @@ from typing import Any, Literal
 
 import numpy as np
 
-from app.backend import commands as c
 from app.backend.crtk.session import CrtkSessionConfig
 from app.backend.engine import EngineConfig, SessionEngine
+from app.backend.engine import commands as c
+from app.backend.engine.telemetry import EngineState, Phase, StepRecord
 from app.backend.run_goals import GoalOptionError, beyond_goal_command, beyond_result
 from app.backend.session_config import SIM_ONLY, controller_factory, method_config
 from app.backend.session_factory import build_parts
-from app.backend.telemetry import EngineState, Phase, StepRecord
 from app.control.phase_scoring import intervals_from_flags
 from app.interfaces.robots import RobotName
 

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from app.backend import commands as c
+from app.backend.engine import commands as c
 from app.backend.paths import PathError, TargetPath, circle_path, load_path
 
 SOURCE = "cli"

@@ -12,7 +12,7 @@ from typing import Literal
 
 import numpy as np
 
-from app.backend.parts import PartsFactory, SessionParts
+from app.backend.engine.parts import PartsFactory, SessionParts
 from app.backend.sources import TrackedSource, TruthSource
 
 

@@ -121,7 +121,7 @@ def benchmark_engine_config() -> None:
     import functools
 
     from app.backend import headless
-    from app.backend.engine_config import EngineConfig
+    from app.backend.engine.config import EngineConfig
 
     if not isinstance(headless.EngineConfig, functools.partial):
         headless.EngineConfig = functools.partial(EngineConfig, unreachable_window_s=0.0)

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 import tyro
 
-from app.backend import commands as c
+from app.backend.engine import commands as c
 from app.ui.config import GuiConfig
 
 #: Counts decoded JPEG textures and records pointer-up times, before the page loads.

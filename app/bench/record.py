@@ -26,9 +26,9 @@ from typing import Literal
 import numpy as np
 import tyro
 
+from app.backend.engine.telemetry import StepRecord
 from app.backend.recording.config import RecorderConfig
 from app.backend.recording.meta import SessionMeta
-from app.backend.telemetry import StepRecord
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,8 +69,8 @@ def _source(cfg: RecordBenchConfig) -> tuple[list[StepRecord], SessionMeta, str]
 
 
 def _sim_source(seed: int) -> tuple[list[StepRecord], SessionMeta]:
-    from app.backend import commands as c
     from app.backend.engine import EngineConfig, SessionEngine
+    from app.backend.engine import commands as c
     from app.backend.recording.engine_meta import meta_from_engine
     from app.backend.session_config import method_config
     from app.backend.session_factory import build_parts

@@ -90,8 +90,8 @@ def _submit(engine, cmd) -> None:
 
 def run(cfg: SoakConfig) -> dict[str, Any]:
     """Run the soak session; returns the figures."""
-    from app.backend import commands as c
-    from app.backend.telemetry import EngineState
+    from app.backend.engine import commands as c
+    from app.backend.engine.telemetry import EngineState
 
     sim_s = 120.0 if cfg.quick else cfg.sim_s
     sample_s = 5.0 if cfg.quick else cfg.sample_s

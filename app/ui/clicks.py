@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Literal, NamedTuple
 
-from app.backend import commands as c
+from app.backend.engine import commands as c
 from app.ui.path_draft import PathDraft
 from app.ui.pixel import PixelHit
 

@@ -14,7 +14,7 @@ from typing import Any
 
 import viser
 
-from app.backend import commands as c
+from app.backend.engine import commands as c
 from app.ui.clicks import ClickTool
 
 log = logging.getLogger(__name__)

@@ -6,7 +6,7 @@ import dataclasses
 import pathlib
 from typing import Literal
 
-from app.backend.engine_config import EngineConfig
+from app.backend.engine.config import EngineConfig
 from app.interfaces.robots import RobotName
 
 

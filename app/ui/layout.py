@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import viser
 
-from app.backend import commands as c
+from app.backend.engine import commands as c
 from app.ui.client import ClientSession
 from app.ui.panels.goal import build_goal_tab
 from app.ui.panels.params import build_params_tab

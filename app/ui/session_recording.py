@@ -14,7 +14,7 @@ import logging
 import threading
 from typing import Any
 
-from app.backend.telemetry import StepRecord
+from app.backend.engine.telemetry import StepRecord
 
 log = logging.getLogger(__name__)
 

@@ -12,7 +12,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from app.backend.telemetry import SessionEvent
+from app.backend.engine.telemetry import SessionEvent
 
 #: Phase -> badge colour (the paper's phases; idle is grey).
 PHASE_COLOURS = {

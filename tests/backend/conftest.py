@@ -6,8 +6,8 @@ from collections.abc import Iterator
 
 import pytest
 
-from app.backend import commands as c
 from app.backend.engine import EngineConfig, SessionEngine
+from app.backend.engine import commands as c
 from app.backend.session_config import method_config
 from app.backend.session_factory import SimOptions, sim_factory
 

@@ -6,16 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.backend import commands as c
 from app.backend.engine import EngineConfig, SessionEngine
+from app.backend.engine import commands as c
+from app.backend.engine.snapshot import state_dict
+from app.backend.engine.telemetry import EngineState
 from app.backend.goals import KPX
 from app.backend.headless import RunConfig, run_session
 from app.backend.run_cmd import main as run_main
 from app.backend.run_goals import beyond_goal_command
 from app.backend.session_config import method_config
 from app.backend.session_factory import SimOptions, sim_factory
-from app.backend.snapshot import state_dict
-from app.backend.telemetry import EngineState
 
 from .conftest import ready
 

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from app.backend import commands as c
-from app.backend.telemetry import EngineState, Phase
+from app.backend.engine import commands as c
+from app.backend.engine.telemetry import EngineState, Phase
 
 from .conftest import ready
 

@@ -7,8 +7,8 @@ import math
 
 import pytest
 
-from app.backend import commands as c
-from app.backend.arbiter import Arbiter, ControlDenied
+from app.backend.engine import commands as c
+from app.backend.engine.arbiter import Arbiter, ControlDenied
 from app.backend.goals import GoalError, curvature_goal, target_goal, waypoint_goals
 from app.backend.netsafety import is_loopback, warn_if_public
 from app.backend.recordings_index import (

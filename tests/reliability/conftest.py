@@ -8,11 +8,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from app.backend import commands as c
 from app.backend.engine import EngineConfig, SessionEngine
+from app.backend.engine import commands as c
+from app.backend.engine.telemetry import EngineState, StepRecord
 from app.backend.session_config import method_config
 from app.backend.session_factory import SimOptions, sim_parts
-from app.backend.telemetry import EngineState, StepRecord
 
 from .faults import FaultyArm, FaultySource
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.backend import commands as c
-from app.backend.telemetry import EngineState
+from app.backend.engine import commands as c
+from app.backend.engine.telemetry import EngineState
 
 from .conftest import SRC, converged, held, ok, run, start
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.backend import commands as c
 from app.backend.engine import EngineConfig
-from app.backend.telemetry import EngineState
+from app.backend.engine import commands as c
+from app.backend.engine.telemetry import EngineState
 
 from .conftest import SRC, converged, events, held, moving, ok, run, start
 

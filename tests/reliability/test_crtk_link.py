@@ -15,12 +15,12 @@ import time
 import numpy as np
 import pytest
 
-from app.backend import commands as c
 from app.backend.engine import EngineConfig, SessionEngine
-from app.backend.parts import SessionParts
+from app.backend.engine import commands as c
+from app.backend.engine.parts import SessionParts
+from app.backend.engine.telemetry import EngineState
 from app.backend.session_config import method_config
 from app.backend.sources import TruthSource
-from app.backend.telemetry import EngineState
 
 pytestmark = pytest.mark.ros
 

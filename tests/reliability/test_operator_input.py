@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from app.backend import commands as c
 from app.backend.api import create_app
+from app.backend.engine import commands as c
 from app.ui.clicks import ClickTool
 from app.ui.pixel import ImagePlane, PixelHit, ray_to_pixel
 

@@ -14,10 +14,10 @@ import time
 import psutil
 import pytest
 
+from app.backend.engine.telemetry import EngineState
 from app.backend.recording.config import RecorderConfig
 from app.backend.recording.reader import load_recording
 from app.backend.recording.recorder import Recorder
-from app.backend.telemetry import EngineState
 from app.ui.session_recording import SessionRecording
 
 from .conftest import events, held, run, start

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from app.backend.engine import EngineConfig
-from app.backend.telemetry import EngineState
+from app.backend.engine.telemetry import EngineState
 
 from .conftest import converged, events, held, moving, run, start
 

@@ -59,7 +59,7 @@ def _start_console(**overrides):
     Method "paper": the "ddpmi" preset does not converge on cm3 shape goals in real time (it
     does in lockstep); see the README's console limitations.
     """
-    from app.backend.engine_config import EngineConfig
+    from app.backend.engine.config import EngineConfig
     from app.ui.config import ConsoleConfig, GuiConfig
     from app.ui.launch import ConsoleApp
 

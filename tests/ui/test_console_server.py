@@ -8,8 +8,8 @@ import time
 import pytest
 from viser import _messages
 
-from app.backend import commands as c
 from app.backend.engine import EngineConfig, SessionEngine
+from app.backend.engine import commands as c
 from app.backend.recording import Recorder, RecorderConfig, load_recording
 from app.backend.session_config import method_config
 from app.backend.session_factory import build_parts

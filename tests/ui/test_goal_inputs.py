@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from app.backend import commands as c
+from app.backend.engine import commands as c
 from app.backend.paths import PathError, circle_path, parse_path
 from app.ui.clicks import ClickTool
 from app.ui.panels.path import MAX_UPLOAD_BYTES, parse_upload, path_csv

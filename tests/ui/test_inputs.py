@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from app.backend import commands as c
+from app.backend.engine import commands as c
 from app.ui.clicks import MAX_WAYPOINTS, ClickTool
 from app.ui.panels.params import params_command, parse_step_max
 from app.ui.panels.run import jog_delta

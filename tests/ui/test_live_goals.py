@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import viser
 
-from app.backend import commands as c
 from app.backend.engine import EngineConfig, SessionEngine
+from app.backend.engine import commands as c
 from app.backend.session_config import method_config
 from app.backend.session_factory import build_parts
 from app.ui import overlay as ov

@@ -17,7 +17,7 @@ from app.backend.crtk.config import CrtkConfig
 from app.backend.crtk.crtk_arm import CrtkArm
 from app.backend.crtk.feature_topic import TRUTH_TOPIC, TopicTruthSource
 from app.backend.crtk.ros_camera import RosImageCamera, RosImageCameraConfig
-from app.backend.parts import PartsFactory, SessionParts
+from app.backend.engine.parts import PartsFactory, SessionParts
 
 #: The joint map each robot uses by default.
 ROBOT_JOINT_MAPS = {"endowrist5": "snake5mm", "cm3": "cm3_discs"}

@@ -14,8 +14,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from app.backend.engine.telemetry import SessionEvent, StepRecord
 from app.backend.recording import msgdefs as md
-from app.backend.telemetry import SessionEvent, StepRecord
 
 
 class Outgoing(NamedTuple):

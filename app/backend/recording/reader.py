@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from app.backend.engine.telemetry import SessionEvent
 from app.backend.recording import msgdefs as md
 from app.backend.recording.errors import RecordingDamagedError, RecordingMissingError
 from app.backend.recording.manifest import MCAP_FILE, RRD_FILE, read_manifest
@@ -23,7 +24,6 @@ from app.backend.recording.mcap_read import scan
 from app.backend.recording.mcap_writer import META_ATTACHMENT
 from app.backend.recording.meta import SessionMeta
 from app.backend.recording.table import build_table, vector
-from app.backend.telemetry import SessionEvent
 
 
 @dataclasses.dataclass

@@ -2,7 +2,7 @@
 offline and check that it reproduces the recorded Δθ bit for bit.
 
 The engine's controller lifecycle is rebuilt from the recorded events (their kinds and
-data are the engine's, :mod:`app.backend.engine_commands`): a controller is created on
+data are the engine's, :mod:`app.backend.engine.handlers`): a controller is created on
 Start from HOMED (or when none exists), on a goal of another kind and on a parameter change
 of Ĵ(0); dropped on Stop, Enable and Disable; re-based on Resume and on the switch back to
 autonomy; a goal of the same kind, a waypoint reached and other parameter changes are
@@ -20,10 +20,10 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from app.backend.engine.telemetry import EngineState, SessionEvent, StepRecord
 from app.backend.recording.errors import RecordingError
 from app.backend.recording.reader import Recording
 from app.backend.recording.replay_records import step_records
-from app.backend.telemetry import EngineState, SessionEvent, StepRecord
 
 #: Recorded statuses for which the engine called ``controller.step``.
 STEPPED = (

@@ -18,6 +18,7 @@ import weakref
 from pathlib import Path
 from typing import NamedTuple
 
+from app.backend.engine.telemetry import SessionEvent, StepRecord
 from app.backend.recording import logger_process as lp
 from app.backend.recording.config import RecorderConfig
 from app.backend.recording.errors import RecordingError
@@ -30,7 +31,6 @@ from app.backend.recording.manifest import (
     write_manifest,
 )
 from app.backend.recording.meta import SessionMeta, recording_dir_name
-from app.backend.telemetry import SessionEvent, StepRecord
 
 _log = logging.getLogger(__name__)
 

@@ -10,9 +10,9 @@ from collections.abc import Iterator
 import numpy as np
 import pandas as pd
 
+from app.backend.engine.telemetry import EngineState, Phase, SessionEvent, StepRecord
 from app.backend.recording.reader import Recording
 from app.backend.recording.table import vector
-from app.backend.telemetry import EngineState, Phase, SessionEvent, StepRecord
 from app.interfaces.camera import Frame
 
 

@@ -11,10 +11,10 @@ import math
 import sys
 from typing import Any
 
+from app.backend.engine.telemetry import EngineState
 from app.backend.recording.errors import RecordingError
 from app.backend.recording.reader import Recording
 from app.backend.recording.recompute import controller_config
-from app.backend.telemetry import EngineState
 
 
 def recorded_outcome(rec: Recording, until_step: int | None = None) -> dict[str, Any]:

@@ -14,6 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from app.backend.engine.telemetry import SessionEvent, StepRecord
 from app.backend.recording import msgdefs as md
 from app.backend.recording.encode import event_message, image_message, step_messages
 from app.backend.recording.errors import RecordingError
@@ -27,7 +28,6 @@ from app.backend.recording.manifest import (
 from app.backend.recording.mcap_writer import McapSessionWriter
 from app.backend.recording.meta import SessionMeta
 from app.backend.rerun_log.config import RerunLogConfig
-from app.backend.telemetry import SessionEvent, StepRecord
 
 _log = logging.getLogger(__name__)
 

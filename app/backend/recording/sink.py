@@ -12,8 +12,8 @@ import sys
 from collections.abc import Sequence
 from typing import Any, Protocol, runtime_checkable
 
+from app.backend.engine.telemetry import StepRecord
 from app.backend.recording.meta import SessionMeta
-from app.backend.telemetry import StepRecord
 
 
 @runtime_checkable

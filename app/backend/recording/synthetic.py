@@ -12,8 +12,8 @@ from collections.abc import Iterator
 import cv2
 import numpy as np
 
+from app.backend.engine.telemetry import EngineState, Phase, SessionEvent, StepRecord
 from app.backend.recording.meta import SessionMeta
-from app.backend.telemetry import EngineState, Phase, SessionEvent, StepRecord
 from app.interfaces.camera import Frame
 
 _PHASES = (Phase.LEARNING, Phase.CONVERGING, Phase.CONTACT, Phase.CONVERGED)

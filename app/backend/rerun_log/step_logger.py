@@ -13,12 +13,12 @@ import math
 import numpy as np
 import rerun as rr
 
+from app.backend.engine.telemetry import SessionEvent, StepRecord
 from app.backend.recording.meta import SessionMeta
 from app.backend.rerun_log import blueprint as bp
 from app.backend.rerun_log.config import RerunLogConfig
 from app.backend.rerun_log.geometry import circle_polyline, circumcircle, shape_points
 from app.backend.rerun_log.video import H264Encoder, encode_jpeg
-from app.backend.telemetry import SessionEvent, StepRecord
 
 _MARKER_COLORS = np.array(
     [[255, 64, 64], [64, 220, 64], [64, 128, 255], [255, 220, 0], [255, 0, 255], [0, 255, 255]],

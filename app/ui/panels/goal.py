@@ -12,7 +12,7 @@ from typing import Any
 
 import viser
 
-from app.backend import commands as c
+from app.backend.engine import commands as c
 from app.ui.clicks import CLICK_MODES
 from app.ui.client import ClientSession
 from app.ui.panels.path import build_path_section

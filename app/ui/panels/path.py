@@ -17,7 +17,7 @@ from typing import Any
 
 import viser
 
-from app.backend import commands as c
+from app.backend.engine import commands as c
 from app.backend.paths import PathError, TargetPath, parse_path, save_path
 from app.ui.client import ClientSession
 from app.ui.path_draft import SPEED_RANGE_PX_S

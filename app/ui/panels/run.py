@@ -12,7 +12,7 @@ from typing import Any
 
 import viser
 
-from app.backend import commands as c
+from app.backend.engine import commands as c
 from app.ui.client import ClientSession
 
 #: Allowed jog size, in multiples of Δθmax.

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import viser
 
-from app.backend import commands as c
+from app.backend.engine import commands as c
 from app.backend.goals import SENSOR_EPS_MM, SENSOR_RANGE_MM
 from app.ui.client import ClientSession
 

@@ -6,8 +6,8 @@ from typing import Any
 
 import viser
 
-from app.backend import commands as c
 from app.backend import session_factory
+from app.backend.engine import commands as c
 from app.interfaces.robots import ROBOTS, check_robot
 from app.ui.client import ClientSession
 

@@ -12,7 +12,7 @@ from typing import Any
 
 import viser
 
-from app.backend import commands as c
+from app.backend.engine import commands as c
 from app.backend.goals import MIXED_CURVATURE_WEIGHT, RADIUS_RANGE_PX
 from app.ui.client import ClientSession
 

@@ -8,7 +8,7 @@ import numpy as np
 import viser
 import viser.uplot as vu
 
-from app.backend.telemetry import SessionEvent
+from app.backend.engine.telemetry import SessionEvent
 from app.ui.status_view import StatusView, events_html, role_text, status_html
 
 

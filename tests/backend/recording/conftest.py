@@ -13,11 +13,11 @@ from pathlib import Path
 
 import pytest
 
+from app.backend.engine.telemetry import StepRecord
 from app.backend.recording.config import RecorderConfig
 from app.backend.recording.meta import SessionMeta
 from app.backend.recording.recorder import Recorder
 from app.backend.recording.synthetic import synthetic_meta, synthetic_steps
-from app.backend.telemetry import StepRecord
 
 REPO = Path(__file__).resolve().parents[3]
 CHILD = Path(__file__).with_name("session_child.py")

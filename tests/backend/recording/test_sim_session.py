@@ -8,8 +8,8 @@ import ast
 import numpy as np
 import pytest
 
-from app.backend import commands as c
 from app.backend.engine import EngineConfig, SessionEngine
+from app.backend.engine import commands as c
 from app.backend.recording.config import RecorderConfig
 from app.backend.recording.engine_meta import meta_from_engine
 from app.backend.recording.reader import load_recording

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import threading
 
-from app.backend import commands as c
+from app.backend.engine import commands as c
 
 #: Commands any source may send, whoever holds control.
 UNRESTRICTED = (c.EStop, c.AcquireControl, c.ReleaseControl)

@@ -3,7 +3,7 @@ the phase detector, driven by commands from one thread-safe queue.
 
 Every step (one control period):
 
-1. apply the queued commands (:mod:`app.backend.engine_commands`);
+1. apply the queued commands (:mod:`app.backend.engine.handlers`);
 2. measure: joint state, setpoint, operating state, arm events, features;
 3. when RUNNING in autonomy: ``Δθ = controller.step(θ, v)`` and send the absolute
    ``servo_jp(setpoint + Δθ)``; in teleop: the pending jog, at most Δθmax per step;
@@ -28,16 +28,16 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from app.backend import commands as c
-from app.backend.arbiter import Arbiter, ControlDenied
-from app.backend.engine_commands import CommandHandlers, CommandRejected
-from app.backend.engine_config import EngineConfig
-from app.backend.engine_guards import GapWatch, JumpGate, LatencyWatch, StallWatch
-from app.backend.engine_loop import ControlStep
+from app.backend.engine import commands as c
+from app.backend.engine.arbiter import Arbiter, ControlDenied
+from app.backend.engine.config import EngineConfig
+from app.backend.engine.handlers import CommandHandlers, CommandRejected
+from app.backend.engine.loop import ControlStep
+from app.backend.engine.parts import PartsFactory, SessionParts
+from app.backend.engine.telemetry import EngineState, Phase, SessionEvent, StepRecord
+from app.backend.engine.watchdogs import GapWatch, JumpGate, LatencyWatch, StallWatch
 from app.backend.goals import Goal
-from app.backend.parts import PartsFactory, SessionParts
 from app.backend.sources import FeatureSample
-from app.backend.telemetry import EngineState, Phase, SessionEvent, StepRecord
 from app.control.config import ControllerConfig
 from app.control.phases import PhaseDetector
 from app.interfaces.arm import ArmState, Steppable
@@ -120,7 +120,7 @@ class SessionEngine(CommandHandlers, ControlStep):
         self._reset_guards()
 
     def _reset_guards(self) -> None:
-        """Fresh watchdogs (:mod:`app.backend.engine_guards`) for a new session."""
+        """Fresh watchdogs (:mod:`app.backend.engine.watchdogs`) for a new session."""
         cfg = self.config
         width = self.parts.resolution[0] if self.parts.resolution else 320
         self.jump_gate = JumpGate(cfg.max_point_jump_px * width / 320.0, cfg.jump_confirm_frames)

@@ -1,7 +1,7 @@
 """The goals beyond the paper in the session engine (a mixin of ``SessionEngine``).
 
 Commands ``SetShape`` (S-shape), ``SetMixed`` (tip and bend), ``SetSensorTarget`` (3-D
-sensor point) and ``SetPath`` (a moving target, :mod:`app.backend.engine_path`): their
+sensor point) and ``SetPath`` (a moving target, :mod:`app.backend.engine.path_following`): their
 state-free checks (:meth:`BeyondGoals.prevalidate_beyond`, raising ``GoalError`` or
 ``PathError``, which the engine reports as invalid) and their handlers. Goals in image pixels
 are refused when the session's feedback is a 3-D sensor, and sensor goals when it is the
@@ -21,8 +21,8 @@ import dataclasses
 
 import numpy as np
 
-from app.backend import commands as c
-from app.backend.engine_path import PathFollowing
+from app.backend.engine import commands as c
+from app.backend.engine.path_following import PathFollowing
 from app.backend.goals import (
     Goal,
     GoalError,

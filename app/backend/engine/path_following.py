@@ -13,7 +13,7 @@ A path (:class:`app.backend.paths.TargetPath`, command ``SetPath``) runs in thre
 3. ``done``: after the last sample the goal stays at the path's end and the session
    converges there as usual.
 
-This mixin comes before :class:`app.backend.engine_loop.ControlStep` in the engine's MRO and
+This mixin comes before :class:`app.backend.engine.loop.ControlStep` in the engine's MRO and
 wraps its ``_autonomy`` and ``_on_converged`` through ``super()``.
 """
 

@@ -13,8 +13,9 @@ import math
 
 import numpy as np
 
-from app.backend import commands as c
-from app.backend.engine_goals import BeyondGoals
+from app.backend.engine import commands as c
+from app.backend.engine.goal_commands import BeyondGoals
+from app.backend.engine.telemetry import EngineState, Phase
 from app.backend.goals import (
     Goal,
     GoalError,
@@ -24,7 +25,6 @@ from app.backend.goals import (
     waypoint_goals,
 )
 from app.backend.paths import PathError
-from app.backend.telemetry import EngineState, Phase
 from app.control.config import ControllerConfig, J0Config
 
 #: States in which a goal may be driven.
@@ -41,7 +41,7 @@ class CommandRejected(ValueError):
 
 class CommandHandlers(BeyondGoals):
     """``prevalidate`` and ``apply`` for every command type (the S-shape, mixed, sensor and
-    path goals: :class:`app.backend.engine_goals.BeyondGoals`)."""
+    path goals: :class:`app.backend.engine.goal_commands.BeyondGoals`)."""
 
     # ---------------------------------------------------------------- validation
     def prevalidate(self, cmd: c.Command) -> None:

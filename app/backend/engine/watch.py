@@ -1,6 +1,6 @@
 """The watchdog half of an engine step (a mixin of ``SessionEngine``): what the engine does
 when the data are not fit to act on. The decisions themselves live in
-:mod:`app.backend.engine_guards`; this applies them: hold, report once, FAULT on timeout.
+:mod:`app.backend.engine.watchdogs`; this applies them: hold, report once, FAULT on timeout.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from app.backend.telemetry import EngineState
+from app.backend.engine.telemetry import EngineState
 from app.interfaces.arm import JointState
 
 log = logging.getLogger(__name__)
