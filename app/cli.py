@@ -13,12 +13,12 @@ import sys
 #: subcommand -> ("module", "function", one-line help)
 COMMANDS: dict[str, tuple[str, str, str]] = {
     "console": ("app.ui.console_cmd", "main", "open the browser console (GUI + API + Rerun)"),
-    "run": ("app.backend.run_cmd", "main", "one headless session; prints a JSON result"),
+    "run": ("app.backend.cli.run", "main", "one headless session; prints a JSON result"),
     "bench": ("app.bench", "main", "benchmarks: step, sim, record, gui, crtk, battery, soak, perf"),
-    "replay": ("app.backend.replay_cmd", "main", "replay a recording: view, recompute, rerun-sim"),
-    "export": ("app.backend.export_cmd", "main", "export a recording's per-step table"),
+    "replay": ("app.backend.cli.replay", "main", "replay a recording: view, recompute, rerun-sim"),
+    "export": ("app.backend.cli.export", "main", "export a recording's per-step table"),
     "dvrk-sim": (
-        "app.backend.crtk.dvrk_sim",
+        "app.backend.crtk.simulated.dvrk_sim",
         "main",
         "a simulated dVRK PSM on ROS 1 (CRTK topics)",
     ),

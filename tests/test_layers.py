@@ -43,7 +43,7 @@ def _within(name: str, package: str) -> bool:
 
 
 def module_name(path: pathlib.Path, root: pathlib.Path = ROOT) -> str:
-    """``app/backend/api.py`` -> ``app.backend.api``; a package's ``__init__`` is the package."""
+    """``app/backend/engine/core.py`` -> ``app.backend.engine.core``; a package's ``__init__`` is the package."""
     parts = path.relative_to(root).with_suffix("").parts
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
@@ -114,7 +114,12 @@ def test_every_layer_exists() -> None:
         ("app.control", "from . import step\n", True, False),
         ("app.ui.console", "import sim.scene\n", False, True),
         ("app.ui.console", "from app.backend import session_factory\n", False, False),
-        ("app.backend.api", "if TYPE_CHECKING:\n    from app.ui import console\n", False, True),
+        (
+            "app.backend.api.server",
+            "if TYPE_CHECKING:\n    from app.ui import console\n",
+            False,
+            True,
+        ),
         ("app.interfaces.arm", "import numpy as np\n", False, False),
     ],
 )

@@ -1,7 +1,7 @@
 """``ddpmi bench battery``: the paper's experiments x methods x seeds, the parameter studies,
 and a report (``report.md``, PNG figures, ``results.json``) in ``--out``.
 
-Runs are headless lockstep sessions (:func:`app.backend.headless.run_session`) with the
+Runs are headless lockstep sessions (:func:`app.backend.session.headless.run_session`) with the
 simulator's ground-truth feature points plus the scene's pixel noise (``--no-render``)
 for the bulk, and a small rendered subset through the camera and the marker tracker.
 Each seed draws its own camera perturbation and a reachable target. Runs go to parallel

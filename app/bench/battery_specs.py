@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from app.backend.session_config import METHODS
+from app.backend.session.presets import METHODS
 
 #: The simulator's built-in scenes in the paper's order.
 SCENES = (
@@ -50,7 +50,7 @@ class RunSpec:
     scene: str
     """Built-in scene name."""
     method: str
-    """One of :data:`app.backend.session_config.METHODS` (the base of a variant)."""
+    """One of :data:`app.backend.session.presets.METHODS` (the base of a variant)."""
     seed: int
     """Seed: camera perturbation, pixel noise and the sampled target."""
     goal: str = "target"

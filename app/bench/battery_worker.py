@@ -21,7 +21,7 @@ from app.bench.battery_specs import RunSpec
 
 def controller_config(spec: RunSpec, n_joints: int):
     """``method_config(spec.method)`` with the spec's overrides (``j0.<field>`` for Ĵ(0))."""
-    from app.backend.session_config import method_config
+    from app.backend.session.presets import method_config
 
     cfg = method_config(spec.method, spec.robot, n_joints)
     top = {k: v for k, v in spec.overrides if not k.startswith("j0.")}
@@ -120,8 +120,8 @@ def benchmark_engine_config() -> None:
     """
     import functools
 
-    from app.backend import headless
     from app.backend.engine.config import EngineConfig
+    from app.backend.session import headless
 
     if not isinstance(headless.EngineConfig, functools.partial):
         headless.EngineConfig = functools.partial(EngineConfig, unreachable_window_s=0.0)
@@ -129,7 +129,7 @@ def benchmark_engine_config() -> None:
 
 def execute(spec: RunSpec) -> dict[str, Any]:
     """Run ``spec``; returns its row (never raises)."""
-    from app.backend.headless import RunConfig, run_session
+    from app.backend.session.headless import RunConfig, run_session
 
     benchmark_engine_config()
 

@@ -65,7 +65,7 @@ class Spec:
     variant: str
     """Row label within the experiment (feedback, noise, weight, static/dynamic ...)."""
     run: dict[str, Any]
-    """Keyword arguments of :class:`app.backend.headless.RunConfig`."""
+    """Keyword arguments of :class:`app.backend.session.headless.RunConfig`."""
 
 
 def specs(cfg: BeyondBenchConfig) -> list[Spec]:
@@ -129,7 +129,7 @@ def _decimate(xs: list[float], every: int = 5) -> list[float | None]:
 def run_one(spec: Spec, max_steps: int, *, watchdog: bool = False) -> dict[str, Any]:
     """Run one spec; returns a results row (``error`` set when the run could not start)."""
     from app.backend.engine import EngineConfig
-    from app.backend.headless import RunConfig, run_session
+    from app.backend.session.headless import RunConfig, run_session
 
     engine_config = None if watchdog else EngineConfig(unreachable_window_s=0.0)
 

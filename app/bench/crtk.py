@@ -111,7 +111,7 @@ def main(argv: list[str]) -> int:
 
     from app.backend.crtk.config import CrtkConfig
     from app.backend.crtk.crtk_arm import CrtkArm
-    from app.backend.crtk.master import LocalMaster
+    from app.backend.crtk.simulated.master import LocalMaster
 
     args = tyro.cli(BenchCrtkArgs, args=argv, prog="ddpmi bench crtk")
     master = LocalMaster().start()

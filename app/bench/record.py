@@ -72,8 +72,8 @@ def _sim_source(seed: int) -> tuple[list[StepRecord], SessionMeta]:
     from app.backend.engine import EngineConfig, SessionEngine
     from app.backend.engine import commands as c
     from app.backend.recording.engine_meta import meta_from_engine
-    from app.backend.session_config import method_config
-    from app.backend.session_factory import build_parts
+    from app.backend.session.factory import build_parts
+    from app.backend.session.presets import method_config
 
     parts, factory = build_parts("sim", "endowrist5", "free", seed)
     ctrl = method_config("paper", "endowrist5", len(parts.arm.joint_names))

@@ -74,8 +74,8 @@ def _rss_mb(pids: list[int]) -> float:
 
 def _engine(cfg: SoakConfig):
     from app.backend.engine import EngineConfig, SessionEngine
-    from app.backend.session_config import method_config
-    from app.backend.session_factory import SimOptions, sim_parts
+    from app.backend.session.factory import SimOptions, sim_parts
+    from app.backend.session.presets import method_config
 
     parts = sim_parts(cfg.robot, cfg.scene, cfg.seed, SimOptions(render=cfg.render))
     ctrl = method_config(cfg.method, cfg.robot, len(parts.arm.joint_names))

@@ -16,9 +16,9 @@ from typing import Any
 
 import viser
 
+from app.backend.api.netsafety import warn_if_public
 from app.backend.engine import commands as c
 from app.backend.engine.telemetry import EngineState
-from app.backend.netsafety import warn_if_public
 from app.ui.client import ClientSession
 from app.ui.config import GuiConfig
 from app.ui.layout import VIEWS, build_client_gui, set_view, watch_canvas

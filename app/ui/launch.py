@@ -56,10 +56,10 @@ class ConsoleApp:
             raise
 
     def _start(self) -> ConsoleUrls:
-        from app.backend.api import ApiServer, create_app
+        from app.backend.api.server import ApiServer, create_app
         from app.backend.engine import SessionEngine
-        from app.backend.session_config import method_config
-        from app.backend.session_factory import build_parts
+        from app.backend.session.factory import build_parts
+        from app.backend.session.presets import method_config
         from app.ui.console import Console
 
         cfg = self.cfg

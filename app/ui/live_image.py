@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 import viser
 
-from app.backend.goals import GoalError, goal_indices
+from app.backend.goals.goal import GoalError, goal_indices
+from app.backend.goals.shape_fit import fitted_arcs
 from app.backend.rerun_log.geometry import circumcircle, shape_points
-from app.backend.shape_overlay import fitted_arcs
 from app.ui.overlay import OverlayData, render_overlay
 from app.ui.pixel import ImagePlane
 

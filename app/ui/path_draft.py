@@ -2,7 +2,7 @@
 
 Successive clicks in the *path* click mode add vertices; their times follow from the
 polyline's arc length at the chosen speed, ``t_k = Σ_{j<k} ‖p_{j+1} − p_j‖ / speed`` (the
-path's samples are joined linearly, :class:`app.backend.paths.TargetPath`), so the target
+path's samples are joined linearly, :class:`app.backend.goals.paths.TargetPath`), so the target
 moves at a constant speed along the drawing. A loaded file keeps its own times; clicks after
 a load extend it at the chosen speed.
 """
@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from app.backend.paths import PathError, TargetPath
+from app.backend.goals.paths import PathError, TargetPath
 
 #: Allowed drawing speed, px/s (the engine follows a few px/s well; see the README, "Beyond the paper").
 SPEED_RANGE_PX_S = (0.5, 100.0)

@@ -17,8 +17,8 @@ import cv2
 import numpy as np
 
 from app.backend.engine.telemetry import SessionEvent
+from app.backend.goals.shape_fit import fitted_arcs
 from app.backend.rerun_log.geometry import circumcircle, shape_points
-from app.backend.shape_overlay import fitted_arcs
 from app.ui.overlay import OverlayData
 
 #: Replay speeds offered (x real time).

@@ -114,8 +114,8 @@ def shape_text(goal: Any, sample: Any, roles: dict) -> str:
     """Signed radii of the arcs fitted to the newest points of a shape goal, or ``""``."""
     if goal is None or goal.kind not in ("s_shape", "mixed") or sample is None:
         return ""
-    from app.backend.goals import GoalError, goal_indices
-    from app.backend.shape_overlay import fitted_arcs
+    from app.backend.goals.goal import GoalError, goal_indices
+    from app.backend.goals.shape_fit import fitted_arcs
 
     pts = np.asarray(sample.points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 2:

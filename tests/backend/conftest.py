@@ -8,8 +8,8 @@ import pytest
 
 from app.backend.engine import EngineConfig, SessionEngine
 from app.backend.engine import commands as c
-from app.backend.session_config import method_config
-from app.backend.session_factory import SimOptions, sim_factory
+from app.backend.session.factory import SimOptions, sim_factory
+from app.backend.session.presets import method_config
 
 
 def build_engine(

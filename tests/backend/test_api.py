@@ -9,7 +9,7 @@ import httpx
 import pytest
 import websockets.sync.client
 
-from app.backend.api import ApiServer, create_app
+from app.backend.api.server import ApiServer, create_app
 
 from .conftest import build_engine
 

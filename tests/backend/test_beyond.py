@@ -6,16 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from app.backend.cli.run import main as run_main
 from app.backend.engine import EngineConfig, SessionEngine
 from app.backend.engine import commands as c
 from app.backend.engine.snapshot import state_dict
 from app.backend.engine.telemetry import EngineState
-from app.backend.goals import KPX
-from app.backend.headless import RunConfig, run_session
-from app.backend.run_cmd import main as run_main
-from app.backend.run_goals import beyond_goal_command
-from app.backend.session_config import method_config
-from app.backend.session_factory import SimOptions, sim_factory
+from app.backend.goals.goal import KPX
+from app.backend.session.factory import SimOptions, sim_factory
+from app.backend.session.goal_options import beyond_goal_command
+from app.backend.session.headless import RunConfig, run_session
+from app.backend.session.presets import method_config
 
 from .conftest import ready
 

@@ -7,11 +7,11 @@ import math
 
 import pytest
 
+from app.backend.api.netsafety import is_loopback, warn_if_public
 from app.backend.engine import commands as c
 from app.backend.engine.arbiter import Arbiter, ControlDenied
-from app.backend.goals import GoalError, curvature_goal, target_goal, waypoint_goals
-from app.backend.netsafety import is_loopback, warn_if_public
-from app.backend.recordings_index import (
+from app.backend.goals.goal import GoalError, curvature_goal, target_goal, waypoint_goals
+from app.backend.recording.index import (
     RecordingNameError,
     list_recordings,
     recording_info,

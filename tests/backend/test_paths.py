@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from app.backend.paths import (
+from app.backend.goals.paths import (
     PathError,
     TargetPath,
     TrackingStats,

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from app.backend.headless import RunConfig, RunError, run_session
+from app.backend.session.headless import RunConfig, RunError, run_session
 
 
 @pytest.mark.parametrize("method", ["yip2014", "oracle", "pmd"])

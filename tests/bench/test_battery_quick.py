@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 
-from app.backend.session_config import METHODS
+from app.backend.session.presets import METHODS
 from app.bench.battery import main
 
 

@@ -11,8 +11,8 @@ import pytest
 from app.backend.engine import EngineConfig, SessionEngine
 from app.backend.engine import commands as c
 from app.backend.engine.telemetry import EngineState, StepRecord
-from app.backend.session_config import method_config
-from app.backend.session_factory import SimOptions, sim_parts
+from app.backend.session.factory import SimOptions, sim_parts
+from app.backend.session.presets import method_config
 
 from .faults import FaultyArm, FaultySource
 

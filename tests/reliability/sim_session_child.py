@@ -13,8 +13,8 @@ from app.backend.engine import commands as c
 from app.backend.recording.config import RecorderConfig
 from app.backend.recording.engine_meta import meta_from_engine
 from app.backend.recording.recorder import Recorder
-from app.backend.session_config import method_config
-from app.backend.session_factory import SimOptions, sim_parts
+from app.backend.session.factory import SimOptions, sim_parts
+from app.backend.session.presets import method_config
 
 
 def main() -> int:

@@ -18,11 +18,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis.errors import Unsatisfiable
 
-from app.backend.api import ApiServer, create_app
+from app.backend.api.server import ApiServer, create_app
 from app.backend.engine import EngineConfig, SessionEngine
 from app.backend.engine.telemetry import EngineState
-from app.backend.session_config import method_config
-from app.backend.session_factory import SimOptions, sim_factory
+from app.backend.session.factory import SimOptions, sim_factory
+from app.backend.session.presets import method_config
 
 schemathesis = pytest.importorskip("schemathesis")
 from schemathesis import GenerationMode  # noqa: E402

@@ -19,8 +19,8 @@ from app.backend.engine import EngineConfig, SessionEngine
 from app.backend.engine import commands as c
 from app.backend.engine.parts import SessionParts
 from app.backend.engine.telemetry import EngineState
-from app.backend.session_config import method_config
-from app.backend.sources import TruthSource
+from app.backend.session.presets import method_config
+from app.backend.session.sources import TruthSource
 
 pytestmark = pytest.mark.ros
 
@@ -59,7 +59,7 @@ def linked():
     """``(engine, collector, restart)``: engine on CrtkArm -> rosbridge -> PSM node -> MuJoCo."""
     try:
         from app.backend.crtk._rospy import ensure_node
-        from app.backend.crtk.master import free_port, process_master
+        from app.backend.crtk.simulated.master import free_port, process_master
     except ImportError as exc:  # pragma: no cover - ROS missing
         pytest.skip(f"ROS 1 not installed ({exc})")
     try:
@@ -69,8 +69,8 @@ def linked():
         pytest.skip(f"ROS 1 not available: {exc}")
     from app.backend.crtk.config import CrtkConfig
     from app.backend.crtk.crtk_arm import CrtkArm
-    from app.backend.crtk.psm_node import PsmNode, PsmNodeConfig
-    from app.backend.crtk.rosbridge_server import RosbridgeServer
+    from app.backend.crtk.simulated.psm_node import PsmNode, PsmNodeConfig
+    from app.backend.crtk.simulated.rosbridge_server import RosbridgeServer
     from sim import SimWorld
 
     ns = f"rel{time.monotonic_ns() % 10**9}/PSM1"

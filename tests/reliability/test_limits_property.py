@@ -24,9 +24,9 @@ from hypothesis import strategies as st
 
 from app.backend.engine import EngineConfig, SessionEngine
 from app.backend.engine import commands as c
-from app.backend.session_config import method_config
-from app.backend.session_factory import SimOptions, sim_parts
-from app.backend.sources import TruthSource
+from app.backend.session.factory import SimOptions, sim_parts
+from app.backend.session.presets import method_config
+from app.backend.session.sources import TruthSource
 from sim.arm import SimArmConfig
 
 CASES = int(os.environ.get("DDPMI_PROPERTY_CASES", "10000"))

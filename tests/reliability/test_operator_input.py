@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from app.backend.api import create_app
+from app.backend.api.server import create_app
 from app.backend.engine import commands as c
 from app.ui.clicks import ClickTool
 from app.ui.pixel import ImagePlane, PixelHit, ray_to_pixel

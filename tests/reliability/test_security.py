@@ -12,8 +12,8 @@ import pathlib
 
 import pytest
 
-from app.backend.api import ApiServer, create_app
-from app.backend.netsafety import is_loopback, warn_if_public
+from app.backend.api.netsafety import is_loopback, warn_if_public
+from app.backend.api.server import ApiServer, create_app
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
@@ -33,7 +33,7 @@ def test_every_server_defaults_to_loopback(cls, field):
 
 
 def test_every_server_constructor_defaults_to_loopback():
-    from app.backend.crtk.rosbridge_server import RosbridgeServer
+    from app.backend.crtk.simulated.rosbridge_server import RosbridgeServer
 
     for fn in (ApiServer.__init__, RosbridgeServer.__init__):
         assert inspect.signature(fn).parameters["host"].default == "127.0.0.1"

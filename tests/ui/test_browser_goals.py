@@ -13,7 +13,7 @@ import pathlib
 import numpy as np
 import pytest
 
-from app.backend.paths import parse_path
+from app.backend.goals.paths import parse_path
 from app.control.shape_features import KPX
 from app.ui import browser_driver as bd
 from app.ui import overlay as ov

@@ -11,8 +11,8 @@ from viser import _messages
 from app.backend.engine import EngineConfig, SessionEngine
 from app.backend.engine import commands as c
 from app.backend.recording import Recorder, RecorderConfig, load_recording
-from app.backend.session_config import method_config
-from app.backend.session_factory import build_parts
+from app.backend.session.factory import build_parts
+from app.backend.session.presets import method_config
 from app.ui.console import Console
 from app.ui.session_recording import SessionRecording
 

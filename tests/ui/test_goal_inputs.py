@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from app.backend.engine import commands as c
-from app.backend.paths import PathError, circle_path, parse_path
+from app.backend.goals.paths import PathError, circle_path, parse_path
 from app.ui.clicks import ClickTool
 from app.ui.panels.path import MAX_UPLOAD_BYTES, parse_upload, path_csv
 from app.ui.panels.sensor import sensor_command

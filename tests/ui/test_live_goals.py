@@ -12,8 +12,8 @@ import viser
 
 from app.backend.engine import EngineConfig, SessionEngine
 from app.backend.engine import commands as c
-from app.backend.session_config import method_config
-from app.backend.session_factory import build_parts
+from app.backend.session.factory import build_parts
+from app.backend.session.presets import method_config
 from app.ui import overlay as ov
 from app.ui.browser_driver import wait_for
 from app.ui.console import Console

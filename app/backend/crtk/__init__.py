@@ -4,8 +4,8 @@
   (rospy) or rosbridge (roslibpy), with the bridge's own safety layer.
 * :class:`RosImageCamera` - the :class:`~app.interfaces.camera.Camera` protocol on a ROS image topic.
 * :func:`load_joint_map` - which PSM joints are the controller's inputs (TOML, ``jointmaps/``).
-* ``ddpmi dvrk-sim`` (:mod:`.dvrk_sim`) - a simulated PSM (:class:`.psm_node.PsmNode`) backed
-  by the MuJoCo robot; :mod:`.rosbridge_server` - a rosbridge v2 server for it and the tests.
+* ``ddpmi dvrk-sim`` (:mod:`.simulated.dvrk_sim`) - a simulated PSM (:class:`.simulated.psm_node.PsmNode`) backed
+  by the MuJoCo robot; :mod:`.simulated.rosbridge_server` - a rosbridge v2 server for it and the tests.
 * ``python -m app.backend.crtk.smoke`` - the read-only check to run before any motion.
 
 Nothing here imports ROS at import time: rospy and roslibpy load when a transport opens.
@@ -19,9 +19,9 @@ from app.backend.crtk.crtk_arm import CrtkArm as CrtkArm
 from app.backend.crtk.jointmap import JointMap as JointMap
 from app.backend.crtk.jointmap import JointMapError as JointMapError
 from app.backend.crtk.jointmap import load_joint_map as load_joint_map
-from app.backend.crtk.kinematic_arm import KinematicArm as KinematicArm
-from app.backend.crtk.kinematic_arm import KinematicArmConfig as KinematicArmConfig
 from app.backend.crtk.ros_camera import RosImageCamera as RosImageCamera
 from app.backend.crtk.ros_camera import RosImageCameraConfig as RosImageCameraConfig
 from app.backend.crtk.session import CrtkSessionConfig as CrtkSessionConfig
 from app.backend.crtk.session import crtk_factory as crtk_factory
+from app.backend.crtk.simulated.kinematic_arm import KinematicArm as KinematicArm
+from app.backend.crtk.simulated.kinematic_arm import KinematicArmConfig as KinematicArmConfig

@@ -15,8 +15,8 @@ from typing import Any
 from app.backend.crtk import transport as tp
 from app.backend.crtk.config import CrtkConfig
 from app.backend.crtk.crtk_arm import CrtkArm
-from app.backend.crtk.feature_topic import TRUTH_TOPIC, TopicTruthSource
 from app.backend.crtk.ros_camera import RosImageCamera, RosImageCameraConfig
+from app.backend.crtk.simulated.feature_topic import TRUTH_TOPIC, TopicTruthSource
 from app.backend.engine.parts import PartsFactory, SessionParts
 
 #: The joint map each robot uses by default.
@@ -41,7 +41,7 @@ def _design(
     robot: str, scene: str
 ) -> tuple[tuple[Any, ...], dict[str, tuple[int, ...]], tuple[int, int], str | None]:
     """Marker specs, feature roles, image size and scene text of ``robot`` in ``scene``."""
-    from app.backend.session_factory import scene_text
+    from app.backend.session.factory import scene_text
     from sim import sensing
     from sim.robots import get_design
     from sim.scene_parse import load_scene
@@ -86,7 +86,7 @@ def crtk_parts(
     try:
         arm = CrtkArm(arm_cfg, transport=transport)
         if render:
-            from app.backend.sources import TrackedSource
+            from app.backend.session.sources import TrackedSource
             from app.backend.tracking import MarkerTracker
 
             camera = RosImageCamera(

@@ -209,7 +209,7 @@ class SetPath(Command):
 
     points: tuple[tuple[float, ...], ...]
     """``((t_s, u, v), ...)`` px (or ``(t_s, x, y, z)`` mm in a sensor session); t_s from
-    the start of the path, strictly increasing (see :mod:`app.backend.paths`)."""
+    the start of the path, strictly increasing (see :mod:`app.backend.goals.paths`)."""
     dynamic: bool = True
     """Follow with the dynamic Broyden variant (feed-forward of the path's velocity,
     :mod:`app.control.dynamic`); False: the static loop with the goal moved each step."""

@@ -36,8 +36,8 @@ from app.backend.engine.loop import ControlStep
 from app.backend.engine.parts import PartsFactory, SessionParts
 from app.backend.engine.telemetry import EngineState, Phase, SessionEvent, StepRecord
 from app.backend.engine.watchdogs import GapWatch, JumpGate, LatencyWatch, StallWatch
-from app.backend.goals import Goal
-from app.backend.sources import FeatureSample
+from app.backend.goals.goal import Goal
+from app.backend.session.sources import FeatureSample
 from app.control.config import ControllerConfig
 from app.control.phases import PhaseDetector
 from app.interfaces.arm import ArmState, Steppable

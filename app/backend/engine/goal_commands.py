@@ -23,7 +23,7 @@ import numpy as np
 
 from app.backend.engine import commands as c
 from app.backend.engine.path_following import PathFollowing
-from app.backend.goals import (
+from app.backend.goals.goal import (
     Goal,
     GoalError,
     goal_indices,
@@ -31,7 +31,7 @@ from app.backend.goals import (
     position_goal,
     s_shape_goal,
 )
-from app.backend.paths import PathError, TargetPath
+from app.backend.goals.paths import PathError, TargetPath
 
 #: Goal commands in image pixels (refused when the feedback is a 3-D sensor).
 PIXEL_GOALS = (c.SetTarget, c.SetWaypoints, c.SetCurvature, c.SetShape, c.SetMixed)

@@ -16,7 +16,7 @@ import numpy as np
 from app.backend.engine import commands as c
 from app.backend.engine.goal_commands import BeyondGoals
 from app.backend.engine.telemetry import EngineState, Phase
-from app.backend.goals import (
+from app.backend.goals.goal import (
     Goal,
     GoalError,
     curvature_goal,
@@ -24,7 +24,7 @@ from app.backend.goals import (
     target_goal,
     waypoint_goals,
 )
-from app.backend.paths import PathError
+from app.backend.goals.paths import PathError
 from app.control.config import ControllerConfig, J0Config
 
 #: States in which a goal may be driven.
@@ -398,7 +398,7 @@ class CommandHandlers(BeyondGoals):
 
     def _preset_for(self, parts) -> None:
         """Another robot: its joints have other units and bounds, so take the method's preset."""
-        from app.backend.session_config import method_config
+        from app.backend.session.presets import method_config
 
         try:
             cfg = method_config(self.config.method, parts.robot, len(parts.arm.joint_names))

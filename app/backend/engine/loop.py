@@ -9,7 +9,7 @@ import numpy as np
 
 from app.backend.engine.telemetry import EngineState, Phase, StepRecord
 from app.backend.engine.watch import ACTIVE, Watchdogs
-from app.backend.sources import FeatureSample
+from app.backend.session.sources import FeatureSample
 from app.control.phases import CONTACT, CONVERGED, CONVERGING, LEARNING
 from app.interfaces.arm import ArmState, JointState
 

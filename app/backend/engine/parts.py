@@ -10,7 +10,7 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
-from app.backend.sources import FeatureSource
+from app.backend.session.sources import FeatureSource
 from app.interfaces.arm import Arm
 
 

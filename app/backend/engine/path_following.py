@@ -1,6 +1,6 @@
 """Trajectory following in the session engine (a mixin of ``SessionEngine``).
 
-A path (:class:`app.backend.paths.TargetPath`, command ``SetPath``) runs in three phases:
+A path (:class:`app.backend.goals.paths.TargetPath`, command ``SetPath``) runs in three phases:
 
 1. ``approach``: the goal is the path's start, a fixed target; the controller learns Ĵ and
    converges there as for any target;
@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from app.backend.goals import Goal, goal_indices, position_goal
-from app.backend.paths import TargetPath, TrackingStats
+from app.backend.goals.goal import Goal, goal_indices, position_goal
+from app.backend.goals.paths import TargetPath, TrackingStats
 
 #: Path phases; "none" when no path is set.
 PATH_PHASES = ("none", "approach", "follow", "done")

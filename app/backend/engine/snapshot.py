@@ -114,8 +114,8 @@ def beyond_fields(engine: Any) -> dict[str, Any]:
 
 def _shape_fit(engine: Any, rec: Any) -> list[dict[str, Any]]:
     """Arcs fitted to the goal's points of the latest record (empty for other goals)."""
-    from app.backend.goals import GoalError, goal_indices
-    from app.backend.shape_overlay import fitted_arcs
+    from app.backend.goals.goal import GoalError, goal_indices
+    from app.backend.goals.shape_fit import fitted_arcs
 
     goal = engine.goal
     if goal is None or goal.point_dim != 2 or np.shape(rec.points)[-1] != 2:

@@ -1,7 +1,7 @@
 """Build a :class:`SessionMeta` from a running session engine (what ``open`` needs).
 
 ``config`` holds everything ``ddpmi replay --mode recompute`` needs to rebuild the
-controller: the controller configuration (``app.backend.session_config.config_to_dict``),
+controller: the controller configuration (``app.backend.session.presets.config_to_dict``),
 the engine configuration, the marker roles, the joint limits and the image resolution.
 """
 
@@ -23,7 +23,7 @@ def _scene_file_name(scene: str) -> str:
 
 def session_config_dict(engine: Any) -> dict[str, Any]:
     """The resolved configuration of ``engine`` as JSON-serialisable data."""
-    from app.backend.session_config import config_to_dict
+    from app.backend.session.presets import config_to_dict
 
     parts = engine.parts
     limits = parts.arm.joint_limits

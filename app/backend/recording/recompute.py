@@ -66,7 +66,7 @@ class RecomputeResult(NamedTuple):
 
 def controller_config(rec: Recording) -> Any:
     """The controller configuration recorded with the session."""
-    from app.backend import session_config as sc
+    from app.backend.session import presets as sc
 
     from_meta = getattr(sc, "controller_from_meta", None)  # the lead's helper, when present
     if from_meta is not None:
@@ -109,7 +109,7 @@ class _Replica:
             fn()
 
     def goal_event(self, ev: SessionEvent) -> None:
-        from app.backend.goals import Goal
+        from app.backend.goals.goal import Goal
 
         kind = ev.data["goal"]
         if kind not in PAPER_GOALS:
@@ -158,7 +158,7 @@ class _Replica:
         elif ev.kind == "arm" and msg.startswith("arm feedback is fresh again"):
             self.rebase()  # θ moved unseen during the gap: no Broyden update across it
         elif ev.kind == "params" and "config" in ev.data:
-            from app.backend.session_config import config_from_dict
+            from app.backend.session.presets import config_from_dict
 
             cfg = config_from_dict(ev.data["config"])
             j0_changed = cfg.j0 != self.cfg.j0

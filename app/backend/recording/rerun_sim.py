@@ -1,7 +1,7 @@
 """``ddpmi replay --mode rerun-sim``: run the recorded goal again in the simulator with the
 recorded robot, scene, seed, method and controller configuration, and compare outcomes.
 
-The re-run goes through :func:`app.backend.headless.run_session`, which takes one goal: a
+The re-run goes through :func:`app.backend.session.headless.run_session`, which takes one goal: a
 recording with several goals is compared up to the step of its second goal.
 """
 
@@ -38,7 +38,7 @@ def recorded_outcome(rec: Recording, until_step: int | None = None) -> dict[str,
 
 def run_config(rec: Recording, max_steps: int) -> Any:
     """The ``RunConfig`` that re-runs the recording's first goal."""
-    from app.backend.headless import RunConfig
+    from app.backend.session.headless import RunConfig
 
     goals = [e for e in rec.events if e.kind == "goal" and "gamma_d" in e.data]
     if not goals:
@@ -73,7 +73,7 @@ def run_config(rec: Recording, max_steps: int) -> Any:
 
 def rerun_sim(rec: Recording) -> tuple[dict[str, Any], dict[str, Any]]:
     """Re-run; returns (recorded outcome, re-run outcome)."""
-    from app.backend.headless import run_session
+    from app.backend.session.headless import run_session
 
     goals = [e for e in rec.events if e.kind == "goal" and "gamma_d" in e.data]
     until = goals[1].step if len(goals) > 1 else None
@@ -103,7 +103,7 @@ def _same(want: dict[str, Any], got: dict[str, Any]) -> bool:
 
 def main_rerun_sim(rec: Recording) -> int:
     """Print both outcomes; exit code 0 when they agree, 1 when they differ."""
-    from app.backend.headless import RunError
+    from app.backend.session.headless import RunError
 
     try:
         want, got = rerun_sim(rec)

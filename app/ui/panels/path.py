@@ -4,7 +4,7 @@ In the ``path`` click mode every click adds a vertex (drawn white over the image
 vertices are time-stamped at the chosen speed (:mod:`app.ui.path_draft`). *Send path*
 submits ``SetPath`` (dynamic Broyden or the static loop, by the toggle); the engine first
 converges on the path's start, then follows it, and the status shows the tracking error.
-Files are the CSV / JSON formats of :mod:`app.backend.paths`: *Load path file* uploads one
+Files are the CSV / JSON formats of :mod:`app.backend.goals.paths`: *Load path file* uploads one
 from the browser into the draft, *Save path file* downloads the draft (or the path being
 followed) as CSV.
 """
@@ -18,7 +18,7 @@ from typing import Any
 import viser
 
 from app.backend.engine import commands as c
-from app.backend.paths import PathError, TargetPath, parse_path, save_path
+from app.backend.goals.paths import PathError, TargetPath, parse_path, save_path
 from app.ui.client import ClientSession
 from app.ui.path_draft import SPEED_RANGE_PX_S
 
@@ -45,7 +45,7 @@ def parse_upload(name: str, content: bytes) -> TargetPath:
 
 
 def path_csv(path: TargetPath) -> bytes:
-    """The CSV file of ``path`` (the format of :func:`app.backend.paths.save_path`)."""
+    """The CSV file of ``path`` (the format of :func:`app.backend.goals.paths.save_path`)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = pathlib.Path(tmp) / "path.csv"
         save_path(path, out)

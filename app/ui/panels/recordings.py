@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import viser
 
-from app.backend.recordings_index import RecordingNameError, list_recordings, resolve_recording
+from app.backend.recording.index import RecordingNameError, list_recordings, resolve_recording
 from app.ui.client import ClientSession
 from app.ui.overlay import render_overlay
 from app.ui.replay import SPEEDS, ReplayCursor, ReplayData, load_replay

@@ -14,7 +14,7 @@ import numpy as np
 import viser
 
 from app.backend.engine import commands as c
-from app.backend.goals import SENSOR_EPS_MM, SENSOR_RANGE_MM
+from app.backend.goals.goal import SENSOR_EPS_MM, SENSOR_RANGE_MM
 from app.ui.client import ClientSession
 
 

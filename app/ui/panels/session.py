@@ -6,8 +6,8 @@ from typing import Any
 
 import viser
 
-from app.backend import session_factory
 from app.backend.engine import commands as c
+from app.backend.session import factory as session_factory
 from app.interfaces.robots import ROBOTS, check_robot
 from app.ui.client import ClientSession
 
@@ -46,7 +46,7 @@ def _robot_step_bounds(s: ClientSession) -> None:
     previous robot's joint units (rad vs. m of tendon): on cm3 the endowrist's 0.01 would
     be a 10 mm tendon step, a tracking-error FAULT at once.
     """
-    from app.backend.session_config import step_max_for
+    from app.backend.session.presets import step_max_for
 
     engine = s.console.engine
     names = engine.parts.arm.joint_names

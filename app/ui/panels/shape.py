@@ -13,7 +13,7 @@ from typing import Any
 import viser
 
 from app.backend.engine import commands as c
-from app.backend.goals import MIXED_CURVATURE_WEIGHT, RADIUS_RANGE_PX
+from app.backend.goals.goal import MIXED_CURVATURE_WEIGHT, RADIUS_RANGE_PX
 from app.ui.client import ClientSession
 
 CURVATURE_UNITS = ("radius (px)", "κ (1/px)")

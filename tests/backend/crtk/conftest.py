@@ -1,7 +1,7 @@
 """Fixtures for tests against a real ROS 1 master on loopback (started here, never by hand).
 
 * ``ros_master`` (session): the process's in-process ``rosmaster`` on a free port
-  (:func:`app.backend.crtk.master.process_master`), with ``ROS_MASTER_URI``, ``ROS_IP``,
+  (:func:`app.backend.crtk.simulated.master.process_master`), with ``ROS_MASTER_URI``, ``ROS_IP``,
   ``ROS_HOSTNAME`` = 127.0.0.1 and a temporary ``ROS_HOME`` exported.
 * ``ros_node`` (session): this process's rospy node on it (rospy allows one per process).
 * ``arm_ns``: a fresh arm namespace per test (``t7/PSM1``) so latched topics never leak.
@@ -25,7 +25,7 @@ from typing import Any
 import pytest
 
 from app.backend.crtk._rospy import RosUnavailable, ensure_node, import_rospy
-from app.backend.crtk.master import LocalMaster, process_master
+from app.backend.crtk.simulated.master import LocalMaster, process_master
 
 _COUNTER = itertools.count(1)
 _HERE = __file__.rsplit("/", 1)[0]
@@ -69,8 +69,8 @@ def arm_ns() -> str:
 def psm(ros_node: Any, arm_ns: str) -> Iterator[Callable[..., Any]]:
     """``psm(joint_map="snake5mm", joint_names="plain", **kinematic)`` -> the running PsmNode."""
     from app.backend.crtk.jointmap import load_joint_map
-    from app.backend.crtk.kinematic_arm import KinematicArm, KinematicArmConfig
-    from app.backend.crtk.psm_node import PsmNode, PsmNodeConfig
+    from app.backend.crtk.simulated.kinematic_arm import KinematicArm, KinematicArmConfig
+    from app.backend.crtk.simulated.psm_node import PsmNode, PsmNodeConfig
 
     nodes: list[Any] = []
 
@@ -93,7 +93,7 @@ def psm(ros_node: Any, arm_ns: str) -> Iterator[Callable[..., Any]]:
 
 @pytest.fixture(scope="session")
 def rosbridge(ros_node: Any) -> Iterator[Any]:
-    from app.backend.crtk.rosbridge_server import RosbridgeServer
+    from app.backend.crtk.simulated.rosbridge_server import RosbridgeServer
 
     server = RosbridgeServer(port=0).start()
     yield server

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from app.backend.crtk.image_codec import decode_raw, encode_jpeg
-from app.backend.crtk.image_publisher import ImagePublisher, ImagePublisherConfig
 from app.backend.crtk.ros_camera import RosImageCamera, RosImageCameraConfig
+from app.backend.crtk.simulated.image_publisher import ImagePublisher, ImagePublisherConfig
 from app.interfaces.camera import Camera, Frame
 
 pytestmark = pytest.mark.ros

@@ -16,7 +16,7 @@ import time
 
 import pytest
 
-from app.backend.crtk.master import free_port
+from app.backend.crtk.simulated.master import free_port
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

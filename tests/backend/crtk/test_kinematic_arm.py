@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from app.backend.crtk.jointmap import load_joint_map
-from app.backend.crtk.kinematic_arm import KinematicArm, KinematicArmConfig
+from app.backend.crtk.simulated.kinematic_arm import KinematicArm, KinematicArmConfig
 from app.interfaces.arm import Arm, ArmFault, ArmState
 
 

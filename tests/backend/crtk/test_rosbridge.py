@@ -133,8 +133,8 @@ def test_crtk_arm_through_rosbridge(psm, rosbridge, arm_ns, wire, wait_until) ->
 
 
 def test_a_dropped_rosbridge_holds_then_resumes(psm, ros_node, arm_ns, wait_until) -> None:
-    from app.backend.crtk.master import free_port
-    from app.backend.crtk.rosbridge_server import RosbridgeServer
+    from app.backend.crtk.simulated.master import free_port
+    from app.backend.crtk.simulated.rosbridge_server import RosbridgeServer
 
     psm()
     port = free_port()

@@ -7,7 +7,7 @@ import shutil
 
 import pytest
 
-from app.backend.export_cmd import main as export_main
+from app.backend.cli.export import main as export_main
 from app.backend.recording.config import RecorderConfig
 from app.backend.recording.errors import (
     RecordingDamagedError,

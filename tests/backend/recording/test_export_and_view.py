@@ -8,11 +8,11 @@ import pandas as pd
 import pytest
 from rerun.chunk import RrdReader
 
-from app.backend.export_cmd import main as export_main
-from app.backend.export_cmd import read_table
+from app.backend.cli.export import main as export_main
+from app.backend.cli.export import read_table
+from app.backend.cli.replay import main as replay_main
 from app.backend.recording.reader import load_recording
 from app.backend.recording.replay_records import step_records
-from app.backend.replay_cmd import main as replay_main
 
 
 @pytest.mark.parametrize("fmt", ["parquet", "csv"])

@@ -8,6 +8,7 @@ import ast
 import numpy as np
 import pytest
 
+from app.backend.cli.replay import main as replay_main
 from app.backend.engine import EngineConfig, SessionEngine
 from app.backend.engine import commands as c
 from app.backend.recording.config import RecorderConfig
@@ -15,9 +16,8 @@ from app.backend.recording.engine_meta import meta_from_engine
 from app.backend.recording.reader import load_recording
 from app.backend.recording.recompute import recompute
 from app.backend.recording.recorder import Recorder
-from app.backend.replay_cmd import main as replay_main
-from app.backend.session_config import method_config
-from app.backend.session_factory import build_parts
+from app.backend.session.factory import build_parts
+from app.backend.session.presets import method_config
 from app.interfaces.tracker import PointStatus
 
 N_STEPS = 200

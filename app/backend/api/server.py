@@ -20,7 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, FiniteFloat
 
 from app.backend.engine import commands as c
 from app.backend.engine.snapshot import state_dict
-from app.backend.recordings_index import RecordingNameError, list_recordings, recording_info
+from app.backend.recording.index import RecordingNameError, list_recordings, recording_info
 
 log = logging.getLogger(__name__)
 
@@ -330,7 +330,7 @@ class ApiServer:
     def __init__(self, app: FastAPI, *, host: str = "127.0.0.1", port: int = 8000) -> None:
         import uvicorn
 
-        from app.backend.netsafety import warn_if_public
+        from app.backend.api.netsafety import warn_if_public
 
         warn_if_public("API", host)
         self.config = uvicorn.Config(app, host=host, port=port, log_level="warning", lifespan="off")

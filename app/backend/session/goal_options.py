@@ -1,7 +1,7 @@
 """``ddpmi run`` goals beyond the paper's: ``--shape s|mixed``, ``--feedback em|fbg``, ``--path``.
 
 :func:`beyond_goal_command` turns those options into one engine command (None when only the
-classic ``--target`` / ``--radius`` are used, which :mod:`app.backend.headless` handles as
+classic ``--target`` / ``--radius`` are used, which :mod:`app.backend.session.headless` handles as
 before); :func:`beyond_result` adds the matching keys to the ``--json`` result. Random goals
 are sampled from the seed, reachable by construction (:mod:`sim.reachable`).
 """
@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from app.backend.engine import commands as c
-from app.backend.paths import PathError, TargetPath, circle_path, load_path
+from app.backend.goals.paths import PathError, TargetPath, circle_path, load_path
 
 SOURCE = "cli"
 #: ``--path circle``: radius px and period s of the circle (at 320 px image width).

@@ -13,7 +13,7 @@ from typing import Literal
 import numpy as np
 
 from app.backend.engine.parts import PartsFactory, SessionParts
-from app.backend.sources import TrackedSource, TruthSource
+from app.backend.session.sources import TrackedSource, TruthSource
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,7 +115,7 @@ def _camera_roles(world) -> dict[str, tuple[int, ...]]:
 
 def _sensor_source(world, opts: SimOptions, seed: int):
     """A 3-D sensor source, its point names, and roles (the tip is the last point)."""
-    from app.backend.sensor_source import SensorSource
+    from app.backend.session.sensor_source import SensorSource
     from sim.sensors import EMConfig, FBGConfig, make_sensor
 
     noise = opts.sensor_noise_mm

@@ -8,7 +8,7 @@ message at once, as rospy gives a new subscriber. Type strings may be ROS 1 (``p
 ROS 2 (``pkg/msg/Type``); they must be importable here (crtk_msgs is generated on demand).
 Binds 127.0.0.1 unless told otherwise: rosbridge has no authentication.
 
-Run alone: ``python -m app.backend.crtk.rosbridge_server --port 9090``.
+Run alone: ``python -m app.backend.crtk.simulated.rosbridge_server --port 9090``.
 """
 
 from __future__ import annotations
@@ -295,7 +295,7 @@ class RosbridgeServer:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m app.backend.crtk.rosbridge_server [--host H] [--port P] [--ros-master-uri U]``."""
+    """``python -m app.backend.crtk.simulated.rosbridge_server [--host H] [--port P] [--ros-master-uri U]``."""
     import dataclasses
 
     import tyro

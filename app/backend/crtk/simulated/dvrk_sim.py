@@ -67,7 +67,7 @@ class DvrkSimArgs:
 
 def _arm_and_camera(args: DvrkSimArgs, jm):  # noqa: ANN001, ANN202 - returns (arm, camera, world)
     if args.physics == "kinematic":
-        from app.backend.crtk.kinematic_arm import KinematicArm, KinematicArmConfig
+        from app.backend.crtk.simulated.kinematic_arm import KinematicArm, KinematicArmConfig
 
         return KinematicArm(KinematicArmConfig.from_joint_map(jm)), None, None
     from sim import SimWorld, load_scene
@@ -85,8 +85,8 @@ def _arm_and_camera(args: DvrkSimArgs, jm):  # noqa: ANN001, ANN202 - returns (a
 
 def _truth_loop(world, topic: str, rate_hz: float, seed: int, stop: threading.Event) -> None:  # noqa: ANN001
     """Publish the world's noisy true marker pixels at ``rate_hz``."""
-    from app.backend.crtk.feature_topic import POLYGON_STAMPED, points_message
     from app.backend.crtk.msgconv import stamp_to_dict
+    from app.backend.crtk.simulated.feature_topic import POLYGON_STAMPED, points_message
     from app.backend.crtk.transport_ros1 import Ros1Transport
 
     pub = Ros1Transport().advertise(topic, POLYGON_STAMPED)
@@ -120,7 +120,7 @@ def run(args: DvrkSimArgs) -> int:
     if args.start_master:
         import urllib.parse
 
-        from app.backend.crtk.master import LocalMaster, free_port
+        from app.backend.crtk.simulated.master import LocalMaster, free_port
 
         # the standard URI ($ROS_MASTER_URI or :11311) when free, so that clients need no
         # setting; a free port when another master holds it (said below, with the export line)
@@ -132,7 +132,7 @@ def run(args: DvrkSimArgs) -> int:
     require_master(uri)
     jm = load_joint_map(args.joint_map or ROBOT_JOINT_MAPS[args.robot])
     arm, camera, world = _arm_and_camera(args, jm)
-    from app.backend.crtk.psm_node import PsmNode, PsmNodeConfig
+    from app.backend.crtk.simulated.psm_node import PsmNode, PsmNodeConfig
 
     closers = []
     stop = threading.Event()
@@ -148,7 +148,10 @@ def run(args: DvrkSimArgs) -> int:
         if uri != standard:
             lines.append(f"dvrk-sim: clients: export ROS_MASTER_URI={uri}")
         if camera is not None:
-            from app.backend.crtk.image_publisher import ImagePublisher, ImagePublisherConfig
+            from app.backend.crtk.simulated.image_publisher import (
+                ImagePublisher,
+                ImagePublisherConfig,
+            )
 
             images = ImagePublisher(
                 camera, ImagePublisherConfig(topic=args.camera_topic, rate_hz=args.camera_hz)
@@ -165,7 +168,7 @@ def run(args: DvrkSimArgs) -> int:
             closers.append(lambda: t.join(timeout=2.0))
             lines.append(f"dvrk-sim: ground-truth features {args.truth_topic}")
         if args.rosbridge_port >= 0:
-            from app.backend.crtk.rosbridge_server import RosbridgeServer
+            from app.backend.crtk.simulated.rosbridge_server import RosbridgeServer
 
             bridge = RosbridgeServer(args.rosbridge_host, args.rosbridge_port, master=uri).start()
             closers.append(bridge.close)

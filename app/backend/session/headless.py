@@ -18,9 +18,9 @@ from app.backend.crtk.session import CrtkSessionConfig
 from app.backend.engine import EngineConfig, SessionEngine
 from app.backend.engine import commands as c
 from app.backend.engine.telemetry import EngineState, Phase, StepRecord
-from app.backend.run_goals import GoalOptionError, beyond_goal_command, beyond_result
-from app.backend.session_config import SIM_ONLY, controller_factory, method_config
-from app.backend.session_factory import build_parts
+from app.backend.session.factory import build_parts
+from app.backend.session.goal_options import GoalOptionError, beyond_goal_command, beyond_result
+from app.backend.session.presets import SIM_ONLY, controller_factory, method_config
 from app.control.phase_scoring import intervals_from_flags
 from app.interfaces.robots import RobotName
 
@@ -71,7 +71,7 @@ class RunConfig:
     """With ``--feedback em|fbg``: the sensor's noise, mm (EM per-axis σ, default 0.05; FBG σ
     at the tip, default 0.1)."""
     path: str | None = None
-    """Follow a moving target: a ``.csv``/``.json`` path file (app/backend/paths.py), or
+    """Follow a moving target: a ``.csv``/``.json`` path file (:mod:`app.backend.goals.paths`), or
     ``circle`` / ``circle:R,T`` (R px, T s) inside the tip's workspace; RMS/max error reported."""
     dynamic: bool = True
     """With ``--path``: the dynamic Broyden variant with feed-forward (``--no-dynamic``: the
@@ -179,7 +179,7 @@ def run_session(
         engine.sinks.append(sink)
     recorder = None
     if cfg.record:
-        from app.backend.run_recording import RecordingError, attach_recorder
+        from app.backend.session.recording import RecordingError, attach_recorder
 
         try:
             recorder = attach_recorder(engine, cfg.record)
@@ -217,7 +217,7 @@ def run_session(
                 break
         result = _result(cfg, engine, records, converged_at, time.perf_counter() - t0)
         if recorder is not None:
-            from app.backend.run_recording import finish_recording
+            from app.backend.session.recording import finish_recording
 
             outcome = {"status": "converged" if result["converged"] else "not_converged", **result}
             result["recording"] = finish_recording(recorder, outcome)

@@ -25,7 +25,7 @@ class FeatureSample(NamedTuple):
 
     points: np.ndarray
     """``(M, 2)`` px (camera), or ``(M, 3)`` mm for a 3-D sensor
-    (:class:`app.backend.sensor_source.SensorSource`); NaN rows where invalid."""
+    (:class:`app.backend.session.sensor_source.SensorSource`); NaN rows where invalid."""
     status: tuple[PointStatus, ...]
     """Per-point status."""
     stamp_s: float

@@ -12,7 +12,7 @@ import sys
 
 import tyro
 
-from app.backend.headless import RunConfig, RunError, run_session
+from app.backend.session.headless import RunConfig, RunError, run_session
 
 
 def main(argv: list[str]) -> int:
