@@ -111,7 +111,7 @@ def run(cfg: SoakConfig) -> dict[str, Any]:
             recorder = Recorder(RecorderConfig(root=Path(tmp.name), rrd=cfg.rrd))
             recorder.start()
             recorder.open(meta_from_engine(engine))
-            engine.sinks.append(recorder)
+            engine.add_sink(recorder)
             if recorder.logger_pid is not None:
                 pids.append(recorder.logger_pid)
         _submit(engine, c.Enable(home=True, source="soak"))
@@ -151,7 +151,7 @@ def run(cfg: SoakConfig) -> dict[str, Any]:
         health = recorder.health() if recorder is not None else None
         size_mb = None
         if recorder is not None:
-            engine.sinks.remove(recorder)
+            engine.remove_sink(recorder)
             recorder.close({"status": "soak", "steps": engine.step_index})
             directory = recorder.directory
             size_mb = sum(p.stat().st_size for p in directory.iterdir()) / 1e6

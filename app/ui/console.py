@@ -17,7 +17,9 @@ from typing import Any
 import viser
 
 from app.backend.api.netsafety import warn_if_public
+from app.backend.engine import SessionEngine
 from app.backend.engine import commands as c
+from app.backend.engine.snapshot import EngineSnapshot
 from app.backend.engine.telemetry import EngineState
 from app.ui.client import ClientSession
 from app.ui.config import GuiConfig
@@ -41,7 +43,7 @@ def refuse_share_url(*_args: Any, **_kwargs: Any) -> None:
 class Console:
     """The browser console over one :class:`~app.backend.engine.SessionEngine`."""
 
-    def __init__(self, engine: Any, *, host: str = "127.0.0.1", port: int = 8080,
+    def __init__(self, engine: SessionEngine, *, host: str = "127.0.0.1", port: int = 8080,
                  gui: GuiConfig | None = None, recordings_dir: str | pathlib.Path = "recordings",
                  rerun_url: str | None = None, rerun_note: str = "not running") -> None:  # fmt: skip
         """Start the viser server (bound before this returns) and the refresh thread.
@@ -72,11 +74,12 @@ class Console:
         self._sessions_lock = threading.Lock()
         self.series = RollingSeries(self.gui.plot_points)
         self.events = EventWatcher(self)
-        self.live = LiveImage(self.server, tuple(engine.parts.resolution), scale=self.gui.image_scale,
+        snap = engine.snapshot(events=0)
+        self.live = LiveImage(self.server, snap.resolution, scale=self.gui.image_scale,
                               jpeg_quality=self.gui.jpeg_quality, trace_points=self.gui.trace_points)  # fmt: skip
         self.scene3d = Scene3D(self.server)
-        self._parts = engine.parts
-        self.scene3d.build(engine.parts.world, self.live.plane)
+        self._session_id = snap.session_id
+        self.scene3d.build(snap.world, self.live.plane)
         self._set_initial_camera()
         self.server.scene.on_click()(self._on_click)
         estop = self.server.gui.add_command("E-STOP", description="Emergency stop (Escape)",
@@ -121,7 +124,7 @@ class Console:
         s = ClientSession(self, client)
         with self._sessions_lock:
             self.sessions[client.client_id] = s
-        if self.engine.arbiter.holder is None:
+        if self.engine.snapshot(events=0).holder is None:
             # The first browser controls; the engine's queue orders competing requests.
             self.engine.submit(c.AcquireControl(source=s.source))
         build_client_gui(s)
@@ -134,12 +137,13 @@ class Console:
             s = self.sessions.pop(client.client_id, None)
         if s is None:
             return
-        if self.engine.arbiter.holder == s.source:
+        snap = self.engine.snapshot(events=0)
+        if snap.holder == s.source:
             # Deadman: the operator is gone, so autonomous motion pauses before control is freed.
-            if self.engine.state in (EngineState.RUNNING, EngineState.CONVERGED):
+            if snap.state in (EngineState.RUNNING, EngineState.CONVERGED):
                 self.engine.submit(c.Pause(source=s.source))
             self.engine.submit(c.ReleaseControl(source=s.source))
-            self.engine.arbiter.forget(s.source)
+            self.engine.submit(c.SourceGone(source=s.source))
             for other in self.all_sessions():
                 other.notify(
                     "Control is free", f"{s.source} left; take control to command.", "warning", 8
@@ -167,18 +171,19 @@ class Console:
             s.notify("Replay", "Clicks do not command the robot during a replay: Back to live first.",
                      "warning", 4)  # fmt: skip
             return
-        holder = self.engine.arbiter.holder
+        snap = self.engine.snapshot(events=0)
+        holder = snap.holder
         if holder not in (None, s.source):
             s.notify(
                 "Read-only", f"{holder} has control: take control to set targets.", "warning", 4
             )
             return
-        if getattr(self.engine, "point_dim", 2) != 2:
+        if snap.point_dim != 2:
             s.notify("3-D sensor session", "Image clicks set nothing here: the feedback is in mm."
                      " Enter the tip's goal in the Goal tab (x, y, z).", "warning", 6)  # fmt: skip
             return
         s.rapid_click()
-        out = s.tool.click(hit, tuple(self.engine.nogo))
+        out = s.tool.click(hit, snap.nogo)
         self.show_draft(s)
         for hook in s.after_click:
             hook()
@@ -192,14 +197,16 @@ class Console:
         self.live.set_draft(s.tool.draft(), path=s.tool.mode == "path")
 
     # ------------------------------------------------------------------ refresh (GUI thread)
-    def _check_session(self) -> None:
-        if self.engine.parts is not self._parts:
-            self._on_new_session()
+    def _snapshot(self, events: int = 0) -> EngineSnapshot:
+        """The engine's state; rebuilds what depends on the session when it was swapped."""
+        snap = self.engine.snapshot(events)
+        if snap.session_id != self._session_id:
+            self._on_new_session(snap)
+        return snap
 
     def push_frame(self, now: float) -> None:
         """A new camera sample: draw and push it (GUI thread)."""
-        self._check_session()
-        self.live.refresh(self.engine, now)
+        self.live.refresh(self._snapshot(), now)
 
     def replay_tick(self, dt: float) -> None:
         """Advance the replays of the browsers that replay (GUI thread)."""
@@ -209,16 +216,16 @@ class Console:
 
     def status_tick(self, now: float) -> None:
         """Status, plots, events, roles, 3-D view; the overlay of a still camera (GUI thread)."""
-        self._check_session()
-        self.live.refresh(self.engine, now)
+        snap = self._snapshot(self.gui.events_shown)
+        self.live.refresh(snap, now)
         sessions = self.all_sessions()
-        view = read_status(self.engine)
-        if self.engine.latest is not None:
+        view = read_status(snap)
+        if snap.latest is not None:
             self.series.add(view.step, view.t_s, view.ede, view.ymm)
         t, ede, ymm = self.series.arrays()
-        events = self.engine.recent_events(self.gui.events_shown)
+        events = list(snap.events)
         self.events.check()
-        self.scene3d.update(self.engine.parts.world)
+        self.scene3d.update(snap.world)
         for s in sessions:
             s.set_operator(view.holder in (None, s.source))
             for fn in s.refreshers:
@@ -228,19 +235,19 @@ class Console:
                 s.panel.show_plots(t, ede, ymm)
                 s.panel.show_events(events)
 
-    def _on_new_session(self) -> None:
+    def _on_new_session(self, snap: EngineSnapshot) -> None:
         """The engine's parts were swapped (``ChooseSession``): rebuild what depends on them."""
-        parts = self._parts = self.engine.parts
+        self._session_id = snap.session_id
         self.series.clear()
-        self.live.reset(tuple(parts.resolution))
-        self.scene3d.build(parts.world, self.live.plane)
+        self.live.reset(snap.resolution)
+        self.scene3d.build(snap.world, self.live.plane)
         self._set_initial_camera()
         for s in self.all_sessions():
             if s.close_replay is not None:
                 s.close_replay()
             build_client_gui(s)
             set_view(s, s.view)
-            s.notify("New session", f"{parts.robot} in {parts.scene}, seed {parts.seed}", "info", 4)
+            s.notify("New session", f"{snap.robot} in {snap.scene}, seed {snap.seed}", "info", 4)
 
     @property
     def ticks(self) -> int:

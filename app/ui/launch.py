@@ -9,9 +9,12 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from app.ui.config import ConsoleConfig
+
+if TYPE_CHECKING:
+    from app.backend.engine import SessionEngine
 
 log = logging.getLogger(__name__)
 
@@ -35,7 +38,7 @@ class ConsoleApp:
 
     def __init__(self, cfg: ConsoleConfig) -> None:
         self.cfg = cfg
-        self.engine: Any = None
+        self.engine: SessionEngine | None = None
         self.recorder: Any = None
         self.recording: Any = None
         self.api: Any = None

@@ -106,4 +106,4 @@ def build_client_gui(s: ClientSession) -> None:
                          ("Replay", build_recordings_tab)):  # fmt: skip
         with tabs.add_tab(label):
             build(gui, s)
-    s.set_operator(s.console.engine.arbiter.holder in (None, s.source))
+    s.set_operator(s.console.engine.snapshot(events=0).holder in (None, s.source))

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import viser
 
+from app.backend.engine.snapshot import EngineSnapshot
 from app.backend.goals.goal import GoalError, goal_indices
 from app.backend.goals.shape_fit import fitted_arcs
 from app.backend.rerun_log.geometry import circumcircle, shape_points
@@ -35,9 +36,9 @@ def placeholder(resolution: tuple[int, int]) -> np.ndarray:
     return np.full((height, width, 3), 40, dtype=np.uint8)
 
 
-def tip_index(parts: Any) -> int | None:
+def tip_index(roles: dict[str, tuple[int, ...]]) -> int | None:
     """Index of the tip marker in the feature sample, or None."""
-    tip = parts.roles.get("tip", ())
+    tip = roles.get("tip", ())
     return int(tip[0]) if len(tip) else None
 
 
@@ -67,27 +68,26 @@ def _goal_target(goal: Any) -> tuple[float, float] | None:
     return float(goal.gamma_d[0]), float(goal.gamma_d[1])
 
 
-def overlay_for(engine: Any, sample: Any, trace: np.ndarray | None, draft=(),
+def overlay_for(snap: EngineSnapshot, sample: Any, trace: np.ndarray | None, draft=(),
                 draft_path: bool = False) -> OverlayData:  # fmt: skip
-    """Overlay data of the live view from the engine's published state.
+    """Overlay data of the live view from one snapshot of the engine.
 
     In a 3-D sensor session (points in mm) no point is drawn: they are not pixels.
     """
-    parts = engine.parts
-    goal, waypoints, nogo = engine.goal, list(engine.waypoints), tuple(engine.nogo)
+    goal, waypoints, nogo = snap.goal, snap.waypoints, snap.nogo
     points = valid = circle = circle_pts = None
     arcs: tuple = ()
     if sample is not None and np.shape(sample.points)[-1] == 2:
         points = np.asarray(sample.points, dtype=float)
         valid = np.array([getattr(s, "value", s) == "ok" for s in sample.status], dtype=bool)
-        circle, circle_pts, arcs = _shape_fit(goal, parts.roles, points, valid)
-    path = getattr(engine, "path", None)
+        circle, circle_pts, arcs = _shape_fit(goal, snap.roles, points, valid)
+    path = snap.path
     route = None if path is None or path.units != "px" else np.asarray(path.points, dtype=float)
     wps = tuple((float(w.gamma_d[0]), float(w.gamma_d[1])) for w in waypoints if w.kind == "target")
     return OverlayData(
         points=points,
         valid=valid,
-        tip_index=tip_index(parts),
+        tip_index=tip_index(snap.roles),
         target=_goal_target(goal),
         waypoints=wps,
         trace=None if points is None else trace,
@@ -156,27 +156,27 @@ class LiveImage:
             self._draft, self._draft_path = tuple(points), bool(path)
 
     @staticmethod
-    def _overlay_key(engine: Any) -> tuple:
-        goal = engine.goal
+    def _overlay_key(snap: EngineSnapshot) -> tuple:
+        goal = snap.goal
         return (
             None if goal is None else (goal.kind, goal.gamma_d),
-            tuple(w.gamma_d for w in engine.waypoints),
-            tuple(engine.nogo),
-            id(getattr(engine, "path", None)),
+            tuple(w.gamma_d for w in snap.waypoints),
+            snap.nogo,
+            id(snap.path),
         )
 
-    def refresh(self, engine: Any, now: float | None = None) -> bool:
+    def refresh(self, snap: EngineSnapshot, now: float | None = None) -> bool:
         """Draw and push the newest frame when it is new, or when only the overlay changed
         and the frame is stale (see the module docstring); True when an image was sent.
 
         Args:
-            engine: the session engine (read only).
+            snap: the engine's state (its newest sample is drawn).
             now: monotonic time, s (None: now).
         """
         now = time.monotonic() if now is None else now
-        sample = engine.latest_sample()
+        sample = snap.sample
         index = None if sample is None else sample.index
-        overlay = (*self._overlay_key(engine), self._draft, self._draft_path)
+        overlay = (*self._overlay_key(snap), self._draft, self._draft_path)
         new_frame = index != self._last_index
         if not new_frame and (overlay == self._last_overlay or now - self._drawn_at < self.stale_s):
             return False
@@ -184,7 +184,7 @@ class LiveImage:
         image = frame.image if frame is not None else placeholder(self.plane.resolution)
         if image.shape[1::-1] != self.plane.resolution:
             return False  # a frame of the previous session; the next tick has the new one
-        tip = tip_index(engine.parts)
+        tip = tip_index(snap.roles)
         with self._lock:
             p = None if sample is None else np.asarray(sample.points, dtype=float)
             if new_frame and p is not None and p.shape[-1] == 2 and tip is not None:
@@ -194,7 +194,7 @@ class LiveImage:
             draft, draft_path = self._draft, self._draft_path
         self.redraws += not new_frame and self._last_index is not False
         self._last_index, self._last_overlay, self._drawn_at = index, overlay, now
-        data = overlay_for(engine, sample, trace, draft, draft_path)
+        data = overlay_for(snap, sample, trace, draft, draft_path)
         drawn = render_overlay(image, data, scale=self.scale)
         self.last_drawn = (data, drawn)
         before = self.handle._data

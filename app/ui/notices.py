@@ -30,7 +30,7 @@ class EventWatcher:
 
     def new_events(self) -> list[Any]:
         """Events since the previous call (the first call only marks the position)."""
-        events = self.console.engine.recent_events(self.window)
+        events = self.console.engine.snapshot(self.window).events
         if not events:
             return []
         if self._last is None:

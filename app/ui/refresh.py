@@ -45,13 +45,7 @@ class RefreshThread:
 
     def _wait_frame(self, seen: int | None, timeout_s: float) -> Any:
         """The newest sample if its index is not ``seen`` (waits up to ``timeout_s``)."""
-        engine = self.console.engine
-        wait = getattr(engine, "wait_sample", None)
-        if wait is None:  # an engine without the notification: a plain sleep
-            self._stop.wait(timeout_s)
-            sample = engine.latest_sample()
-            return sample if sample is not None and sample.index != seen else None
-        return wait(seen, timeout_s)
+        return self.console.engine.wait_sample(seen, timeout_s)
 
     def _run(self) -> None:
         gui = self.console.gui

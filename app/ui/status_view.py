@@ -1,7 +1,8 @@
-"""One read of the engine's state per GUI tick, and its rendering as HTML.
+"""The status panel's view of one engine snapshot, and its rendering as HTML.
 
-The status tick (~10 Hz) builds one :class:`StatusView` and every client's panel shows
-it, so the engine is read once per tick whatever the number of browsers.
+The status tick (~10 Hz) takes one :class:`~app.backend.engine.snapshot.EngineSnapshot`,
+builds one :class:`StatusView` from it and every client's panel shows it, so the engine is
+read once per tick whatever the number of browsers.
 """
 
 from __future__ import annotations
@@ -12,7 +13,11 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from app.backend.engine.snapshot import EngineSnapshot
 from app.backend.engine.telemetry import SessionEvent
+from app.backend.goals.goal import Goal, GoalError, goal_indices
+from app.backend.goals.shape_fit import fitted_arcs
+from app.interfaces.features import FeatureSample
 
 #: Phase -> badge colour (the paper's phases; idle is grey).
 PHASE_COLOURS = {
@@ -82,41 +87,35 @@ class StatusView(NamedTuple):
     """Feature source: ``camera``, or a 3-D sensor (``em``, ``fbg``)."""
 
 
-def _stats(t: Any, unit: str) -> str:
-    d = t.as_dict() if t is not None else {"n": 0}
-    if not d["n"]:
+def _stats(t: dict[str, Any] | None, unit: str) -> str:
+    if not t or not t["n"]:
         return ""
-    return f"RMS {d['rms']:.2f} {unit}, max {d['max']:.2f} {unit}"
+    return f"RMS {t['rms']:.2f} {unit}, max {t['max']:.2f} {unit}"
 
 
-def path_text(engine: Any) -> str:
+def path_text(snap: EngineSnapshot) -> str:
     """Phase, path time and tracking error, ``""`` without a path, e.g.
     ``"follow 3.2/15.0 s; tracked RMS 0.50 px, max 1.36 px; true tip RMS …"``.
 
     *tracked*: the error the controller sees (the tracker's tip); *true tip*: the
     simulator's (absent on hardware).
     """
-    path = getattr(engine, "path", None)
+    path = snap.path
     if path is None:
         return ""
     unit = path.units
-    text = (
-        f"{engine.path_phase} {min(engine.path_t_s, path.duration_s):.1f}/{path.duration_s:.1f} s"
-    )
-    measured, true = _stats(engine.tracking_measured, unit), _stats(engine.tracking, unit)
+    text = f"{snap.path_phase} {min(snap.path_t_s, path.duration_s):.1f}/{path.duration_s:.1f} s"
+    measured, true = _stats(snap.tracking_measured, unit), _stats(snap.tracking, unit)
     for label, stats in (("tracked", measured), ("true tip", true)):
         if stats:
             text += f"; {label} {stats}"
     return text
 
 
-def shape_text(goal: Any, sample: Any, roles: dict) -> str:
+def shape_text(goal: Goal | None, sample: FeatureSample | None, roles: dict) -> str:
     """Signed radii of the arcs fitted to the newest points of a shape goal, or ``""``."""
     if goal is None or goal.kind not in ("s_shape", "mixed") or sample is None:
         return ""
-    from app.backend.goals.goal import GoalError, goal_indices
-    from app.backend.goals.shape_fit import fitted_arcs
-
     pts = np.asarray(sample.points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 2:
         return ""
@@ -128,34 +127,32 @@ def shape_text(goal: Any, sample: Any, roles: dict) -> str:
     return ", ".join("straight" if r is None else f"R {r:+.0f} px" for r in radii)
 
 
-def read_status(engine: Any) -> StatusView:
-    """Read the engine once (no arm call: only the engine's published state)."""
-    rec = engine.latest
-    parts = engine.parts
-    goal = engine.goal
+def read_status(snap: EngineSnapshot) -> StatusView:
+    """What the status panel shows, from one snapshot of the engine."""
+    rec, goal = snap.latest, snap.goal
     nan = float("nan")
     return StatusView(
-        state=engine.state.value,
-        phase=engine.phase.value,
-        mode=engine.mode if rec is None else rec.mode,
+        state=snap.state.value,
+        phase=snap.phase.value,
+        mode=snap.mode if rec is None else rec.mode,
         step=0 if rec is None else int(rec.step),
         ede=nan if rec is None else float(rec.ede),
         ymm=nan if rec is None else float(rec.ymm),
         loop_hz=0.0 if rec is None else float(rec.loop_hz),
         t_s=0.0 if rec is None else float(rec.t_s),
         goal="none" if goal is None else goal.describe(),
-        holder=engine.arbiter.holder,
-        estop=bool(engine.estopped),
-        fault=engine.fault_reason or "",
-        robot=parts.robot,
-        scene=str(parts.scene),
-        arm_kind=parts.arm_kind,
-        joint_names=tuple(parts.arm.joint_names),
+        holder=snap.holder,
+        estop=snap.estop,
+        fault=snap.fault,
+        robot=snap.robot,
+        scene=snap.scene,
+        arm_kind=snap.arm_kind,
+        joint_names=snap.joint_names,
         theta=() if rec is None else tuple(float(x) for x in rec.theta),
-        unit=getattr(parts.source, "units", "px") if goal is None else goal.unit,
-        path=path_text(engine),
-        shape=shape_text(goal, engine.latest_sample(), parts.roles),
-        feedback=getattr(parts.source, "kind", "camera"),
+        unit=snap.unit,
+        path=path_text(snap),
+        shape=shape_text(goal, snap.sample, snap.roles),
+        feedback=snap.feedback,
     )
 
 

@@ -9,7 +9,6 @@ import pytest
 from app.backend.cli.run import main as run_main
 from app.backend.engine import EngineConfig, SessionEngine
 from app.backend.engine import commands as c
-from app.backend.engine.snapshot import state_dict
 from app.backend.engine.telemetry import EngineState
 from app.backend.goals.goal import KPX
 from app.backend.session.factory import SimOptions, sim_factory
@@ -148,7 +147,7 @@ def test_sensor_session_refuses_pixel_goals():
         assert engine.submit_wait(c.Start(source="test")).ok
         rec = engine.step()
         assert rec.points.shape == (8, 3) and rec.goal_kind == "position3d"
-        snap = state_dict(engine)
+        snap = engine.snapshot().as_json()
         assert (snap["feedback"], snap["point_dim"], snap["point_unit"]) == ("fbg", 3, "mm")
         assert snap["goal"]["unit"] == "mm" and snap["goal"]["eps"] == 0.25
     finally:
@@ -161,12 +160,12 @@ def test_snapshot_has_the_fitted_arcs_and_the_path(engine_factory):
     assert engine.submit_wait(c.SetShape(radii=(300.0, 300.0), source="test")).ok
     assert engine.submit_wait(c.Start(source="test")).ok
     engine.step()
-    arcs = state_dict(engine)["shape_fit"]
+    arcs = engine.snapshot().as_json()["shape_fit"]
     assert len(arcs) == 2 and all(len(a["points"]) == 24 for a in arcs)
     assert all(a["signed_radius_px"] > 0 for a in arcs)  # the home pose is a C
     rows = ((0.0, 150.0, 120.0), (2.0, 160.0, 120.0))
     assert engine.submit_wait(c.SetPath(points=rows, source="test")).ok
-    snap = state_dict(engine)
+    snap = engine.snapshot().as_json()
     assert snap["path"]["phase"] == "approach" and snap["path"]["points"] == [list(r) for r in rows]
     assert snap["goal"]["kind"] == "target" and snap["goal"]["gamma_d"] == [150.0, 120.0]
 

@@ -22,15 +22,15 @@ from typing import Any
 
 import numpy as np
 
-from app.backend.session.sources import FeatureSample
 from app.interfaces.arm import ArmFault, JointState
+from app.interfaces.features import FeatureSample
 from app.interfaces.tracker import PointStatus
 
 FAULTS = ("lost", "swap", "outliers", "nan", "drop", "latency")
 
 
 class FaultySource:
-    """A :class:`~app.backend.session.sources.FeatureSource` that corrupts samples on request."""
+    """A :class:`~app.interfaces.features.FeatureSource` that corrupts samples on request."""
 
     def __init__(self, inner: Any, markers: tuple[int, ...], seed: int = 0) -> None:
         """Args:

@@ -24,7 +24,7 @@ def main() -> int:
     rec = Recorder(RecorderConfig(directory=directory, flush_interval_s=0.2))
     rec.start()
     rec.open(meta_from_engine(engine))
-    engine.sinks.append(rec)
+    engine.add_sink(rec)
     rng = np.random.default_rng(1)
     targets = [parts.world.sample_target(rng) for _ in range(3)]
     engine.submit_wait(c.Enable(home=True, source="child"))

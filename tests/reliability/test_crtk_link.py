@@ -97,7 +97,7 @@ def linked():
     def make(config: EngineConfig) -> tuple[SessionEngine, Collector]:
         engine = SessionEngine(parts, method_config("paper", "endowrist5", 3), config)
         sink = Collector()
-        engine.sinks.append(sink)
+        engine.add_sink(sink)
         engine.start_loop()
         made.append(engine)
         return engine, sink

@@ -49,29 +49,29 @@ def test_s_shape_arcs_path_and_redraws_on_a_still_cm3(server):
         live = LiveImage(server, engine.parts.resolution, scale=2, jpeg_quality=80, trace_points=50)
         engine.step()  # lockstep: one camera sample
         assert engine.submit_wait(c.SetShape(radii=(300.0, -300.0), source="t")).ok
-        assert live.refresh(engine, now=0.0)
+        assert live.refresh(engine.snapshot(), now=0.0)
         data, img = live.last_drawn
         assert len(data.arcs) == 2 and data.circle is None and len(data.circle_points) == 5
         for arc, colour in zip(data.arcs, ov.ARCS, strict=True):  # one colour per segment
             assert _share(img, arc[2:-2], colour) > 0.8
-        assert read_status(engine).shape.count("R ") == 2
+        assert read_status(engine.snapshot()).shape.count("R ") == 2
         # The same frame is not encoded again; an overlay change redraws it only when stale.
-        assert not live.refresh(engine, now=0.1) and live.frames_encoded == 1
+        assert not live.refresh(engine.snapshot(), now=0.1) and live.frames_encoded == 1
         assert engine.submit_wait(c.SetMixed(u=150.0, v=100.0, radius_px=250.0, source="t")).ok
-        assert not live.refresh(engine, now=0.1) and live.frames_encoded == 1
-        live.refresh(engine, now=0.1 + live.stale_s)
+        assert not live.refresh(engine.snapshot(), now=0.1) and live.frames_encoded == 1
+        live.refresh(engine.snapshot(), now=0.1 + live.stale_s)
         assert live.frames_encoded == 2 and live.redraws == 1
         data, img = live.last_drawn
         assert data.target == (150.0, 100.0) and len(data.arcs) == 1
         engine.step()  # a new frame: drawn once, not counted as a redraw
-        live.refresh(engine, now=0.2 + live.stale_s)
+        live.refresh(engine.snapshot(), now=0.2 + live.stale_s)
         assert live.frames_encoded == 3 and live.redraws == 1
         rows = ((0.0, 150.0, 100.0), (2.0, 170.0, 100.0), (4.0, 170.0, 120.0))
         assert engine.submit_wait(c.SetPath(points=rows, source="t")).ok
-        live.refresh(engine, now=10.0)
+        live.refresh(engine.snapshot(), now=10.0)
         data, img = live.last_drawn
         assert data.path is not None and _share(img, [(160.0, 100.0), (170.0, 110.0)], ov.PATH) == 1
-        assert read_status(engine).path.startswith("approach 0.0/4.0 s")
+        assert read_status(engine.snapshot()).path.startswith("approach 0.0/4.0 s")
     finally:
         engine.close()
 
@@ -82,10 +82,10 @@ def test_a_sensor_session_draws_no_points_and_reports_mm(server):
         live = LiveImage(server, engine.parts.resolution, scale=2, jpeg_quality=80, trace_points=50)
         engine.step()
         assert np.shape(engine.latest_sample().points)[-1] == 3
-        live.refresh(engine, now=0.0)
+        live.refresh(engine.snapshot(), now=0.0)
         data, _ = live.last_drawn
         assert data.points is None and data.trace is None  # mm are not pixels
-        view = read_status(engine)
+        view = read_status(engine.snapshot())
         assert view.unit == "mm" and view.feedback == "em"
         assert not engine.submit_wait(c.SetTarget(u=100.0, v=100.0, source="t")).ok
     finally:

@@ -18,8 +18,8 @@ from typing import Annotated, Any
 from fastapi import FastAPI, Header, HTTPException, WebSocket, WebSocketDisconnect
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat
 
+from app.backend.engine import SessionEngine
 from app.backend.engine import commands as c
-from app.backend.engine.snapshot import state_dict
 from app.backend.recording.index import RecordingNameError, list_recordings, recording_info
 
 log = logging.getLogger(__name__)
@@ -144,7 +144,9 @@ class CommandResponse(BaseModel):
 Client = Annotated[str | None, Header(alias="X-DDPMI-Client", max_length=64)]
 
 
-def create_app(engine: Any, *, recordings_dir: str | pathlib.Path = "recordings") -> FastAPI:
+def create_app(
+    engine: SessionEngine, *, recordings_dir: str | pathlib.Path = "recordings"
+) -> FastAPI:
     """The API over one session engine."""
     app = FastAPI(title="ddpmi-console", version="0.1.0", description=__doc__)
     rec_dir = pathlib.Path(recordings_dir)
@@ -161,7 +163,7 @@ def create_app(engine: Any, *, recordings_dir: str | pathlib.Path = "recordings"
     @app.get("/api/state")
     def get_state() -> dict[str, Any]:
         """Mode, state, phase, step, EDE, YMM, Ĵ, θ, target and recent events."""
-        return state_dict(engine)
+        return engine.snapshot().as_json()
 
     @app.post("/api/session")
     def post_session(body: SessionBody, x_ddpmi_client: Client = None) -> CommandResponse:
@@ -292,7 +294,7 @@ def create_app(engine: Any, *, recordings_dir: str | pathlib.Path = "recordings"
         period = 1.0 / min(30.0, max(10.0, hz))
         try:
             while True:
-                await ws.send_json(state_dict(engine, events=5))
+                await ws.send_json(engine.snapshot(events=5).as_json())
                 await asyncio.sleep(period)
         except (WebSocketDisconnect, RuntimeError):
             return

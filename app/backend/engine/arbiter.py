@@ -13,7 +13,7 @@ import threading
 from app.backend.engine import commands as c
 
 #: Commands any source may send, whoever holds control.
-UNRESTRICTED = (c.EStop, c.AcquireControl, c.ReleaseControl)
+UNRESTRICTED = (c.EStop, c.AcquireControl, c.ReleaseControl, c.SourceGone)
 
 
 class ControlDenied(PermissionError):

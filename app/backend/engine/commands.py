@@ -164,6 +164,11 @@ class ReleaseControl(Command):
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
+class SourceGone(Command):
+    """The source went away (a browser closed): control is freed at once if it held it."""
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
 class SetShape(Command):
     """S-shape goal on five body points: signed radii of the two consecutive segments."""
 

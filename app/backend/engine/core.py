@@ -4,43 +4,54 @@ the phase detector, driven by commands from one thread-safe queue.
 Every step (one control period):
 
 1. apply the queued commands (:mod:`app.backend.engine.handlers`);
-2. measure: joint state, setpoint, operating state, arm events, features;
-3. when RUNNING in autonomy: ``Δθ = controller.step(θ, v)`` and send the absolute
-   ``servo_jp(setpoint + Δθ)``; in teleop: the pending jog, at most Δθmax per step;
-4. label the phase, publish a :class:`StepRecord` to every sink;
-5. lockstep only: advance the arm's clock by one period.
+2. measure, decide and command (:mod:`app.backend.engine.loop`, judged by
+   :mod:`app.backend.engine.watchdogs`, goals moved by :mod:`app.backend.engine.path_following`);
+3. publish the :class:`StepRecord` to every sink;
+4. lockstep only: advance the arm's clock by one period.
 
-States mirror CRTK and the dVRK: DISABLED -> ENABLED -> HOMED -> RUNNING / PAUSED /
-CONVERGED, and FAULT (arm fault, tracking lost beyond a timeout, repeated solver
-failures, E-stop). E-stop holds at once, from the caller's thread, and needs Enable.
+The states (:mod:`app.backend.engine.state`) mirror CRTK and the dVRK. E-stop holds at once,
+from the caller's thread, and needs Enable.
+
+Public API: :meth:`~SessionEngine.submit` / :meth:`~SessionEngine.submit_wait` (commands),
+:meth:`~SessionEngine.snapshot` (one consistent read of the state), sinks
+(:meth:`~SessionEngine.add_sink`, :meth:`~SessionEngine.report`), samples for viewers
+(:meth:`~SessionEngine.latest_sample`, :meth:`~SessionEngine.wait_sample`), and the loop
+(:meth:`~SessionEngine.step`, :meth:`~SessionEngine.start_loop`, :meth:`~SessionEngine.close`).
 """
 
 from __future__ import annotations
 
 import collections
 import concurrent.futures
+import dataclasses
 import logging
 import queue
 import threading
 import time
 from collections.abc import Callable
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
 from app.backend.engine import commands as c
 from app.backend.engine.arbiter import Arbiter, ControlDenied
 from app.backend.engine.config import EngineConfig
+from app.backend.engine.context import SessionState
+from app.backend.engine.goal_commands import GoalSetter
 from app.backend.engine.handlers import CommandHandlers, CommandRejected
 from app.backend.engine.loop import ControlStep
 from app.backend.engine.parts import PartsFactory, SessionParts
+from app.backend.engine.path_following import PathFollower
+from app.backend.engine.snapshot import EngineSnapshot, take_snapshot
+from app.backend.engine.state import StateMachine
 from app.backend.engine.telemetry import EngineState, Phase, SessionEvent, StepRecord
-from app.backend.engine.watchdogs import GapWatch, JumpGate, LatencyWatch, StallWatch
+from app.backend.engine.watchdogs import Watchdogs
 from app.backend.goals.goal import Goal
-from app.backend.session.sources import FeatureSample
+from app.backend.goals.paths import TargetPath, TrackingStats
 from app.control.config import ControllerConfig
 from app.control.phases import PhaseDetector
-from app.interfaces.arm import ArmState, Steppable
+from app.interfaces.arm import Steppable
+from app.interfaces.features import FeatureSample
 
 log = logging.getLogger(__name__)
 
@@ -57,7 +68,16 @@ class CommandResult(NamedTuple):
     ``conflict`` (not allowed in the current state), ``timeout`` or ``error``."""
 
 
-class SessionEngine(CommandHandlers, ControlStep):
+class StepSink(Protocol):
+    """Takes every step record (recorders, loggers); optionally ``write_frame(sample)`` for
+    every camera sample in real time and ``close(outcome)`` when the engine closes."""
+
+    def write(self, rec: StepRecord) -> None:
+        """One step (control thread): must not block for long."""
+        ...
+
+
+class SessionEngine:
     """Runs one session; see the module docstring for the step sequence."""
 
     def __init__(
@@ -75,10 +95,11 @@ class SessionEngine(CommandHandlers, ControlStep):
         self.controller_config = controller_config
         self.controller_factory = controller_factory
         self.arbiter = Arbiter()
-        self.phase_detector = PhaseDetector()
-        self.sinks: list[Any] = []
+        self.machine = StateMachine()
+        self.arm_lock = threading.RLock()
+        self._phase_detector = PhaseDetector()
+        self._sinks: list[StepSink] = []
         self._queue: queue.Queue[tuple[c.Command, concurrent.futures.Future]] = queue.Queue()
-        self._arm_lock = threading.RLock()
         self._estop = threading.Event()
         self._events: collections.deque[SessionEvent] = collections.deque(
             maxlen=self.config.event_history
@@ -95,53 +116,32 @@ class SessionEngine(CommandHandlers, ControlStep):
         self._camera_thread: threading.Thread | None = None
         self._running = threading.Event()
         self._t0 = time.monotonic()
-        self._loop_hz = 0.0
-        self._last_tick: float | None = None
-        self._reset_session_state()
-        self.state = EngineState.DISABLED
-        self._sync_state_from_arm()
-
-    # ------------------------------------------------------------------ session state
-    def _reset_session_state(self) -> None:
-        """Per-session fields (also after ChooseSession)."""
-        self.step_index = 0
-        self.mode = "autonomy"
-        self.goal: Goal | None = None
-        self.waypoints: list[Goal] = []
-        self.controller: Any = None
-        self.phase = Phase.IDLE
-        self.nogo: tuple[tuple[float, float, float, float], ...] = ()
-        self._jog_remaining = np.zeros(len(self.parts.arm.joint_names))
-        self._last_valid_t: float | None = None
-        self._last_sample_index = -1
-        self._prev_status = ""
-        self._fault_reason = ""
-        self._solver_fail_reported = False
-        self._reset_guards()
-
-    def _reset_guards(self) -> None:
-        """Fresh watchdogs (:mod:`app.backend.engine.watchdogs`) for a new session."""
-        cfg = self.config
-        width = self.parts.resolution[0] if self.parts.resolution else 320
-        self.jump_gate = JumpGate(cfg.max_point_jump_px * width / 320.0, cfg.jump_confirm_frames)
-        self.stall_watch = StallWatch(
-            round(cfg.unreachable_window_s * cfg.control_hz), cfg.unreachable_progress
+        self.session = SessionState(len(parts.arm.joint_names))
+        self.path_follower = PathFollower(self)
+        self.goals = GoalSetter(self, self.path_follower)
+        self.watchdogs = Watchdogs(self)
+        self.handlers = CommandHandlers(self, self.goals, self.path_follower)
+        self.control = ControlStep(
+            self, self.watchdogs, self.goals, self.path_follower, self._phase_detector
         )
-        self.latency_watch = LatencyWatch(cfg.max_frame_latency_s)
-        self.frame_gap = GapWatch()
-        self.feedback_gap = GapWatch()
-        self._guard_key: tuple[int, int] | None = None
-        self._stall_key: tuple[int, int] | None = None
-        self._autonomy_step = -2
+        self._session_id = 0
+        self.machine.follow_arm(parts.arm.operating_state())
 
-    def _sync_state_from_arm(self) -> None:
-        op = self.parts.arm.operating_state()
-        if op.state is ArmState.FAULT:
-            self.state = EngineState.FAULT
-        elif op.state is ArmState.ENABLED:
-            self.state = EngineState.HOMED if op.is_homed else EngineState.ENABLED
-        else:
-            self.state = EngineState.DISABLED
+    # ------------------------------------------------------------------ read-only views
+    @property
+    def state(self) -> EngineState:
+        """The session state."""
+        return self.machine.state
+
+    @property
+    def fault_reason(self) -> str:
+        """Why the engine is in FAULT ("" otherwise)."""
+        return self.machine.fault_reason
+
+    @property
+    def estopped(self) -> bool:
+        """True after an E-stop until the next Enable."""
+        return self._estop.is_set()
 
     @property
     def t_s(self) -> float:
@@ -156,19 +156,82 @@ class SessionEngine(CommandHandlers, ControlStep):
         return 1.0 / self.config.control_hz
 
     @property
-    def fault_reason(self) -> str:
-        """Why the engine is in FAULT ("" otherwise)."""
-        return self._fault_reason if self.state is EngineState.FAULT else ""
-
-    @property
-    def estopped(self) -> bool:
-        """True after an E-stop until the next Enable."""
-        return self._estop.is_set()
+    def session_id(self) -> int:
+        """Changes when the session is rebuilt (``ChooseSession`` swaps the parts)."""
+        return self._session_id
 
     @property
     def latest(self) -> StepRecord | None:
         """The newest step record."""
         return self._latest
+
+    @property
+    def step_index(self) -> int:
+        """Control steps of this session so far."""
+        return self.session.step_index
+
+    @property
+    def mode(self) -> str:
+        """``autonomy`` or ``teleop``."""
+        return self.session.mode
+
+    @property
+    def goal(self) -> Goal | None:
+        """The active goal."""
+        return self.session.goal
+
+    @property
+    def waypoints(self) -> list[Goal]:
+        """Goals still to visit after this one."""
+        return list(self.session.waypoints)
+
+    @property
+    def controller(self) -> Any:
+        """The controller (None until Start)."""
+        return self.session.controller
+
+    @property
+    def phase(self) -> Phase:
+        """The phase label of the latest step."""
+        return self.session.phase
+
+    @property
+    def nogo(self) -> tuple[tuple[float, float, float, float], ...]:
+        """The operator's no-go rectangles, px."""
+        return self.session.nogo
+
+    @property
+    def path(self) -> TargetPath | None:
+        """The path being followed, or None."""
+        return self.path_follower.path
+
+    @property
+    def path_phase(self) -> str:
+        """``none``, ``approach``, ``follow`` or ``done``."""
+        return self.path_follower.phase
+
+    @property
+    def path_dynamic(self) -> bool:
+        """True when the path is followed with velocity feed-forward."""
+        return self.path_follower.dynamic
+
+    @property
+    def tracking(self) -> TrackingStats | None:
+        """Tracking error of the simulator's true tip along the path."""
+        return self.path_follower.tracking
+
+    @property
+    def tracking_measured(self) -> TrackingStats | None:
+        """Tracking error of the measured tip along the path."""
+        return self.path_follower.tracking_measured
+
+    def path_dict(self) -> dict[str, Any] | None:
+        """JSON-friendly path state (``ddpmi run --json``, the snapshot)."""
+        return self.path_follower.as_dict()
+
+    def snapshot(self, events: int = 20) -> EngineSnapshot:
+        """One consistent read of everything an operator view shows (no arm call)."""
+        return take_snapshot(self, events)
 
     def latest_sample(self) -> FeatureSample | None:
         """The newest feature sample (with its frame), for viewers."""
@@ -194,10 +257,24 @@ class SessionEngine(CommandHandlers, ControlStep):
         with self._events_lock:
             return list(self._events)[-limit:]
 
-    # ------------------------------------------------------------------ events
+    # ------------------------------------------------------------------ sinks and events
+    def add_sink(self, sink: StepSink) -> None:
+        """Publish every step record to ``sink`` (once, however often it is added)."""
+        if sink not in self._sinks:
+            self._sinks.append(sink)
+
+    def remove_sink(self, sink: StepSink) -> None:
+        """Stop publishing to ``sink`` (it is not closed)."""
+        if sink in self._sinks:
+            self._sinks.remove(sink)
+
+    def report(self, kind: str, message: str, level: str = "info") -> SessionEvent:
+        """An event from a sink or a watcher (e.g. ``recording``) into the session's log."""
+        return self.emit(kind, message, level)
+
     def emit(self, kind: str, message: str, level: str = "info", **data: Any) -> SessionEvent:
         """Record an event (it goes out with the next step record)."""
-        ev = SessionEvent(self.step_index, self.t_s, kind, level, message, dict(data))
+        ev = SessionEvent(self.session.step_index, self.t_s, kind, level, message, dict(data))
         with self._events_lock:
             self._events.append(ev)
             self._pending_events.append(ev)
@@ -211,17 +288,84 @@ class SessionEngine(CommandHandlers, ControlStep):
         fut: concurrent.futures.Future[CommandResult] = concurrent.futures.Future()
         self._queue.put((c.Pause(source=f"engine: {reason}"), fut))
 
+    # ------------------------------------------------------------------ for the collaborators
     def fault(self, reason: str, **data: Any) -> None:
         """Enter FAULT: hold the arm and say why."""
-        with self._arm_lock:
+        with self.arm_lock:
             try:
                 self.parts.arm.hold()
             except Exception as exc:  # noqa: BLE001 - a dead link must not hide the fault
                 log.error("hold failed during fault: %s", exc)
-        if self.state is not EngineState.FAULT:
-            self.state = EngineState.FAULT
-            self._fault_reason = reason
+        if self.machine.fault(reason):
             self.emit("fault", reason, "error", **data)
+
+    def hold(self) -> None:
+        """Hold the arm and drop pending jogs."""
+        with self.arm_lock:
+            self.parts.arm.hold()
+        self.session.jog_remaining[:] = 0.0
+
+    def restart_estimate(self, goal: Goal) -> None:
+        """A fresh controller for ``goal`` (Ĵ from Ĵ(0)), phases labelled from scratch."""
+        self.session.controller = self._new_controller(goal)
+        self._phase_detector.reset()
+
+    def _new_controller(self, goal: Goal) -> Any:
+        if self.controller_factory is not None:
+            return self.controller_factory(self, goal)
+        from app.control.dynamic import DynamicDDPMIController
+
+        # the static DD-PMI controller exactly, until a path sets a moving goal
+        limits = self.parts.arm.joint_limits
+        ctrl = DynamicDDPMIController(
+            self.controller_config,
+            goal.feature(),
+            len(self.parts.arm.joint_names),
+            limits=(np.asarray(limits.lower, float), np.asarray(limits.upper, float)),
+            weights=None if goal.weights is None else np.asarray(goal.weights),
+        )
+        ctrl.set_goal(goal.gamma_d_array)
+        return ctrl
+
+    def estop_now(self) -> None:
+        """Latch the E-stop and hold at once (any thread)."""
+        self._estop.set()
+        with self.arm_lock:
+            try:
+                self.parts.arm.hold()
+            except Exception as exc:  # noqa: BLE001
+                log.error("hold failed on E-stop: %s", exc)
+        self.session.jog_remaining[:] = 0.0
+
+    def clear_estop(self) -> None:
+        """Release the E-stop latch (Enable)."""
+        self._estop.clear()
+
+    def replace_parts(self, parts: SessionParts) -> None:
+        """Swap in a new session's parts; the old ones are closed, the session starts afresh."""
+        old = self.parts
+        with self.arm_lock, self._source_lock, self._sample_lock:
+            self.parts = parts
+            self._latest_sample = None
+            self._session_id += 1
+        old.close()
+        self.path_follower.clear()
+        self.session = SessionState(len(parts.arm.joint_names))
+        self.watchdogs.reset()
+        self._phase_detector.reset()
+        self.machine.follow_arm(parts.arm.operating_state())
+
+    def preset_for(self, parts: SessionParts) -> None:
+        """Another robot: its joints have other units and bounds, so take the method's preset."""
+        from app.backend.session.presets import method_config
+
+        try:
+            cfg = method_config(self.config.method, parts.robot, len(parts.arm.joint_names))
+        except ValueError:
+            return  # a method we have no preset for: keep what the operator set
+        self.controller_config = cfg
+        self.emit("params", f"parameters: the {self.config.method} preset for {parts.robot}",
+                  config=dataclasses.asdict(cfg))  # fmt: skip
 
     # ------------------------------------------------------------------ commands
     def submit(self, cmd: c.Command) -> concurrent.futures.Future[CommandResult]:
@@ -229,12 +373,13 @@ class SessionEngine(CommandHandlers, ControlStep):
 
         Validation that needs no loop state (control ownership, pixel ranges, finite
         numbers) happens here, so a bad command is refused at once and changes nothing.
-        E-stop is applied immediately in the caller's thread as well as queued.
+        E-stop is applied immediately in the caller's thread as well as queued, and so is
+        freeing control when a source is gone.
         """
         fut: concurrent.futures.Future[CommandResult] = concurrent.futures.Future()
         try:
             self.arbiter.check(cmd)
-            self.prevalidate(cmd)
+            self.handlers.prevalidate(cmd)
         except ControlDenied as exc:
             fut.set_result(CommandResult(False, str(exc), "denied"))
             return fut
@@ -242,7 +387,9 @@ class SessionEngine(CommandHandlers, ControlStep):
             fut.set_result(CommandResult(False, str(exc), "invalid"))
             return fut
         if isinstance(cmd, c.EStop):
-            self._estop_now(cmd.source)
+            self.estop_now()
+        elif isinstance(cmd, c.SourceGone):
+            self.arbiter.forget(cmd.source)
         self._queue.put((cmd, fut))
         return fut
 
@@ -260,15 +407,6 @@ class SessionEngine(CommandHandlers, ControlStep):
                 False, f"the engine did not answer within {timeout_s:g} s", "timeout"
             )
 
-    def _estop_now(self, source: str) -> None:
-        self._estop.set()
-        with self._arm_lock:
-            try:
-                self.parts.arm.hold()
-            except Exception as exc:  # noqa: BLE001
-                log.error("hold failed on E-stop: %s", exc)
-        self._jog_remaining[:] = 0.0
-
     def _drain_commands(self) -> None:
         while True:
             try:
@@ -276,7 +414,7 @@ class SessionEngine(CommandHandlers, ControlStep):
             except queue.Empty:
                 return
             try:
-                message = self.apply(cmd)
+                message = self.handlers.apply(cmd)
                 result = CommandResult(True, message)
             except ControlDenied as exc:
                 result = CommandResult(False, str(exc), "denied")
@@ -293,15 +431,33 @@ class SessionEngine(CommandHandlers, ControlStep):
         """Run one control period (commands, measure, control, publish, advance)."""
         self._drain_commands()
         try:
-            rec = self._step_inner()
+            rec = self.control.run(self._new_sample())
         except Exception as exc:  # noqa: BLE001 - stop safely on any fault
             log.exception("control step failed")
             self.fault(f"internal error in the control step: {type(exc).__name__}: {exc}")
-            rec = self._hold_record()
+            rec = self.control.hold_record()
+        with self._events_lock:
+            events, self._pending_events = tuple(self._pending_events), []
+        rec = dataclasses.replace(rec, events=events)
         self._publish(rec)
         self._advance()
-        self.step_index += 1
+        self.session.step_index += 1
         return rec
+
+    def _new_sample(self) -> FeatureSample | None:
+        """The newest sample not used yet (None when no new frame arrived)."""
+        if self.parts.lockstep:
+            sample = self.parts.source.sample()
+            if sample is not None:
+                with self._sample_lock:
+                    self._latest_sample = sample
+        else:
+            sample = self.latest_sample()
+        s = self.session
+        if sample is None or sample.index == s.last_sample_index:
+            return None
+        s.last_sample_index = sample.index
+        return sample
 
     def _advance(self) -> None:
         arm = self.parts.arm
@@ -310,7 +466,7 @@ class SessionEngine(CommandHandlers, ControlStep):
 
     def _publish(self, rec: StepRecord) -> None:
         self._latest = rec
-        for sink in list(self.sinks):
+        for sink in list(self._sinks):
             try:
                 sink.write(rec)
             except Exception as exc:  # noqa: BLE001 - a sink must not stop control
@@ -339,11 +495,16 @@ class SessionEngine(CommandHandlers, ControlStep):
             if t is not None:
                 t.join(timeout=timeout_s)
         self._thread = self._camera_thread = None
-        with self._arm_lock:
+        with self.arm_lock:
             try:
                 self.parts.arm.hold()
             except Exception:  # noqa: BLE001
                 pass
+
+    @property
+    def loop_alive(self) -> bool:
+        """True while the control-loop thread runs."""
+        return self._thread is not None and self._thread.is_alive()
 
     def _control_loop(self) -> None:
         period = self.period_s
@@ -372,7 +533,7 @@ class SessionEngine(CommandHandlers, ControlStep):
                 with self._sample_ready:
                     self._latest_sample = sample
                     self._sample_ready.notify_all()
-                for sink in list(self.sinks):
+                for sink in list(self._sinks):
                     write_frame = getattr(sink, "write_frame", None)
                     if write_frame is not None:
                         try:
@@ -389,12 +550,12 @@ class SessionEngine(CommandHandlers, ControlStep):
     def close(self) -> None:
         """Stop threads, close sinks and parts; idempotent."""
         self.stop_loop()
-        for sink in list(self.sinks):
+        for sink in list(self._sinks):
             close = getattr(sink, "close", None)
             if close is not None:
                 try:
-                    close({"state": str(self.state), "steps": self.step_index})
+                    close({"state": str(self.state), "steps": self.session.step_index})
                 except Exception as exc:  # noqa: BLE001
                     log.error("closing sink %r failed: %s", sink, exc)
-        self.sinks.clear()
+        self._sinks.clear()
         self.parts.close()

@@ -1,35 +1,33 @@
-"""How the engine applies each command (a mixin of ``SessionEngine``).
+"""How the engine applies each command: one handler per command type, in a typed table.
 
-``prevalidate`` runs in the sender's thread and refuses what is wrong whatever the
-state (a pixel outside the image, a NaN, an out-of-range parameter); ``apply`` runs in
-the loop thread, between two control steps, and refuses what the current state does
-not allow. A refused command changes nothing.
+:meth:`CommandHandlers.prevalidate` runs in the sender's thread and refuses what is wrong
+whatever the state (a pixel outside the image, a NaN, an out-of-range parameter);
+:meth:`CommandHandlers.apply` runs in the loop thread, between two control steps, and refuses
+what the current state does not allow. A refused command changes nothing.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
+from typing import Any, Protocol
 
 import numpy as np
 
 from app.backend.engine import commands as c
-from app.backend.engine.goal_commands import BeyondGoals
+from app.backend.engine.arbiter import Arbiter
+from app.backend.engine.context import EngineContext, rebase
+from app.backend.engine.goal_commands import GOAL_COMMANDS, GoalSetter
+from app.backend.engine.parts import PartsFactory, SessionParts
+from app.backend.engine.path_following import PathFollower
+from app.backend.engine.state import CAN_START
 from app.backend.engine.telemetry import EngineState, Phase
-from app.backend.goals.goal import (
-    Goal,
-    GoalError,
-    curvature_goal,
-    goal_indices,
-    target_goal,
-    waypoint_goals,
-)
+from app.backend.goals.goal import GoalError
 from app.backend.goals.paths import PathError
 from app.control.config import ControllerConfig, J0Config
 
-#: States in which a goal may be driven.
-_CAN_START = (EngineState.HOMED, EngineState.PAUSED, EngineState.CONVERGED, EngineState.RUNNING)
-
+S = EngineState
 
 #: Largest per-step bound an operator may set, as a fraction of the joint's range.
 MAX_STEP_FRACTION = 0.05
@@ -39,26 +37,77 @@ class CommandRejected(ValueError):
     """The command is not valid now; the message says why."""
 
 
-class CommandHandlers(BeyondGoals):
-    """``prevalidate`` and ``apply`` for every command type (the S-shape, mixed, sensor and
-    path goals: :class:`app.backend.engine.goal_commands.BeyondGoals`)."""
+class EngineControls(EngineContext, Protocol):
+    """What the handlers need of the engine beyond :class:`EngineContext`."""
+
+    arbiter: Arbiter
+    factory: PartsFactory | None
+
+    def estop_now(self) -> None:
+        """Latch the E-stop and hold at once."""
+        ...
+
+    def clear_estop(self) -> None:
+        """Release the E-stop latch (Enable)."""
+        ...
+
+    def replace_parts(self, parts: SessionParts) -> None:
+        """Swap in a new session's parts (the old ones are closed), fresh session state."""
+        ...
+
+    def preset_for(self, parts: SessionParts) -> None:
+        """Take the method's preset for another robot's joints."""
+        ...
+
+
+Handler = Callable[[Any], str]
+"""Applies one command (of the type it is registered for); returns what happened."""
+
+
+class CommandHandlers:
+    """``prevalidate`` and ``apply`` for every command type."""
+
+    def __init__(self, ctx: EngineControls, goals: GoalSetter, path: PathFollower) -> None:
+        self.ctx = ctx
+        self.goals = goals
+        self.path = path
+        self.table: dict[type[c.Command], Handler] = {
+            c.SetTarget: self._goal,
+            c.SetWaypoints: self._goal,
+            c.SetCurvature: self._goal,
+            c.SetShape: self._goal,
+            c.SetMixed: self._goal,
+            c.SetSensorTarget: self._goal,
+            c.SetPath: self.goals.set_path,
+            c.Start: self._start,
+            c.Pause: self._pause,
+            c.Resume: self._resume,
+            c.Stop: self._stop,
+            c.EStop: self._estop,
+            c.Enable: self._enable,
+            c.Home: self._home,
+            c.Disable: self._disable,
+            c.Jog: self._jog,
+            c.SetMode: self._set_mode,
+            c.SetParams: self._set_params,
+            c.SetNoGo: self._set_nogo,
+            c.ChooseSession: self._choose_session,
+            c.AcquireControl: self._acquire,
+            c.ReleaseControl: self._release,
+            c.SourceGone: self._source_gone,
+        }
+        """Command type -> its handler."""
 
     # ---------------------------------------------------------------- validation
     def prevalidate(self, cmd: c.Command) -> None:
         """State-free checks; raises :class:`CommandRejected` with a clear message."""
-        res = self.parts.resolution
         try:
-            self.prevalidate_beyond(cmd)
-            if isinstance(cmd, c.SetTarget):
-                target_goal(cmd.u, cmd.v, res)
-            elif isinstance(cmd, c.SetWaypoints):
-                waypoint_goals(cmd.points, res)
-            elif isinstance(cmd, c.SetCurvature):
-                curvature_goal(radius_px=cmd.radius_px, kappa=cmd.kappa)
+            if isinstance(cmd, GOAL_COMMANDS):
+                self.goals.check(cmd)
             elif isinstance(cmd, c.SetParams):
-                self._params_config(cmd)
+                self.params_config(cmd)
             elif isinstance(cmd, c.Jog):
-                self._jog_index(cmd.joint)
+                self.jog_index(cmd.joint)
                 if not (isinstance(cmd.delta, int | float) and math.isfinite(cmd.delta)):
                     raise CommandRejected(f"jog delta must be a finite number, got {cmd.delta!r}")
             elif isinstance(cmd, c.SetNoGo):
@@ -77,8 +126,9 @@ class CommandHandlers(BeyondGoals):
         except (GoalError, PathError) as exc:
             raise CommandRejected(str(exc)) from None
 
-    def _jog_index(self, joint: int | str) -> int:
-        names = list(self.parts.arm.joint_names)
+    def jog_index(self, joint: int | str) -> int:
+        """The index of ``joint`` (an index or a name) among the controlled inputs."""
+        names = list(self.ctx.parts.arm.joint_names)
         if isinstance(joint, str):
             if joint not in names:
                 raise CommandRejected(f"unknown joint {joint!r}; one of {names}")
@@ -87,8 +137,9 @@ class CommandHandlers(BeyondGoals):
             raise CommandRejected(f"joint index must be in [0, {len(names)}), got {joint!r}")
         return joint
 
-    def _params_config(self, cmd: c.SetParams) -> ControllerConfig:
-        cfg = self.controller_config
+    def params_config(self, cmd: c.SetParams) -> ControllerConfig:
+        """The controller configuration ``cmd`` asks for (checked, not applied)."""
+        cfg = self.ctx.controller_config
         changes: dict = {}
         for name in ("beta", "eps_px", "filter_lambda", "j0_scale"):
             value = getattr(cmd, name)
@@ -103,12 +154,12 @@ class CommandHandlers(BeyondGoals):
         if cmd.qp_backend is not None:
             changes["qp_backend"] = cmd.qp_backend
         if cmd.step_max is not None:
-            n = len(self.parts.arm.joint_names)
+            n = len(self.ctx.parts.arm.joint_names)
             if len(cmd.step_max) != n:
                 raise CommandRejected(f"step_max needs {n} entries, got {len(cmd.step_max)}")
-            limits = self.parts.arm.joint_limits
+            limits = self.ctx.parts.arm.joint_limits
             span = np.asarray(limits.upper, float) - np.asarray(limits.lower, float)
-            for name, x, cap in zip(self.parts.arm.joint_names, cmd.step_max,
+            for name, x, cap in zip(self.ctx.parts.arm.joint_names, cmd.step_max,
                                     MAX_STEP_FRACTION * span, strict=True):  # fmt: skip
                 if not (isinstance(x, int | float) and math.isfinite(x) and 0 < x <= cap):
                     raise CommandRejected(
@@ -140,280 +191,205 @@ class CommandHandlers(BeyondGoals):
     # ---------------------------------------------------------------- dispatch
     def apply(self, cmd: c.Command) -> str:
         """Apply one command between two steps; returns what happened."""
-        handler = getattr(self, "_on_" + type(cmd).__name__, None)
+        handler = self.table.get(type(cmd))
         if handler is None:
             raise CommandRejected(f"unknown command {type(cmd).__name__}")
         return handler(cmd)
 
     def _require(self, *states: EngineState, action: str) -> None:
-        if self.state not in states:
+        state = self.ctx.machine.state
+        if state not in states:
             allowed = ", ".join(s.value for s in states)
-            raise CommandRejected(f"cannot {action} in state {self.state.value} (needs {allowed})")
+            raise CommandRejected(f"cannot {action} in state {state.value} (needs {allowed})")
+
+    def _no_estop(self) -> None:
+        if self.ctx.estopped:
+            raise CommandRejected("E-stop is active: Enable first")
 
     # ---------------------------------------------------------------- goals
-    def _set_goal(self, goal: Goal, waypoints: list[Goal], source: str, *, path=None) -> str:
+    def _goal(self, cmd: c.Command) -> str:
+        goals = self.goals.goals_of(cmd)
         try:
-            idx = goal_indices(goal, self.parts.roles)
+            return self.goals.set(goals[0], goals[1:], cmd.source)
         except GoalError as exc:
             raise CommandRejected(str(exc)) from None
-        self.parts.roles.setdefault(goal.role, idx)  # e.g. "mixed" composed from tip + curvature
-        if path is None:
-            self._clear_path()
-        kind_changed = self.goal is None or goal.kind != self.goal.kind
-        self.goal, self.waypoints = goal, waypoints
-        self._apply_goal_eps(goal)
-        if self.controller is not None and not kind_changed:
-            self.controller.set_goal(goal.gamma_d_array)
-            self._apply_goal_weights(goal)
-            if self.state is EngineState.CONVERGED:
-                self.state = EngineState.RUNNING
-        elif self.controller is not None:
-            # Another feature (another N): a fresh estimate, keep running if we were.
-            self.controller = self._new_controller(goal)
-            self.phase_detector.reset()
-            if self.state is EngineState.CONVERGED:
-                self.state = EngineState.RUNNING
-        self.emit("goal", f"goal: {goal.describe()}" + (f" (+{len(waypoints)} waypoints)" if waypoints else ""),
-                  goal=goal.kind, gamma_d=list(goal.gamma_d), source=source,
-                  waypoints=[list(w.gamma_d) for w in waypoints])  # fmt: skip
-        return goal.describe()
-
-    def _on_SetTarget(self, cmd: c.SetTarget) -> str:
-        return self._set_goal(target_goal(cmd.u, cmd.v, self.parts.resolution), [], cmd.source)
-
-    def _on_SetWaypoints(self, cmd: c.SetWaypoints) -> str:
-        goals = waypoint_goals(cmd.points, self.parts.resolution)
-        return self._set_goal(goals[0], goals[1:], cmd.source)
-
-    def _on_SetCurvature(self, cmd: c.SetCurvature) -> str:
-        return self._set_goal(
-            curvature_goal(radius_px=cmd.radius_px, kappa=cmd.kappa), [], cmd.source
-        )
-
-    def _new_controller(self, goal: Goal):
-        if self.controller_factory is not None:
-            return self.controller_factory(self, goal)
-        from app.control.dynamic import DynamicDDPMIController
-
-        # the static DD-PMI controller exactly, until a path sets a moving goal
-        limits = self.parts.arm.joint_limits
-        ctrl = DynamicDDPMIController(
-            self.controller_config,
-            goal.feature(),
-            len(self.parts.arm.joint_names),
-            limits=(np.asarray(limits.lower, float), np.asarray(limits.upper, float)),
-            weights=None if goal.weights is None else np.asarray(goal.weights),
-        )
-        ctrl.set_goal(goal.gamma_d_array)
-        return ctrl
 
     # ---------------------------------------------------------------- run control
-    def _on_Start(self, cmd: c.Start) -> str:
-        if self.estopped:
-            raise CommandRejected("E-stop is active: Enable first")
-        self._require(*_CAN_START, action="start")
-        if self.goal is None:
+    def _start(self, cmd: c.Start) -> str:
+        ctx, s = self.ctx, self.ctx.session
+        self._no_estop()
+        self._require(*CAN_START, action="start")
+        if s.goal is None:
             raise CommandRejected("no goal set: set a target or a curvature first")
-        if self.path is not None and self.path_phase != "approach":
-            self._restart_path()  # a path starts over with its approach
-            self.goal = self._path_goal(self.path.start)
-            if self.controller is not None:
-                self.controller.set_goal(self.goal.gamma_d_array)
-        if self.state is EngineState.HOMED or self.controller is None:
-            self.controller = self._new_controller(self.goal)
-            self.phase_detector.reset()
-            self.phase = Phase.LEARNING
-        self.mode = "autonomy"
-        self.state = EngineState.RUNNING
-        self.emit("state", f"running towards {self.goal.describe()}", source=cmd.source)
+        if self.path.path is not None and self.path.phase != "approach":
+            self.path.restart()  # a path starts over with its approach
+            s.goal = self.path.goal_at(self.path.path.start)
+            if s.controller is not None:
+                s.controller.set_goal(s.goal.gamma_d_array)
+        if ctx.machine.state is S.HOMED or s.controller is None:
+            ctx.restart_estimate(s.goal)
+            s.phase = Phase.LEARNING
+        s.mode = "autonomy"
+        ctx.machine.to(S.RUNNING)
+        ctx.emit("state", f"running towards {s.goal.describe()}", source=cmd.source)
         return "running"
 
-    def _on_Pause(self, cmd: c.Pause) -> str:
-        self._require(EngineState.RUNNING, EngineState.CONVERGED, action="pause")
-        self._hold()
-        self.state = EngineState.PAUSED
-        self.emit("state", "paused", source=cmd.source)
+    def _pause(self, cmd: c.Pause) -> str:
+        self._require(S.RUNNING, S.CONVERGED, action="pause")
+        self.ctx.hold()
+        self.ctx.machine.to(S.PAUSED)
+        self.ctx.emit("state", "paused", source=cmd.source)
         return "paused"
 
-    def _on_Resume(self, cmd: c.Resume) -> str:
-        if self.estopped:
-            raise CommandRejected("E-stop is active: Enable first")
-        self._require(EngineState.PAUSED, action="resume")
-        if self.goal is None or self.controller is None:
+    def _resume(self, cmd: c.Resume) -> str:
+        s = self.ctx.session
+        self._no_estop()
+        self._require(S.PAUSED, action="resume")
+        if s.goal is None or s.controller is None:
             raise CommandRejected("nothing to resume: Start instead")
-        self._rebase_controller()
-        self.mode = "autonomy"
-        self.state = EngineState.RUNNING
-        self.emit("state", "resumed", source=cmd.source)
+        rebase(s.controller)
+        s.mode = "autonomy"
+        self.ctx.machine.to(S.RUNNING)
+        self.ctx.emit("state", "resumed", source=cmd.source)
         return "running"
 
-    def _on_Stop(self, cmd: c.Stop) -> str:
-        self._hold()
-        if self.state in (EngineState.RUNNING, EngineState.PAUSED, EngineState.CONVERGED):
-            self.state = EngineState.HOMED
-        self.controller = None
-        self.phase = Phase.IDLE
-        self._jog_remaining[:] = 0.0
-        self.emit("state", "stopped", source=cmd.source)
+    def _stop(self, cmd: c.Stop) -> str:
+        ctx, s = self.ctx, self.ctx.session
+        ctx.hold()
+        if ctx.machine.state in (S.RUNNING, S.PAUSED, S.CONVERGED):
+            ctx.machine.to(S.HOMED)
+        s.controller = None
+        s.phase = Phase.IDLE
+        ctx.emit("state", "stopped", source=cmd.source)
         return "stopped"
 
-    def _on_EStop(self, cmd: c.EStop) -> str:
+    def _estop(self, cmd: c.EStop) -> str:
         # The hold already happened in submit(); here the state follows.
-        self._estop_now(cmd.source)
-        self.state = EngineState.FAULT
-        self._fault_reason = "E-STOP"
-        self.emit("estop", f"E-STOP from {cmd.source}: holding; Enable to continue", "error",
-                  source=cmd.source)  # fmt: skip
+        self.ctx.estop_now()
+        self.ctx.machine.estop()
+        self.ctx.emit("estop", f"E-STOP from {cmd.source}: holding; Enable to continue", "error",
+                      source=cmd.source)  # fmt: skip
         return "E-stop: holding"
 
-    def _hold(self) -> None:
-        with self._arm_lock:
-            self.parts.arm.hold()
-        self._jog_remaining[:] = 0.0
-
-    def _rebase_controller(self) -> None:
-        rebase = getattr(self.controller, "rebase", None)
-        if rebase is not None:
-            rebase()
-
     # ---------------------------------------------------------------- arm state
-    def _on_Enable(self, cmd: c.Enable) -> str:
-        arm = self.parts.arm
-        with self._arm_lock:
+    def _enable(self, cmd: c.Enable) -> str:
+        ctx, s = self.ctx, self.ctx.session
+        arm = ctx.parts.arm
+        with ctx.arm_lock:
             arm.enable()
-            self._estop.clear()
-            self.state = EngineState.ENABLED
-            self._fault_reason = ""
-            self.controller = None
-            self.phase = Phase.IDLE
-            self.emit("state", "enabled", source=cmd.source)
+            ctx.clear_estop()
+            ctx.machine.to(S.ENABLED)
+            s.controller = None
+            s.phase = Phase.IDLE
+            ctx.emit("state", "enabled", source=cmd.source)
             if cmd.home:
                 arm.home()
         return self._after_home() if cmd.home else "enabled"
 
     def _after_home(self) -> str:
-        op = self.parts.arm.operating_state()
-        if op.is_homed:
-            self.state = EngineState.HOMED
-            self.emit("state", "homed")
+        if self.ctx.parts.arm.operating_state().is_homed:
+            self.ctx.machine.to(S.HOMED)
+            self.ctx.emit("state", "homed")
             return "homed"
-        self.fault("homing failed")
+        self.ctx.fault("homing failed")
         raise CommandRejected("homing failed")
 
-    def _on_Home(self, cmd: c.Home) -> str:
-        if self.estopped:
-            raise CommandRejected("E-stop is active: Enable first")
-        self._require(EngineState.ENABLED, EngineState.HOMED, action="home")
-        with self._arm_lock:
-            self.parts.arm.home()
+    def _home(self, cmd: c.Home) -> str:
+        self._no_estop()
+        self._require(S.ENABLED, S.HOMED, action="home")
+        with self.ctx.arm_lock:
+            self.ctx.parts.arm.home()
         return self._after_home()
 
-    def _on_Disable(self, cmd: c.Disable) -> str:
-        with self._arm_lock:
-            self.parts.arm.hold()
-            self.parts.arm.disable()
-        self.state = EngineState.DISABLED
-        self.controller = None
-        self.phase = Phase.IDLE
-        self.emit("state", "disabled", source=cmd.source)
+    def _disable(self, cmd: c.Disable) -> str:
+        ctx, s = self.ctx, self.ctx.session
+        with ctx.arm_lock:
+            ctx.parts.arm.hold()
+            ctx.parts.arm.disable()
+        ctx.machine.to(S.DISABLED)
+        s.controller = None
+        s.phase = Phase.IDLE
+        ctx.emit("state", "disabled", source=cmd.source)
         return "disabled"
 
     # ---------------------------------------------------------------- teleop
-    def _on_Jog(self, cmd: c.Jog) -> str:
-        if self.estopped:
-            raise CommandRejected("E-stop is active: Enable first")
-        self._require(*_CAN_START, action="jog")
-        i = self._jog_index(cmd.joint)
-        if self.mode != "teleop":
-            self.mode = "teleop"
-            self.emit("mode", "teleop: operator drives the joints", source=cmd.source)
-        self._jog_remaining[i] += float(cmd.delta)
-        return f"jog {self.parts.arm.joint_names[i]} by {cmd.delta:g}"
+    def _jog(self, cmd: c.Jog) -> str:
+        s = self.ctx.session
+        self._no_estop()
+        self._require(*CAN_START, action="jog")
+        i = self.jog_index(cmd.joint)
+        if s.mode != "teleop":
+            s.mode = "teleop"
+            self.ctx.emit("mode", "teleop: operator drives the joints", source=cmd.source)
+        s.jog_remaining[i] += float(cmd.delta)
+        return f"jog {self.ctx.parts.arm.joint_names[i]} by {cmd.delta:g}"
 
-    def _on_SetMode(self, cmd: c.SetMode) -> str:
-        if cmd.mode == self.mode:
+    def _set_mode(self, cmd: c.SetMode) -> str:
+        s = self.ctx.session
+        if cmd.mode == s.mode:
             return f"already in {cmd.mode}"
         if cmd.mode == "autonomy":
-            self._jog_remaining[:] = 0.0
-            self._rebase_controller()
-        self.mode = cmd.mode
-        self.emit("mode", f"mode: {cmd.mode}", source=cmd.source)
+            s.jog_remaining[:] = 0.0
+            rebase(s.controller)
+        s.mode = cmd.mode
+        self.ctx.emit("mode", f"mode: {cmd.mode}", source=cmd.source)
         return cmd.mode
 
     # ---------------------------------------------------------------- parameters and session
-    def _on_SetParams(self, cmd: c.SetParams) -> str:
-        cfg = self._params_config(cmd)
-        j0_changed = cfg.j0 != self.controller_config.j0
-        if cmd.eps_px is not None and (self.goal is None or self.goal.eps is None):
-            self._session_eps = cfg.eps  # ε of px goals; a goal with its own unit keeps its ε
-        self.controller_config = cfg
-        if self.controller is not None:
-            if j0_changed and self.goal is not None:
-                self.controller = self._new_controller(self.goal)
-                self.phase_detector.reset()
+    def _set_params(self, cmd: c.SetParams) -> str:
+        ctx, s = self.ctx, self.ctx.session
+        cfg = self.params_config(cmd)
+        j0_changed = cfg.j0 != ctx.controller_config.j0
+        if cmd.eps_px is not None and (s.goal is None or s.goal.eps is None):
+            self.goals.session_eps = cfg.eps  # ε of px goals; a goal with its own unit keeps its ε
+        ctx.controller_config = cfg
+        if s.controller is not None:
+            if j0_changed and s.goal is not None:
+                ctx.restart_estimate(s.goal)
             else:
-                self.controller.set_config(cfg)
-        self.emit("params", "parameters changed", source=cmd.source,
-                  config=dataclasses.asdict(cfg))  # fmt: skip
+                s.controller.set_config(cfg)
+        ctx.emit("params", "parameters changed", source=cmd.source,
+                 config=dataclasses.asdict(cfg))  # fmt: skip
         return "parameters applied"
 
-    def _on_SetNoGo(self, cmd: c.SetNoGo) -> str:
-        self.nogo = tuple(tuple(float(x) for x in r) for r in cmd.rects)
-        if not self.nogo and self.controller is not None:
-            self.controller.set_feature_constraints([])
-        self.emit("nogo", f"{len(self.nogo)} no-go region(s)", rects=[list(r) for r in self.nogo])
-        return f"{len(self.nogo)} no-go region(s)"
+    def _set_nogo(self, cmd: c.SetNoGo) -> str:
+        s = self.ctx.session
+        s.nogo = tuple(tuple(float(x) for x in r) for r in cmd.rects)
+        if not s.nogo and s.controller is not None:
+            s.controller.set_feature_constraints([])
+        self.ctx.emit("nogo", f"{len(s.nogo)} no-go region(s)", rects=[list(r) for r in s.nogo])
+        return f"{len(s.nogo)} no-go region(s)"
 
-    def _on_ChooseSession(self, cmd: c.ChooseSession) -> str:
-        if self.state in (EngineState.RUNNING, EngineState.CONVERGED):
+    def _choose_session(self, cmd: c.ChooseSession) -> str:
+        ctx = self.ctx
+        if ctx.machine.state in (S.RUNNING, S.CONVERGED):
             raise CommandRejected("stop the running session before choosing another")
-        if self.factory is None:
+        if ctx.factory is None:
             raise CommandRejected("this session cannot be rebuilt (no factory)")
-        robot = cmd.robot or self.parts.robot
-        scene = cmd.scene or self.parts.scene
-        seed = self.parts.seed if cmd.seed is None else int(cmd.seed)
+        robot = cmd.robot or ctx.parts.robot
+        scene = cmd.scene or ctx.parts.scene
+        seed = ctx.parts.seed if cmd.seed is None else int(cmd.seed)
         try:
-            new_parts = self.factory(robot, scene, seed)
+            new_parts = ctx.factory(robot, scene, seed)
         except Exception as exc:  # noqa: BLE001 - a bad scene must not kill the session
             raise CommandRejected(f"cannot build {robot} in {scene}: {exc}") from None
-        old = self.parts
-        with self._arm_lock, self._source_lock, self._sample_lock:
-            self.parts = new_parts
-            self._latest_sample = None
-        old.close()
-        if new_parts.robot != old.robot:
-            self._preset_for(new_parts)
-        self._clear_path()
-        self._reset_session_state()
-        self.phase_detector.reset()
-        self._sync_state_from_arm()
-        self.emit(
-            "session",
-            f"session: {robot} in {scene}, seed {seed}",
-            robot=robot,
-            scene=scene,
-            seed=seed,
-        )
+        if new_parts.robot != ctx.parts.robot:
+            ctx.preset_for(new_parts)
+        ctx.replace_parts(new_parts)
+        ctx.emit("session", f"session: {robot} in {scene}, seed {seed}", robot=robot, scene=scene,
+                 seed=seed)  # fmt: skip
         return f"{robot} / {scene} / seed {seed}"
 
-    def _preset_for(self, parts) -> None:
-        """Another robot: its joints have other units and bounds, so take the method's preset."""
-        from app.backend.session.presets import method_config
-
-        try:
-            cfg = method_config(self.config.method, parts.robot, len(parts.arm.joint_names))
-        except ValueError:
-            return  # a method we have no preset for: keep what the operator set
-        self.controller_config = cfg
-        self.emit("params", f"parameters: the {self.config.method} preset for {parts.robot}",
-                  config=dataclasses.asdict(cfg))  # fmt: skip
-
-    def _on_AcquireControl(self, cmd: c.AcquireControl) -> str:
-        msg = self.arbiter.acquire(cmd.source, force=cmd.force)
-        self.emit("control", msg, source=cmd.source)
+    def _acquire(self, cmd: c.AcquireControl) -> str:
+        msg = self.ctx.arbiter.acquire(cmd.source, force=cmd.force)
+        self.ctx.emit("control", msg, source=cmd.source)
         return msg
 
-    def _on_ReleaseControl(self, cmd: c.ReleaseControl) -> str:
-        msg = self.arbiter.release(cmd.source)
-        self.emit("control", msg, source=cmd.source)
+    def _release(self, cmd: c.ReleaseControl) -> str:
+        msg = self.ctx.arbiter.release(cmd.source)
+        self.ctx.emit("control", msg, source=cmd.source)
         return msg
+
+    def _source_gone(self, cmd: c.SourceGone) -> str:
+        # control was freed in submit(), at once
+        return f"{cmd.source} is gone"

@@ -1,4 +1,11 @@
-"""The measurement-and-control part of one engine step (a mixin of ``SessionEngine``)."""
+"""The measurement-and-control part of one engine step.
+
+:meth:`ControlStep.run`: measure (joint state, setpoint, operating state, arm events,
+features); when RUNNING in autonomy ``Δθ = controller.step(θ, v)`` and the absolute
+``servo_jp(setpoint + Δθ)``; in teleop the pending jog, at most Δθmax per step; then the
+:class:`StepRecord`. The watchdogs (:mod:`app.backend.engine.watchdogs`) judge the data on the
+way, path following (:mod:`app.backend.engine.path_following`) moves the goal.
+"""
 
 from __future__ import annotations
 
@@ -7,213 +14,216 @@ from typing import Any
 
 import numpy as np
 
+from app.backend.engine.context import EngineContext
+from app.backend.engine.goal_commands import GoalSetter
+from app.backend.engine.path_following import PathFollower
 from app.backend.engine.telemetry import EngineState, Phase, StepRecord
-from app.backend.engine.watch import ACTIVE, Watchdogs
-from app.backend.session.sources import FeatureSample
-from app.control.phases import CONTACT, CONVERGED, CONVERGING, LEARNING
-from app.interfaces.arm import ArmState, JointState
+from app.backend.engine.watchdogs import Watchdogs
+from app.control.constraints import NoGoRect
+from app.control.phases import CONTACT, CONVERGED, CONVERGING, LEARNING, PhaseDetector
+from app.interfaces.arm import ArmState, JointState, OperatingState
+from app.interfaces.features import FeatureSample
 
 _PHASES = {LEARNING: Phase.LEARNING, CONVERGING: Phase.CONVERGING, CONTACT: Phase.CONTACT,
            CONVERGED: Phase.CONVERGED}  # fmt: skip
 
-__all__ = ["ACTIVE", "ControlStep"]
 
+class ControlStep:
+    """One control period's measure, decide, command and record (see the module docstring)."""
 
-class ControlStep(Watchdogs):
-    """``_step_inner``: measure, decide, command; used by :class:`SessionEngine`."""
+    def __init__(
+        self,
+        ctx: EngineContext,
+        watchdogs: Watchdogs,
+        goals: GoalSetter,
+        path: PathFollower,
+        phase_detector: PhaseDetector,
+    ) -> None:
+        self.ctx = ctx
+        self.watchdogs = watchdogs
+        self.goals = goals
+        self.path = path
+        self.phase_detector = phase_detector
+        self.loop_hz = 0.0
+        """Measured control-loop rate (exponential average), Hz."""
+        self._last_tick: float | None = None
 
     # ---------------------------------------------------------------- measurement
-    def _measure(self) -> tuple[JointState, JointState, Any]:
-        arm = self.parts.arm
-        with self._arm_lock:
+    def _measure(self) -> tuple[JointState, JointState, OperatingState]:
+        ctx = self.ctx
+        arm = ctx.parts.arm
+        with ctx.arm_lock:
             js = arm.measured_js()
             sp = arm.setpoint_js()
             op = arm.operating_state()
             arm_events = arm.drain_events()
         for ev in arm_events:
-            self.emit("arm", ev.message, ev.level)
-        if op.state is ArmState.FAULT and self.state is not EngineState.FAULT:
-            self.fault("arm FAULT: " + (arm_events[-1].message if arm_events else "reported"))
-        elif op.state is ArmState.DISABLED and self.state not in (
+            ctx.emit("arm", ev.message, ev.level)
+        state = ctx.machine.state
+        if op.state is ArmState.FAULT and state is not EngineState.FAULT:
+            ctx.fault("arm FAULT: " + (arm_events[-1].message if arm_events else "reported"))
+        elif op.state is ArmState.DISABLED and state not in (
             EngineState.DISABLED,
             EngineState.FAULT,
         ):
-            self.state = EngineState.DISABLED
-            self.emit("state", "arm disabled", "warning")
+            ctx.machine.to(EngineState.DISABLED)
+            ctx.emit("state", "arm disabled", "warning")
         return js, sp, op
 
-    def _new_sample(self) -> FeatureSample | None:
-        """The newest sample not used yet (None when no new frame arrived)."""
-        if self.parts.lockstep:
-            sample = self.parts.source.sample()
-            if sample is not None:
-                with self._sample_lock:
-                    self._latest_sample = sample
-        else:
-            sample = self.latest_sample()
-        if sample is None or sample.index == self._last_sample_index:
-            return None
-        self._last_sample_index = sample.index
-        return sample
-
     # ---------------------------------------------------------------- the step
-    def _step_inner(self) -> StepRecord:
+    def run(self, sample: FeatureSample | None) -> StepRecord:
+        """One step on the newest unused ``sample`` (None: no new frame); returns its record
+        (without events: the engine adds them)."""
+        ctx, s = self.ctx, self.ctx.session
         now = time.monotonic()
         if self._last_tick is not None:
             dt = now - self._last_tick
             if dt > 0:
                 hz = 1.0 / dt
-                self._loop_hz = hz if self._loop_hz == 0 else 0.9 * self._loop_hz + 0.1 * hz
+                self.loop_hz = hz if self.loop_hz == 0 else 0.9 * self.loop_hz + 0.1 * hz
         self._last_tick = now
 
-        js, sp, op = self._measure()
-        sample = self._new_sample()
-        contact = self.parts.world.contact() if self.parts.world is not None else None
+        js, sp, _ = self._measure()
+        contact = ctx.parts.world.contact() if ctx.parts.world is not None else None
         n = len(js.position)
         dtheta = np.zeros(n)
         status = "hold"
         updated = False
         sent = False
 
-        if self._feedback_stale(js, sp):
+        if self.watchdogs.feedback_stale(js, sp):
             status = "stale_feedback"  # no command, no controller call: nothing is learnt
-        elif self.state in ACTIVE and not self.estopped:
-            if self.mode == "autonomy":
+        elif ctx.machine.active and not ctx.estopped:
+            if s.mode == "autonomy":
                 dtheta, status, updated = self._autonomy(js, sp, sample)
             else:
                 dtheta, status = self._teleop(sp)
-            if np.any(dtheta != 0.0) and self.state in ACTIVE:
+            if np.any(dtheta != 0.0) and ctx.machine.active:
                 sent, dtheta = self._send(sp.position, dtheta)
-        elif self.state in (EngineState.HOMED, EngineState.PAUSED) and not self.estopped:
-            if self.mode == "teleop" and np.any(self._jog_remaining != 0.0):
+        elif ctx.machine.state in (EngineState.HOMED, EngineState.PAUSED) and not ctx.estopped:
+            if s.mode == "teleop" and np.any(s.jog_remaining != 0.0):
                 dtheta, status = self._teleop(sp)
                 if np.any(dtheta != 0.0):
                     sent, dtheta = self._send(sp.position, dtheta)
         # clip again: ref + (clipped − ref) may round one ulp past the limit
         theta_cmd = (
-            self.parts.arm.joint_limits.clip(sp.position + dtheta) if sent else sp.position.copy()
+            ctx.parts.arm.joint_limits.clip(sp.position + dtheta) if sent else sp.position.copy()
         )
-        return self._record(js, sp, sample, theta_cmd, dtheta, status, updated, contact)
+        return self.record(js, sp, sample, theta_cmd, dtheta, status, updated, contact)
 
     def _send(self, ref: np.ndarray, dtheta: np.ndarray) -> tuple[bool, np.ndarray]:
         """Stream ``ref + Δθ`` clipped to the arm's limits; returns (sent, the Δθ really
         commanded): zeros when the arm refused or E-stop hit, the clipped step at a limit
         (so the record shows what was sent, never a command beyond a limit)."""
+        ctx = self.ctx
         q = ref + dtheta
-        clipped = self.parts.arm.joint_limits.clip(q)
+        clipped = ctx.parts.arm.joint_limits.clip(q)
         if not np.array_equal(clipped, q):
             q, dtheta = clipped, clipped - ref
-        with self._arm_lock:
-            if self.estopped:
+        with ctx.arm_lock:
+            if ctx.estopped:
                 return False, np.zeros_like(dtheta)
             try:
-                self.parts.arm.servo_jp(q)
+                ctx.parts.arm.servo_jp(q)
             except Exception as exc:  # noqa: BLE001 - any arm error stops control
-                self.fault(f"servo_jp failed: {type(exc).__name__}: {exc}")
+                ctx.fault(f"servo_jp failed: {type(exc).__name__}: {exc}")
                 return False, np.zeros_like(dtheta)
         return True, dtheta
 
     def _teleop(self, sp: JointState) -> tuple[np.ndarray, str]:
         """Consume the pending jog, at most Δθmax per step (smooth, no jump)."""
-        step_max = np.asarray(self.controller_config.step_max or (np.inf,) * len(sp.position))
-        d = np.clip(self._jog_remaining, -step_max, step_max)
-        self._jog_remaining = self._jog_remaining - d
-        self.jump_gate.reset()  # the operator moves the robot: its points may move freely
+        s = self.ctx.session
+        bounds = self.ctx.controller_config.step_max or (np.inf,) * len(sp.position)
+        step_max = np.asarray(bounds)
+        d = np.clip(s.jog_remaining, -step_max, step_max)
+        s.jog_remaining = s.jog_remaining - d
+        self.watchdogs.jump_gate.reset()  # the operator moves the robot: its points may move freely
         return d, "teleop" if np.any(d != 0.0) else "hold"
 
-    def _autonomy(self, js: JointState, sp: JointState, sample: FeatureSample | None):
+    def _autonomy(
+        self, js: JointState, sp: JointState, sample: FeatureSample | None
+    ) -> tuple[np.ndarray, str, bool]:
+        ctx, s, dogs = self.ctx, self.ctx.session, self.watchdogs
+        self.goals.note_sample(sample)
+        self.path.tick(sample)
         n = len(js.position)
-        if self.goal is None or self.controller is None:
+        if s.goal is None or s.controller is None:
             return np.zeros(n), "no_goal", False
-        if self._autonomy_step != self.step_index - 1:  # autonomy (re)starts: fresh timeouts
-            self._last_valid_t = None
-            self.frame_gap.back()
-        self._autonomy_step = self.step_index
-        key = (id(self.parts), id(self.controller))
-        if key != self._guard_key:  # a new estimate, or a new session: new references
-            self._guard_key = key
-            self.jump_gate.reset()
-            self.latency_watch.reset()
+        dogs.autonomy_begins(restarted=s.autonomy_step != s.step_index - 1)
+        s.autonomy_step = s.step_index
         if sample is None:
-            return np.zeros(n), self._no_frame(), False
-        if self.frame_gap.back():
-            self.emit("tracking", "camera frames back: control resumes")
-        idx = list(self.parts.roles[self.goal.role])
+            return np.zeros(n), dogs.no_frame(), False
+        dogs.frame_back()
+        idx = list(ctx.parts.roles[s.goal.role])
         pts = sample.points[idx]
         valid = np.array([sample.status[i].value == "ok" for i in idx], dtype=bool)
-        why = ""  # why data flagged valid are not fit to act on
-        late = self.latency_watch.check(js.stamp_s - sample.stamp_s)
-        if late is not None:
-            why = f"camera frame {late * 1e3:.0f} ms later than usual"
-        elif valid.all() and np.isfinite(pts).all():
-            jump = self.jump_gate.check(sample.points, idx)
-            if not jump.ok:
-                what = "markers swapped" if jump.swapped else "outliers?"
-                why = f"implausible jump of {jump.jump_px:.0f} px ({what})"
-            elif jump.accepted_jump:
-                self.emit("tracking", f"goal points moved {jump.jump_px:.0f} px and stayed: "
-                          "accepted as the new position", "warning", jump_px=jump.jump_px)  # fmt: skip
+        why = dogs.unfit(js, sample, idx, valid)  # why data flagged valid are not fit to act on
         if why:
             valid[:] = False  # the controller holds, re-bases and learns nothing
-        prev = self.controller.state
+        prev = s.controller.state
         self._apply_nogo()
-        out = self.controller.step(js.position, pts, valid=valid, theta_reference=sp.position)
+        out = s.controller.step(js.position, pts, valid=valid, theta_reference=sp.position)
         if out.status == "hold_invalid":
-            return np.zeros(n), self._tracking_hold(idx, valid, why), False
-        if self._prev_status == "hold_invalid":
-            self.emit("tracking", "tracking back: control resumes")
-        self._last_valid_t = self.t_s
-        self._prev_status = out.status
-        state = self.controller.state
+            return np.zeros(n), dogs.tracking_hold(idx, valid, why), False
+        if s.prev_status == "hold_invalid":
+            ctx.emit("tracking", "tracking back: control resumes")
+        s.last_valid_t = ctx.t_s
+        s.prev_status = out.status
+        state = s.controller.state
         self._update_phase(prev, state)
-        if self._stalled(out.status, state):
+        if dogs.stalled(out.status, state):
             return np.zeros(n), "unreachable", False
         if out.status == "fault_solver":
-            self.fault(f"repeated solver failures: {out.reason}")
+            ctx.fault(f"repeated solver failures: {out.reason}")
             return np.zeros(n), out.status, False
         if out.status == "solver_failed":
-            self.emit("solver", f"solver failed, holding: {out.reason}", "warning")
+            ctx.emit("solver", f"solver failed, holding: {out.reason}", "warning")
         updated = bool(state.last_update is not None and state.last_update.applied)
         if out.status == "converged":
             # ε holds for the filtered features; for a tip target converge only once the raw
             # pixel agrees too (the low-pass lags a moving tip). A radius from three noisy
             # points is too noisy for that (0.3 px noise is ~15 px of radius at 300 px).
-            if self.goal.kind == "target":
-                raw = self.goal.feature()(pts).gamma - self.goal.gamma_d_array
-                if float(np.linalg.norm(raw)) > self.controller_config.eps:
+            if s.goal.kind == "target":
+                raw = s.goal.feature()(pts).gamma - s.goal.gamma_d_array
+                if float(np.linalg.norm(raw)) > ctx.controller_config.eps:
                     return np.zeros(n), "settling", updated
             self._on_converged(state)
             return np.zeros(n), out.status, updated
-        if self.state is EngineState.CONVERGED:
-            resume = self.config.converged_resume_factor * self.controller_config.eps
+        if ctx.machine.state is EngineState.CONVERGED:
+            resume = ctx.config.converged_resume_factor * ctx.controller_config.eps
             if state.ede <= resume:
                 return np.zeros(n), "converged", updated
-            self.state = EngineState.RUNNING
-            self.emit("state", f"EDE {state.ede:.2f} grew past {resume:g}: control resumes")
+            ctx.machine.to(EngineState.RUNNING)
+            ctx.emit("state", f"EDE {state.ede:.2f} grew past {resume:g}: control resumes")
         return np.asarray(out.dtheta, dtype=float), out.status, updated
 
     def _on_converged(self, state: Any) -> None:
-        if self.state is EngineState.CONVERGED:
+        ctx, s = self.ctx, self.ctx.session
+        if not self.goals.raw_tip_agrees():
+            return  # the filtered features agree, the newest raw tip not yet: keep settling
+        if self.path.on_converged(state.ede):
             return
-        if self.waypoints:
-            reached = self.goal.describe() if self.goal else ""
-            self.goal = self.waypoints.pop(0)
-            self.controller.set_goal(self.goal.gamma_d_array)
-            self.emit("goal", f"reached {reached}; next waypoint: {self.goal.describe()}",
-                      goal=self.goal.kind, gamma_d=list(self.goal.gamma_d))  # fmt: skip
+        if ctx.machine.state is EngineState.CONVERGED:
             return
-        self.state = EngineState.CONVERGED
-        self.emit("converged", f"converged: EDE {state.ede:.2f} <= ε {self.controller_config.eps:g}",
-                  ede=state.ede)  # fmt: skip
+        if s.waypoints:
+            reached = s.goal.describe() if s.goal else ""
+            s.goal = goal = s.waypoints.pop(0)
+            s.controller.set_goal(goal.gamma_d_array)
+            ctx.emit("goal", f"reached {reached}; next waypoint: {goal.describe()}",
+                     goal=goal.kind, gamma_d=list(goal.gamma_d))  # fmt: skip
+            return
+        ctx.machine.to(EngineState.CONVERGED)
+        ctx.emit("converged", f"converged: EDE {state.ede:.2f} <= ε {ctx.controller_config.eps:g}",
+                 ede=state.ede)  # fmt: skip
 
     def _apply_nogo(self) -> None:
-        if not self.nogo or self.goal is None or self.goal.kind != "target":
+        s = self.ctx.session
+        if not s.nogo or s.goal is None or s.goal.kind != "target":
             return
-        from app.control.constraints import NoGoRect
-
-        self.controller.set_feature_constraints([NoGoRect(rect=r) for r in self.nogo])
+        s.controller.set_feature_constraints([NoGoRect(rect=r) for r in s.nogo])
 
     def _update_phase(self, prev: Any, state: Any) -> None:
+        s = self.ctx.session
         if prev.theta_f is None or state.theta_f is None or prev.gamma_f is None:
             return
         if prev.gamma_f.shape != state.gamma_f.shape:
@@ -222,24 +232,36 @@ class ControlStep(Watchdogs):
         dgamma_f = state.gamma_f - prev.gamma_f
         pred = prev.J @ dtheta_f
         # the engine holds CONVERGED until EDE passes its resume threshold: so does the label
-        converged = bool(state.converged) or self.state is EngineState.CONVERGED
+        converged = bool(state.converged) or self.ctx.machine.state is EngineState.CONVERGED
         upd = self.phase_detector.update(
             dgamma=dgamma_f, prediction=pred, ymm=state.ymm, converged=converged
         )
         phase = _PHASES[upd.phase]
         if state.probing:
             phase = Phase.LEARNING
-        if phase is not self.phase:
-            self.emit("phase", f"phase: {phase.value}", phase=phase.value)
-            self.phase = phase
+        if phase is not s.phase:
+            self.ctx.emit("phase", f"phase: {phase.value}", phase=phase.value)
+            s.phase = phase
 
     # ---------------------------------------------------------------- the record
-    def _record(self, js, sp, sample, theta_cmd, dtheta, status, updated, contact) -> StepRecord:
-        ctrl = self.controller.state if self.controller is not None else None
-        m = len(self.parts.marker_names)
+    def record(
+        self,
+        js: JointState,
+        sp: JointState,
+        sample: FeatureSample | None,
+        theta_cmd: np.ndarray,
+        dtheta: np.ndarray,
+        status: str,
+        updated: bool,
+        contact: Any,
+    ) -> StepRecord:
+        """The :class:`StepRecord` of this step."""
+        ctx, s = self.ctx, self.ctx.session
+        ctrl = s.controller.state if s.controller is not None else None
+        m = len(ctx.parts.marker_names)
         if sample is not None:
             points = np.asarray(sample.points, dtype=float).copy()
-            valid = np.array([s.value == "ok" for s in sample.status], dtype=bool)
+            valid = np.array([st.value == "ok" for st in sample.status], dtype=bool)
             frame = sample.frame
         else:
             points = np.full((m, 2), np.nan)
@@ -258,18 +280,18 @@ class ControlStep(Watchdogs):
                 np.zeros(0),
                 float("nan"),
             )
-        gamma_d = self.goal.gamma_d_array if self.goal is not None else np.full(gamma.shape, np.nan)
-        with self._events_lock:
-            events, self._pending_events = tuple(self._pending_events), []
-        world = self.parts.world
+        goal = s.goal
+        gamma_d = goal.gamma_d_array if goal is not None else np.full(gamma.shape, np.nan)
+        world = ctx.parts.world
+        state = ctx.machine.state
         return StepRecord(
-            step=self.step_index,
-            t_s=self.t_s,
+            step=s.step_index,
+            t_s=ctx.t_s,
             wall_time_s=time.time(),
-            state=self.state,
-            phase=self.phase,
-            mode=self.mode if self.state in ACTIVE or self.mode == "teleop" else "idle",
-            goal_kind=self.goal.kind if self.goal is not None else "none",
+            state=state,
+            phase=s.phase,
+            mode=s.mode if ctx.machine.active or s.mode == "teleop" else "idle",
+            goal_kind=goal.kind if goal is not None else "none",
             theta=np.asarray(js.position, dtype=float).copy(),
             theta_ref=np.asarray(sp.position, dtype=float).copy(),
             theta_cmd=np.asarray(theta_cmd, dtype=float).copy(),
@@ -283,21 +305,19 @@ class ControlStep(Watchdogs):
             jacobian=jac,
             controller_status=status,
             jacobian_updated=updated,
-            loop_hz=self._loop_hz,
+            loop_hz=self.loop_hz,
             frame=frame,
             true_points=None if world is None else np.asarray(world.true_points(), dtype=float),
             contact_true=contact,
-            events=events,
         )
 
-    def _hold_record(self) -> StepRecord:
-        arm = self.parts.arm
+    def hold_record(self) -> StepRecord:
+        """The record of a step that failed: zeros, status ``fault``."""
+        arm = self.ctx.parts.arm
         try:
             js, sp = arm.measured_js(), arm.setpoint_js()
         except Exception:  # noqa: BLE001 - the arm may be gone; record zeros
-            from app.interfaces.arm import JointState
-
             z = np.zeros(len(arm.joint_names))
             js = sp = JointState(tuple(arm.joint_names), z, 0.0, 0.0)
         n = len(js.position)
-        return self._record(js, sp, None, sp.position.copy(), np.zeros(n), "fault", False, None)
+        return self.record(js, sp, None, sp.position.copy(), np.zeros(n), "fault", False, None)

@@ -10,8 +10,8 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
-from app.backend.session.sources import FeatureSource
 from app.interfaces.arm import Arm
+from app.interfaces.features import FeatureSource
 
 
 @dataclasses.dataclass

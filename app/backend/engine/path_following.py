@@ -1,4 +1,4 @@
-"""Trajectory following in the session engine (a mixin of ``SessionEngine``).
+"""Trajectory following in the session engine.
 
 A path (:class:`app.backend.goals.paths.TargetPath`, command ``SetPath``) runs in three phases:
 
@@ -13,8 +13,8 @@ A path (:class:`app.backend.goals.paths.TargetPath`, command ``SetPath``) runs i
 3. ``done``: after the last sample the goal stays at the path's end and the session
    converges there as usual.
 
-This mixin comes before :class:`app.backend.engine.loop.ControlStep` in the engine's MRO and
-wraps its ``_autonomy`` and ``_on_converged`` through ``super()``.
+The control step (:class:`app.backend.engine.loop.ControlStep`) calls :meth:`PathFollower.tick`
+before each autonomy step and offers it every convergence (:meth:`PathFollower.on_converged`).
 """
 
 from __future__ import annotations
@@ -23,110 +23,138 @@ from typing import Any
 
 import numpy as np
 
+from app.backend.engine.context import EngineContext
 from app.backend.goals.goal import Goal, goal_indices, position_goal
 from app.backend.goals.paths import TargetPath, TrackingStats
+from app.interfaces.features import FeatureSample
 
 #: Path phases; "none" when no path is set.
 PATH_PHASES = ("none", "approach", "follow", "done")
 
 
-class PathFollowing:
+def _stats(t: TrackingStats | None) -> dict[str, Any] | None:
+    return t.as_dict() if t is not None else None
+
+
+def path_json(
+    path: TargetPath | None,
+    phase: str,
+    t_s: float,
+    dynamic: bool,
+    tracking: dict[str, Any] | None,
+    tracking_measured: dict[str, Any] | None,
+) -> dict[str, Any] | None:
+    """The path state as JSON (None without a path)."""
+    if path is None:
+        return None
+    return {
+        "phase": phase,
+        "t_s": t_s,
+        "duration_s": path.duration_s,
+        "units": path.units,
+        "dynamic": dynamic,
+        "points": path.as_rows(),
+        "tracking": tracking,
+        "tracking_measured": tracking_measured,
+    }
+
+
+class PathFollower:
     """Path state and the two hooks into the control step (see the module docstring)."""
 
-    path: TargetPath | None = None
-    path_phase: str = "none"
-    path_dynamic: bool = True
-    path_t_s: float = 0.0
-    tracking: TrackingStats | None = None
-    tracking_measured: TrackingStats | None = None
+    def __init__(self, ctx: EngineContext) -> None:
+        self.ctx = ctx
+        self.path: TargetPath | None = None
+        """The path being followed (None: none set)."""
+        self.phase: str = "none"
+        """One of :data:`PATH_PHASES`."""
+        self.dynamic: bool = True
+        """Follow with the velocity feed-forward (the dynamic controller)."""
+        self.t_s: float = 0.0
+        """Path time, s (advances one control period per autonomy step while following)."""
+        self.tracking: TrackingStats | None = None
+        """Error of the simulator's true tip from Γd(t) (None on hardware)."""
+        self.tracking_measured: TrackingStats | None = None
+        """Error of the measured tip from Γd(t)."""
 
     # ---------------------------------------------------------------- path state
-    def _path_goal(self, position: np.ndarray) -> Goal:
+    def goal_at(self, position: np.ndarray) -> Goal:
+        """The fixed goal at one point of the path (px tip target, or a mm sensor point)."""
         if self.path is not None and self.path.units == "mm":
-            return position_goal(*map(float, position), eps=self._goal_eps_of_path())
+            goal = self.ctx.session.goal
+            return position_goal(*map(float, position), eps=None if goal is None else goal.eps)
         return Goal("target", tuple(float(x) for x in position), "tip")
 
-    def _goal_eps_of_path(self) -> float | None:
-        goal = self.goal
-        return None if goal is None else goal.eps
-
-    def _start_path(self, path: TargetPath, dynamic: bool) -> Goal:
+    def start(self, path: TargetPath, dynamic: bool) -> Goal:
         """Install ``path``: the approach goal is its start (the caller sets it)."""
-        self.path, self.path_dynamic = path, bool(dynamic)
-        self._restart_path()
-        return self._path_goal(path.start)
+        self.path, self.dynamic = path, bool(dynamic)
+        self.restart()
+        return self.goal_at(path.start)
 
-    def _restart_path(self) -> None:
+    def restart(self) -> None:
         """Back to the approach (e.g. on Start): clock and tracking errors from zero."""
-        self.path_phase = "approach" if self.path is not None else "none"
-        self.path_t_s = 0.0
+        self.phase = "approach" if self.path is not None else "none"
+        self.t_s = 0.0
         self.tracking = TrackingStats()
         self.tracking_measured = TrackingStats()
 
-    def _clear_path(self) -> None:
+    def clear(self) -> None:
         """Forget the path (another goal was set, or a new session)."""
-        self.path, self.path_phase = None, "none"
+        self.path, self.phase = None, "none"
 
-    def path_dict(self) -> dict[str, Any] | None:
+    def as_dict(self) -> dict[str, Any] | None:
         """JSON-friendly path state for the snapshot and ``ddpmi run --json``."""
-        if self.path is None:
-            return None
-        track = self.tracking.as_dict() if self.tracking is not None else None
-        measured = self.tracking_measured.as_dict() if self.tracking_measured else None
-        return {
-            "phase": self.path_phase,
-            "t_s": self.path_t_s,
-            "duration_s": self.path.duration_s,
-            "units": self.path.units,
-            "dynamic": self.path_dynamic,
-            "points": self.path.as_rows(),
-            "tracking": track,
-            "tracking_measured": measured,
-        }
+        return path_json(self.path, self.phase, self.t_s, self.dynamic,
+                         _stats(self.tracking), _stats(self.tracking_measured))  # fmt: skip
 
     # ---------------------------------------------------------------- hooks
-    def _autonomy(self, js, sp, sample):
-        if self.path is not None and self.path_phase == "follow" and self.controller is not None:
-            self._path_tick(sample)
-        return super()._autonomy(js, sp, sample)  # type: ignore[misc]
+    def tick(self, sample: FeatureSample | None) -> None:
+        """Before an autonomy step: move the goal along the path while following."""
+        if (
+            self.path is not None
+            and self.phase == "follow"
+            and self.ctx.session.controller is not None
+        ):
+            self._advance(sample)
 
-    def _on_converged(self, state: Any) -> None:
-        if self.path is not None and self.path_phase == "approach":
-            self.path_phase = "follow"
-            self.path_t_s = 0.0
-            self.emit("path", f"on the path's start (EDE {state.ede:.2f}): following"
-                      f" {self.path.duration_s:g} s", dynamic=self.path_dynamic)  # fmt: skip
-            return
-        if self.path is not None and self.path_phase == "follow":
-            return  # a moving goal is never reached for good
-        super()._on_converged(state)  # type: ignore[misc]
+    def on_converged(self, ede: float) -> bool:
+        """A convergence: True when the path took it (start reached, or on the way)."""
+        if self.path is not None and self.phase == "approach":
+            self.phase = "follow"
+            self.t_s = 0.0
+            self.ctx.emit("path", f"on the path's start (EDE {ede:.2f}): following"
+                          f" {self.path.duration_s:g} s", dynamic=self.dynamic)  # fmt: skip
+            return True
+        return self.path is not None and self.phase == "follow"  # a moving goal is never reached
 
-    def _path_tick(self, sample) -> None:
+    def _advance(self, sample: FeatureSample | None) -> None:
         """Move the goal to Γd(t), account the tracking error, advance the path clock."""
-        path = self.path
+        path, s = self.path, self.ctx.session
         assert path is not None
-        smp = path.sample(self.path_t_s)
-        self.goal = self._path_goal(smp.position)
-        motion = getattr(self.controller, "set_goal_motion", None)
+        smp = path.sample(self.t_s)
+        s.goal = goal = self.goal_at(smp.position)
+        motion = getattr(s.controller, "set_goal_motion", None)
         if smp.done:
-            self.path_phase = "done"
+            self.phase = "done"
             if motion is not None:
-                motion(self.goal.gamma_d_array, None)
+                motion(goal.gamma_d_array, None)
             else:
-                self.controller.set_goal(self.goal.gamma_d_array)
-            self.emit("path", self._path_summary(), **(self.path_dict() or {}))
+                s.controller.set_goal(goal.gamma_d_array)
+            self.ctx.emit("path", self._summary(), **(self.as_dict() or {}))
             return
-        if motion is not None and self.path_dynamic:
-            motion(self.goal.gamma_d_array, smp.velocity)
+        if motion is not None and self.dynamic:
+            motion(goal.gamma_d_array, smp.velocity)
         elif motion is not None:
-            motion(self.goal.gamma_d_array, None)
+            motion(goal.gamma_d_array, None)
         else:
-            self.controller.set_goal(self.goal.gamma_d_array)
+            s.controller.set_goal(goal.gamma_d_array)
         self._account(sample, smp.position)
-        self.path_t_s += self.period_s
+        self.t_s += self.ctx.period_s
 
-    def _account(self, sample, target: np.ndarray) -> None:
-        tip = goal_indices(self.goal, self.parts.roles)[0]
+    def _account(self, sample: FeatureSample | None, target: np.ndarray) -> None:
+        goal = self.ctx.session.goal
+        assert goal is not None
+        tip = goal_indices(goal, self.ctx.parts.roles)[0]
         if sample is not None and self.tracking_measured is not None:
             self.tracking_measured.add(float(np.linalg.norm(sample.points[tip] - target)))
         truth = self._true_tip(tip)
@@ -135,15 +163,15 @@ class PathFollowing:
 
     def _true_tip(self, tip: int) -> np.ndarray | None:
         """The simulator's true tip in the goal's unit (px, or mm for a sensor), else None."""
-        world = self.parts.world
-        if world is None:
+        parts = self.ctx.parts
+        if parts.world is None:
             return None
-        sensor = getattr(self.parts.source, "sensor", None)
+        sensor = getattr(parts.source, "sensor", None)
         if self.path is not None and self.path.units == "mm":
             return None if sensor is None else sensor.true_positions()[tip]
-        return np.asarray(world.true_points()[tip], dtype=float)
+        return np.asarray(parts.world.true_points()[tip], dtype=float)
 
-    def _path_summary(self) -> str:
+    def _summary(self) -> str:
         t = self.tracking if self.tracking is not None and self.tracking.n else None
         t = t or self.tracking_measured
         unit = self.path.units if self.path is not None else "px"

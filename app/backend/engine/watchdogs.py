@@ -13,16 +13,26 @@ are fit to act on, so that a bad frame or a stuck goal stops the arm instead of 
   is unreachable (a wall, a joint limit, a target outside the workspace): report and hold
   rather than push forever.
 
-They hold no reference to the engine and do no I/O; ``engine_loop`` applies their verdicts.
+These decide and do no I/O (as do the pure functions below them); :class:`Watchdogs` applies
+their verdicts for the engine: hold, report once per episode, FAULT on timeout.
 """
 
 from __future__ import annotations
 
 import collections
+import logging
 import math
-from typing import NamedTuple
+import time
+from typing import Any, NamedTuple
 
 import numpy as np
+
+from app.backend.engine.context import EngineContext, rebase
+from app.backend.engine.telemetry import EngineState
+from app.interfaces.arm import JointState
+from app.interfaces.features import FeatureSample
+
+log = logging.getLogger(__name__)
 
 
 class JumpVerdict(NamedTuple):
@@ -204,3 +214,173 @@ class StallWatch:
             self._steps += 1
         stalled = self._steps >= self.window_steps
         return StallVerdict(stalled, self._best, self._steps)
+
+
+# ---------------------------------------------------------------- decisions on durations
+def timed_out(now_s: float, since_s: float, timeout_s: float) -> bool:
+    """True once more than ``timeout_s`` passed since ``since_s``."""
+    return now_s - since_s > timeout_s
+
+
+def feedback_fault_due(gap_s: float, timeout_s: float, fault_s: float) -> bool:
+    """Stale feedback for ``gap_s`` beyond its ``timeout_s`` -> FAULT past ``fault_s``."""
+    return gap_s + timeout_s > fault_s
+
+
+def frame_gap_reportable(gap: GapWatch, duration_s: float, report_s: float) -> bool:
+    """Report a camera gap once, from its second step on and after ``report_s``."""
+    return duration_s >= report_s and gap.steps >= 2 and not gap.reported
+
+
+#: Controller statuses that count towards the unreachable-goal window.
+STALL_STATUSES = ("ok", "probing", "solver_failed", "settling")
+
+
+# ---------------------------------------------------------------- the engine's watchdogs
+class Watchdogs:
+    """Stale arm feedback, unusable features, missing frames, unreachable goals."""
+
+    def __init__(self, ctx: EngineContext) -> None:
+        self.ctx = ctx
+        self.reset()
+
+    def reset(self) -> None:
+        """Fresh watchdogs for a new session."""
+        cfg, parts = self.ctx.config, self.ctx.parts
+        width = parts.resolution[0] if parts.resolution else 320
+        self.jump_gate = JumpGate(cfg.max_point_jump_px * width / 320.0, cfg.jump_confirm_frames)
+        self.stall_watch = StallWatch(
+            round(cfg.unreachable_window_s * cfg.control_hz), cfg.unreachable_progress
+        )
+        self.latency_watch = LatencyWatch(cfg.max_frame_latency_s)
+        self.frame_gap = GapWatch()
+        self.feedback_gap = GapWatch()
+        self._guard_key: tuple[int, int] | None = None
+        self._stall_key: tuple[int, int] | None = None
+
+    def _hold_arm(self, why: str) -> None:
+        with self.ctx.arm_lock:
+            try:
+                self.ctx.parts.arm.hold()
+            except Exception as exc:  # noqa: BLE001 - the link may be what failed
+                log.error("hold failed on %s: %s", why, exc)
+
+    def feedback_stale(self, js: JointState, sp: JointState) -> bool:
+        """True (hold) while the arm's feedback is older than ``feedback_timeout_s``; reported
+        once per episode, FAULT past ``feedback_fault_s`` while running."""
+        ctx, cfg = self.ctx, self.ctx.config
+        if ctx.parts.lockstep:
+            return False  # the engine itself advances the arm: its feedback is never late
+        now = time.monotonic()
+        age = now - min(js.received_s, sp.received_s)
+        if age <= cfg.feedback_timeout_s:
+            if self.feedback_gap.back():
+                ctx.emit("arm", "arm feedback is fresh again: control resumes")
+                rebase(ctx.session.controller)  # θ moved unseen: no Broyden update across the gap
+            return False
+        duration = self.feedback_gap.missing(now)
+        if not self.feedback_gap.reported:
+            self.feedback_gap.reported = True
+            self._hold_arm("stale feedback")
+            ctx.emit("arm", f"arm feedback is {age * 1e3:.0f} ms old (limit "
+                     f"{cfg.feedback_timeout_s * 1e3:.0f} ms): holding", "warning",
+                     age_s=age)  # fmt: skip
+        if ctx.machine.active and feedback_fault_due(
+            duration, cfg.feedback_timeout_s, cfg.feedback_fault_s
+        ):
+            ctx.fault(f"arm feedback stale for more than {cfg.feedback_fault_s:g} s")
+        return True
+
+    def autonomy_begins(self, restarted: bool) -> None:
+        """Before an autonomy step: fresh timeouts when autonomy (re)starts, new references
+        for a new estimate or a new session."""
+        s = self.ctx.session
+        if restarted:
+            s.last_valid_t = None
+            self.frame_gap.back()
+        key = (id(self.ctx.parts), id(s.controller))
+        if key != self._guard_key:
+            self._guard_key = key
+            self.jump_gate.reset()
+            self.latency_watch.reset()
+
+    def frame_back(self) -> None:
+        """A new frame arrived: end a reported gap."""
+        if self.frame_gap.back():
+            self.ctx.emit("tracking", "camera frames back: control resumes")
+
+    def unfit(
+        self, js: JointState, sample: FeatureSample, idx: list[int], valid: np.ndarray
+    ) -> str:
+        """Why features flagged valid are not fit to act on (late frame, implausible jump),
+        or ``""``."""
+        late = self.latency_watch.check(js.stamp_s - sample.stamp_s)
+        if late is not None:
+            return f"camera frame {late * 1e3:.0f} ms later than usual"
+        pts = sample.points[idx]
+        if valid.all() and np.isfinite(pts).all():
+            jump = self.jump_gate.check(sample.points, idx)
+            if not jump.ok:
+                what = "markers swapped" if jump.swapped else "outliers?"
+                return f"implausible jump of {jump.jump_px:.0f} px ({what})"
+            if jump.accepted_jump:
+                self.ctx.emit("tracking", f"goal points moved {jump.jump_px:.0f} px and stayed: "
+                              "accepted as the new position", "warning", jump_px=jump.jump_px)  # fmt: skip
+        return ""
+
+    def tracking_hold(self, idx: list[int], valid: np.ndarray, why: str) -> str:
+        """Hold on unusable features: report once, FAULT after ``tracking_timeout_s``."""
+        ctx, s = self.ctx, self.ctx.session
+        now, timeout = ctx.t_s, ctx.config.tracking_timeout_s
+        lost = []
+        if not why:
+            names = ctx.parts.marker_names
+            lost = [names[i] for i, ok in zip(idx, valid, strict=True) if not ok]
+            why = f"markers: {', '.join(lost)}" if lost else "features not finite"
+        if s.last_valid_t is None:
+            s.last_valid_t = now
+        if timed_out(now, s.last_valid_t, timeout):
+            ctx.fault(f"tracking lost for more than {timeout:g} s ({why})", markers=lost)
+        elif s.prev_status != "hold_invalid":
+            ctx.emit("tracking", f"tracking lost ({', '.join(lost) or why}): holding",
+                     "warning", markers=lost)  # fmt: skip
+        s.prev_status = "hold_invalid"
+        return "hold_invalid"
+
+    def no_frame(self) -> str:
+        """Hold without a new frame: report from the second step on, FAULT after the timeout."""
+        ctx, s = self.ctx, self.ctx.session
+        now, cfg = ctx.t_s, ctx.config
+        duration = self.frame_gap.missing(now)
+        if s.last_valid_t is None:
+            s.last_valid_t = now
+        if timed_out(now, s.last_valid_t, cfg.tracking_timeout_s):
+            ctx.fault(f"no camera frame for more than {cfg.tracking_timeout_s:g} s")
+        elif frame_gap_reportable(self.frame_gap, duration, cfg.frame_gap_report_s):
+            self.frame_gap.reported = True
+            ctx.emit("tracking", f"no new camera frame for {duration:.2f} s: holding", "warning")
+        return "no_frame"
+
+    def stalled(self, status: str, state: Any) -> bool:
+        """Unreachable-goal check: no EDE progress over the window -> report, hold, PAUSED."""
+        ctx, s = self.ctx, self.ctx.session
+        key = (id(s.goal), id(s.controller))
+        if key != self._stall_key or ctx.machine.state is not EngineState.RUNNING:
+            self._stall_key = key
+            self.stall_watch.reset()
+            return False
+        if status not in STALL_STATUSES:
+            return False
+        verdict = self.stall_watch.update(float(state.ede))
+        if not verdict.stalled:
+            return False
+        window = ctx.config.unreachable_window_s
+        ctx.emit("unreachable",
+                 f"no EDE progress for {window:g} s (EDE {state.ede:.2f}, best {verdict.best_ede:.2f}):"
+                 " the goal looks unreachable; holding (Resume to try again, or set another goal)",
+                 "warning", ede=float(state.ede), best_ede=verdict.best_ede, window_s=window)  # fmt: skip
+        with ctx.arm_lock:
+            ctx.parts.arm.hold()
+        ctx.machine.to(EngineState.PAUSED)
+        self._stall_key = None
+        return True

@@ -176,7 +176,7 @@ def run_session(
     engine = SessionEngine(parts, ctrl_cfg, eng_cfg, factory=factory,
                            controller_factory=controller_factory(cfg.method))  # fmt: skip
     for sink in sinks:
-        engine.sinks.append(sink)
+        engine.add_sink(sink)
     recorder = None
     if cfg.record:
         from app.backend.session.recording import RecordingError, attach_recorder

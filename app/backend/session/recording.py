@@ -27,7 +27,7 @@ def attach_recorder(engine: Any, directory: str) -> Recorder:
     except BaseException:
         recorder.shutdown()
         raise
-    engine.sinks.append(recorder)
+    engine.add_sink(recorder)
     return recorder
 
 

@@ -1,7 +1,7 @@
 """A 3-D sensor as the engine's feature source (``ddpmi run --feedback em|fbg``).
 
 :class:`SensorSource` turns readings of a simulated EM tracker or FBG fibre
-(:mod:`sim.sensors`) into :class:`app.backend.session.sources.FeatureSample`: ``(M, 3)`` points in mm,
+(:mod:`sim.sensors`) into :class:`app.interfaces.features.FeatureSample`: ``(M, 3)`` points in mm,
 in the sensor's own frame. The controller then runs unchanged on a 3-D overlay feature.
 """
 
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.backend.session.sources import FeatureSample
+from app.interfaces.features import FeatureSample
 from app.interfaces.tracker import PointStatus
 
 

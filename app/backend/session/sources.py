@@ -5,47 +5,19 @@
 * :class:`TruthSource`: the simulator's ground-truth projection plus the scene's pixel
   noise (the headless benchmark mode, ``--no-render``).
 
-Both return a :class:`FeatureSample` of *all* markers; the engine selects the ones its
+Both return a :class:`~app.interfaces.features.FeatureSample` of *all* markers; the engine selects the ones its
 goal needs. A sample never carries a guessed point: invalid points are NaN with a status.
 """
 
 from __future__ import annotations
 
 import threading
-from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from app.interfaces.camera import Camera, Frame
+from app.interfaces.camera import Camera
+from app.interfaces.features import FeatureSample
 from app.interfaces.tracker import PointStatus, Tracker
-
-
-class FeatureSample(NamedTuple):
-    """Feature points of one frame."""
-
-    points: np.ndarray
-    """``(M, 2)`` px (camera), or ``(M, 3)`` mm for a 3-D sensor
-    (:class:`app.backend.session.sensor_source.SensorSource`); NaN rows where invalid."""
-    status: tuple[PointStatus, ...]
-    """Per-point status."""
-    stamp_s: float
-    """Capture time of the frame, s."""
-    frame: Frame | None
-    """The frame (None for ground truth)."""
-    index: int
-    """Frame counter (increases by at least one per new sample)."""
-
-
-class FeatureSource(Protocol):
-    """Produces feature samples."""
-
-    def sample(self) -> FeatureSample | None:
-        """The newest sample, or None when there is no new frame (dropped or not yet)."""
-        ...
-
-    def close(self) -> None:
-        """Release the camera (idempotent)."""
-        ...
 
 
 class TrackedSource:

@@ -77,7 +77,7 @@ def _waypoints(gui: viser.GuiApi, s: ClientSession) -> None:
 
 def build_goal_tab(gui: viser.GuiApi, s: ClientSession) -> None:
     """Add the goal controls to ``gui``."""
-    if getattr(s.console.engine, "point_dim", 2) != 2:
+    if s.console.engine.snapshot(events=0).point_dim != 2:
         build_sensor_section(gui, s)
         build_path_section(gui, s)
         return

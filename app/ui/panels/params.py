@@ -93,9 +93,9 @@ def current_params_html(cfg: Any) -> str:
 
 def build_params_tab(gui: viser.GuiApi, s: ClientSession) -> None:
     """Add the parameter form to ``gui``; the *current* block refreshes with the status tick."""
-    engine = s.console.engine
-    cfg = engine.controller_config
-    n = len(engine.parts.arm.joint_names)
+    snap = s.console.engine.snapshot(events=0)
+    cfg = snap.controller_config
+    n = len(snap.joint_names)
     current = gui.add_html(current_params_html(cfg))
     with gui.add_form("Controller parameters") as form:
         beta = gui.add_number("β (Broyden rate)", cfg.beta, min=0.0, max=1.0, step=0.01)
@@ -125,7 +125,7 @@ def build_params_tab(gui: viser.GuiApi, s: ClientSession) -> None:
     last = [None]
 
     def refresh(_: Any) -> None:
-        cfg_now = s.console.engine.controller_config
+        cfg_now = s.console.engine.snapshot(events=0).controller_config
         if cfg_now is not last[0]:
             last[0] = cfg_now
             current.content = current_params_html(cfg_now)

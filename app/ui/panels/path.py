@@ -56,7 +56,7 @@ def build_path_section(gui: viser.GuiApi, s: ClientSession) -> None:
     """The path folder, in the current container."""
     engine = s.console.engine
     tool = s.tool
-    drawable = getattr(engine, "point_dim", 2) == 2
+    drawable = engine.snapshot(events=0).point_dim == 2
     with gui.add_folder("Path: a moving target"):
         info = gui.add_markdown(tool.path.summary(5.0, drawable=drawable))
         speed = gui.add_number("Speed (px/s)", 5.0, min=SPEED_RANGE_PX_S[0], max=SPEED_RANGE_PX_S[1],
@@ -108,7 +108,11 @@ def build_path_section(gui: viser.GuiApi, s: ClientSession) -> None:
 
     def on_save(_: Any) -> None:
         try:
-            path = tool.path.target_path(speed.value) if len(tool.path) else engine.path
+            path = (
+                tool.path.target_path(speed.value)
+                if len(tool.path)
+                else engine.snapshot(events=0).path
+            )
         except (ValueError, PathError) as exc:
             s.notify("Nothing saved", str(exc), "error", 8)
             return

@@ -61,9 +61,9 @@ def build_run_tab(gui: viser.GuiApi, s: ClientSession) -> None:
 
 
 def _build_jog(gui: viser.GuiApi, s: ClientSession) -> None:
-    engine = s.console.engine
-    names = tuple(engine.parts.arm.joint_names)
-    step_max = engine.controller_config.step_max or (0.01,) * len(names)
+    snap = s.console.engine.snapshot(events=0)
+    names = snap.joint_names
+    step_max = snap.controller_config.step_max or (0.01,) * len(names)
     with gui.add_folder("Teleop jog", expand_by_default=False):
         size = gui.add_number("Jog × Δθmax", 5.0, min=JOG_RANGE[0], max=JOG_RANGE[1], step=0.1,
                               hint="Increment per click, in multiples of the per-step bound")  # fmt: skip
@@ -72,7 +72,8 @@ def _build_jog(gui: viser.GuiApi, s: ClientSession) -> None:
             group = gui.add_button_group(name, ("−", "+"), hint=f"Δθmax = {step_max[i]:g} per step")
 
             def on_jog(ev: Any, i: int = i) -> None:
-                bound = (s.console.engine.controller_config.step_max or step_max)[i]
+                now = s.console.engine.snapshot(events=0).controller_config.step_max
+                bound = (now or step_max)[i]
                 try:
                     delta = jog_delta(size.value, bound, -1 if ev.target.value == "−" else 1)
                 except ValueError as exc:

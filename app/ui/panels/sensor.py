@@ -14,6 +14,7 @@ import numpy as np
 import viser
 
 from app.backend.engine import commands as c
+from app.backend.engine.snapshot import EngineSnapshot
 from app.backend.goals.goal import SENSOR_EPS_MM, SENSOR_RANGE_MM
 from app.ui.client import ClientSession
 
@@ -41,10 +42,10 @@ def sensor_command(x: Any, y: Any, z: Any, eps: Any, source: str) -> c.SetSensor
     return c.SetSensorTarget(x=p[0], y=p[1], z=p[2], eps=e, source=source)
 
 
-def current_tip(engine: Any) -> tuple[float, float, float] | None:
+def current_tip(snap: EngineSnapshot) -> tuple[float, float, float] | None:
     """The newest sensor reading of the tip, mm (None: none yet or lost)."""
-    sample = engine.latest_sample()
-    tip = engine.parts.roles.get("tip", ())
+    sample = snap.sample
+    tip = snap.roles.get("tip", ())
     if sample is None or not len(tip):
         return None
     p = np.asarray(sample.points, dtype=float)[int(tip[0])]
@@ -54,10 +55,10 @@ def current_tip(engine: Any) -> tuple[float, float, float] | None:
 def build_sensor_section(gui: viser.GuiApi, s: ClientSession) -> None:
     """The sensor-goal form, in the current container."""
     engine = s.console.engine
-    kind = getattr(engine.parts.source, "kind", "sensor")
+    kind = engine.snapshot(events=0).feedback
     gui.add_markdown(f"**3-D feedback ({kind}, mm)**: image clicks set nothing; give the tip's"
                      " goal in the sensor's own frame.")  # fmt: skip
-    start = current_tip(engine) or (0.0, 0.0, 0.0)
+    start = current_tip(engine.snapshot(events=0)) or (0.0, 0.0, 0.0)
     with gui.add_form("Sensor target (mm)") as form:
         x = gui.add_number("x (mm)", round(start[0], 2), step=0.01)
         y = gui.add_number("y (mm)", round(start[1], 2), step=0.01)
@@ -79,7 +80,7 @@ def build_sensor_section(gui: viser.GuiApi, s: ClientSession) -> None:
         s.submit(cmd, ok="=")
 
     def on_here(_: Any) -> None:
-        p = current_tip(engine)
+        p = current_tip(engine.snapshot(events=0))
         if p is None:
             s.notify("No reading", "the sensor has no tip reading yet", "warning", 4)
             return

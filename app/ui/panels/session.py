@@ -48,24 +48,23 @@ def _robot_step_bounds(s: ClientSession) -> None:
     """
     from app.backend.session.presets import step_max_for
 
-    engine = s.console.engine
-    names = engine.parts.arm.joint_names
-    bounds = step_max_for(engine.parts.robot, len(names))
-    if tuple(engine.controller_config.step_max or ()) != bounds:
+    snap = s.console.engine.snapshot(events=0)
+    bounds = step_max_for(snap.robot, len(snap.joint_names))
+    if tuple(snap.controller_config.step_max or ()) != bounds:
         s.submit(c.SetParams(step_max=bounds, source=s.source),
-                 ok=f"step bounds for {engine.parts.robot}: {', '.join(f'{x:g}' for x in bounds)}")  # fmt: skip
+                 ok=f"step bounds for {snap.robot}: {', '.join(f'{x:g}' for x in bounds)}")  # fmt: skip
 
 
 def build_session_tab(gui: viser.GuiApi, s: ClientSession) -> None:
     """Add the session chooser to ``gui``."""
-    parts = s.console.engine.parts
+    snap = s.console.engine.snapshot(events=0)
     robot = gui.add_dropdown(
-        "Robot", ROBOTS, initial_value=parts.robot if parts.robot in ROBOTS else ROBOTS[0]
+        "Robot", ROBOTS, initial_value=snap.robot if snap.robot in ROBOTS else ROBOTS[0]
     )
-    scenes = builtin_scenes(str(parts.scene))
-    scene = gui.add_dropdown("Scene", scenes, initial_value=str(parts.scene))
+    scenes = builtin_scenes(snap.scene)
+    scene = gui.add_dropdown("Scene", scenes, initial_value=snap.scene)
     path = gui.add_text("…or scene file", "", hint="Path to a scene .toml (overrides the list)")
-    seed = gui.add_number("Seed", int(parts.seed), min=0, step=1)
+    seed = gui.add_number("Seed", snap.seed, min=0, step=1)
     load = gui.add_button("Load session", color="blue", hint="Rebuild the session (stop it first)")
 
     def on_load(_: Any) -> None:

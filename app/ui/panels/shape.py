@@ -139,7 +139,7 @@ def _curvature_form(gui: viser.GuiApi, s: ClientSession) -> None:
 
 
 def _s_shape_form(gui: viser.GuiApi, s: ClientSession) -> None:
-    if "s_shape" not in s.console.engine.parts.roles:
+    if "s_shape" not in s.console.engine.snapshot(events=0).roles:
         gui.add_markdown("*S-shape*: this robot has no five body points (the cm3 has).")
         return
     with gui.add_form("S-shape: two segment radii") as form:
@@ -155,7 +155,7 @@ def _s_shape_form(gui: viser.GuiApi, s: ClientSession) -> None:
 
 
 def _mixed_form(gui: viser.GuiApi, s: ClientSession) -> None:
-    res = tuple(s.console.engine.parts.resolution)
+    res = s.console.engine.snapshot(events=0).resolution
     with gui.add_form("Mixed: tip here, with this bend") as form:
         tip = gui.add_text("Tip (u, v) px", "", hint="Click the image in the 'mixed' click mode")
         radius = gui.add_number(

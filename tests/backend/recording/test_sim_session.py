@@ -59,7 +59,7 @@ def _record(directory, steps: int, wrap=None) -> list:
     records = []
     try:
         recorder.open(meta_from_engine(engine))
-        engine.sinks.append(recorder)
+        engine.add_sink(recorder)
         u, v = parts.world.sample_target(np.random.default_rng([3, 11]))
         for cmd in (c.Enable(home=True), c.SetTarget(u=float(u), v=float(v)), c.Start()):
             assert engine.submit_wait(cmd).ok

@@ -15,7 +15,7 @@ import numpy as np
 
 from app.backend.crtk import transport as tp
 from app.backend.crtk.msgconv import stamp_from_dict
-from app.backend.session.sources import FeatureSample
+from app.interfaces.features import FeatureSample
 from app.interfaces.tracker import PointStatus
 
 POLYGON_STAMPED = "geometry_msgs/PolygonStamped"
@@ -39,7 +39,7 @@ def points_message(
 
 
 class TopicTruthSource:
-    """A :class:`~app.backend.session.sources.FeatureSource` on the simulator's truth topic.
+    """A :class:`~app.interfaces.features.FeatureSource` on the simulator's truth topic.
 
     Args:
         transport: Open transport (not closed here).
