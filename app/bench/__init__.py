@@ -18,7 +18,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "battery": ("app.bench.battery", "the paper's experiments x methods x seeds, with a report"),
     "soak": ("app.bench.soak", "long lockstep session: memory growth and loop-rate decay"),
     "perf": ("app.bench.perf", "one summary of every performance figure"),
-    "beyond": ("app.bench.beyond", "S-shape/mixed goals, EM/FBG sensors, moving targets"),
+    "beyond": ("app.bench.goal_variants", "S-shape/mixed goals, EM/FBG sensors, moving targets"),
 }
 
 

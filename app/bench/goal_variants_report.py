@@ -1,5 +1,5 @@
 """The report of ``ddpmi bench beyond``: tables of convergence steps and tracking errors, and
-the figures (matplotlib, Agg). Input: the rows of :func:`app.bench.beyond.run_one`."""
+the figures (matplotlib, Agg). Input: the rows of :func:`app.bench.goal_variants.run_one`."""
 
 from __future__ import annotations
 
@@ -109,7 +109,7 @@ def true_s_lines(rows: list[Row]) -> list[str]:
 
 def write_report(out: pathlib.Path, rows: list[Row], cfg: dict[str, Any]) -> pathlib.Path:
     """Write ``out/report.md`` and its figures; returns the report's path."""
-    from app.bench.beyond_figures import write_figures
+    from app.bench.goal_variants_figures import write_figures
 
     figures = write_figures(out, rows)
     md = ["## Beyond the paper: S-shape and mixed goals, 3-D sensor feedback, moving targets", "",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from app.bench.beyond import main
+from app.bench.goal_variants import main
 
 
 def test_short_run_writes_report_figures_and_results(tmp_path, capsys):

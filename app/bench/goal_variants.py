@@ -182,7 +182,7 @@ def _extras(spec: Spec, res: dict[str, Any], recs: list) -> dict[str, Any]:
 
 def run(cfg: BeyondBenchConfig) -> tuple[pathlib.Path, list[dict[str, Any]]]:
     """Run every spec, write results.json, report.md and the figures; returns the report path."""
-    from app.bench.beyond_report import write_report
+    from app.bench.goal_variants_report import write_report
 
     cfg.out.mkdir(parents=True, exist_ok=True)
     rows = []
