@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
+
+if TYPE_CHECKING:
+    from app.backend.crtk.transport import Transport
 
 
 @dataclasses.dataclass(frozen=True)
@@ -29,8 +32,8 @@ class SafetyConfig:
 
 
 @dataclasses.dataclass(frozen=True)
-class CrtkConfig:
-    """Where the PSM is, how to reach it, and how its joints map to the controller's inputs."""
+class CrtkConnection:
+    """Which arm, and how to reach it: the fields every CRTK client shares."""
 
     arm: str = "PSM1"
     """Arm namespace: ``PSM1``, ``PSM2`` ... (topics ``/PSM1/measured_js`` ...); may be nested."""
@@ -42,6 +45,41 @@ class CrtkConfig:
     """rosbridge server (``rosbridge``)."""
     ros_version: Literal[1, 2] = 1
     """ROS version of the robot side of rosbridge (dVRK 2.4 recommends ROS 2)."""
+
+    @property
+    def namespace(self) -> str:
+        """``/PSM1`` form of :attr:`arm` (leading slash, no trailing one)."""
+        return "/" + self.arm.strip("/")
+
+    def topic(self, name: str) -> str:
+        """Full topic name, e.g. ``topic("measured_js") == "/PSM1/measured_js"``."""
+        return f"{self.namespace}/{name}"
+
+    def open_transport(self, connect_timeout_s: float = 5.0) -> Transport:
+        """Connect (rospy or roslibpy, imported only now).
+
+        Raises:
+            RosUnavailable: the middleware is missing or the master/server does not answer.
+        """
+        from app.backend.crtk.transport import make_transport
+
+        return make_transport(
+            self.transport,
+            ros_master_uri=self.ros_master_uri,
+            rosbridge_url=self.rosbridge_url,
+            ros_version=self.ros_version,
+            connect_timeout_s=connect_timeout_s,
+        )
+
+    def __post_init__(self) -> None:
+        if not self.arm.strip("/"):
+            raise ValueError("arm namespace must not be empty (e.g. PSM1)")
+
+
+@dataclasses.dataclass(frozen=True)
+class CrtkConfig(CrtkConnection):
+    """Where the PSM is, how to reach it, and how its joints map to the controller's inputs."""
+
     joint_map: str = "snake5mm"
     """Built-in joint map (snake5mm, needle_driver8mm, cm3_discs) or a path to a TOML file."""
     joint_names: Literal["auto", "plain", "outer"] = "auto"
@@ -57,18 +95,8 @@ class CrtkConfig:
     safety: SafetyConfig = dataclasses.field(default_factory=SafetyConfig)
     """The bridge's safety layer."""
 
-    @property
-    def namespace(self) -> str:
-        """``/PSM1`` form of :attr:`arm` (leading slash, no trailing one)."""
-        return "/" + self.arm.strip("/")
-
-    def topic(self, name: str) -> str:
-        """Full topic name, e.g. ``topic("measured_js") == "/PSM1/measured_js"``."""
-        return f"{self.namespace}/{name}"
-
     def __post_init__(self) -> None:
-        if not self.arm.strip("/"):
-            raise ValueError("arm namespace must not be empty (e.g. PSM1)")
+        super().__post_init__()
         for field in ("connect_timeout_s", "enable_timeout_s", "home_timeout_s"):
             if not getattr(self, field) > 0:
                 raise ValueError(f"{field} must be > 0, got {getattr(self, field)}")

@@ -65,13 +65,7 @@ class CrtkArm:
         )  # fmt: skip
         self._closed = False
         self._owns_transport = transport is None
-        self._transport = transport or tp.make_transport(
-            self.config.transport,
-            ros_master_uri=self.config.ros_master_uri,
-            rosbridge_url=self.config.rosbridge_url,
-            ros_version=self.config.ros_version,
-            connect_timeout_s=self.config.connect_timeout_s,
-        )
+        self._transport = transport or self.config.open_transport(self.config.connect_timeout_s)
         try:
             self._open_topics()
             self._wait_connected()

@@ -12,7 +12,6 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from app.backend.crtk import transport as tp
 from app.backend.crtk.config import CrtkConfig
 from app.backend.crtk.crtk_arm import CrtkArm
 from app.backend.crtk.ros_camera import RosImageCamera, RosImageCameraConfig
@@ -76,13 +75,7 @@ def crtk_parts(
     if joint_map is not None:
         arm_cfg = dataclasses.replace(arm_cfg, joint_map=joint_map)
     markers, roles, resolution, text = _design(robot, scene)
-    transport = tp.make_transport(
-        arm_cfg.transport,
-        ros_master_uri=arm_cfg.ros_master_uri,
-        rosbridge_url=arm_cfg.rosbridge_url,
-        ros_version=arm_cfg.ros_version,
-        connect_timeout_s=arm_cfg.connect_timeout_s,
-    )
+    transport = arm_cfg.open_transport(arm_cfg.connect_timeout_s)
     try:
         arm = CrtkArm(arm_cfg, transport=transport)
         if render:

@@ -20,24 +20,15 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 
 from app.backend.crtk import transport as tp
+from app.backend.crtk.config import CrtkConnection
 from app.backend.crtk.jointmap import JointMap, load_joint_map
 from app.backend.crtk.msgconv import stamp_from_dict
 
 
 @dataclasses.dataclass(frozen=True)
-class SmokeArgs:
+class SmokeArgs(CrtkConnection):
     """Read-only checks of a dVRK arm's CRTK topics (nothing is ever published)."""
 
-    arm: str = "PSM1"
-    """Arm namespace."""
-    transport: Literal["ros1", "rosbridge"] = "ros1"
-    """ROS 1 (rospy) or rosbridge (roslibpy)."""
-    ros_master_uri: str | None = None
-    """ROS 1 master; None uses $ROS_MASTER_URI."""
-    rosbridge_url: str = "ws://127.0.0.1:9090"
-    """rosbridge server."""
-    ros_version: Literal[1, 2] = 1
-    """ROS version behind rosbridge."""
     joint_map: str = "snake5mm"
     """Joint map the arm's joints must match."""
     operating_state_type: str = "crtk_msgs/OperatingState"
@@ -153,7 +144,7 @@ def _joint_checks(
 def run_checks(transport: tp.Transport, args: SmokeArgs) -> list[Check]:
     """Listen for ``args.duration_s`` on ``transport`` and return the checks (read-only)."""
     jm = load_joint_map(args.joint_map)
-    ns = "/" + args.arm.strip("/")
+    ns = args.namespace
     rec = _Recorder()
     subs = [
         transport.subscribe(
@@ -232,12 +223,7 @@ def main(argv: list[str] | None = None) -> int:
 
     args = tyro.cli(SmokeArgs, args=argv, prog="python -m app.backend.crtk.smoke")
     try:
-        transport = tp.make_transport(
-            args.transport,
-            ros_master_uri=args.ros_master_uri,
-            rosbridge_url=args.rosbridge_url,
-            ros_version=args.ros_version,
-        )
+        transport = args.open_transport()
     except RosUnavailable as exc:
         print(f"smoke: {exc}", file=sys.stderr)
         return 2
