@@ -29,6 +29,7 @@ import tyro
 from app.bench import battery_specs as bs
 from app.bench.battery_exec import known_goals, stream_specs, with_shared_goals
 from app.bench.battery_store import RowStore, spec_key
+from app.bench.output import finish_report
 from app.interfaces.robots import ROBOTS
 
 
@@ -189,9 +190,4 @@ def main(argv: list[str]) -> int:
         )
         return 2
     report, rows = run(cfg, argv)
-    if cfg.json:
-        errors = sum(1 for r in rows if r.get("error"))
-        print(json.dumps({"report": str(report), "runs": len(rows), "errors": errors}))
-    else:
-        print(report)
-    return 0
+    return finish_report(report, rows, cfg.json)

@@ -11,7 +11,6 @@ the simulated PSM's next 100 Hz publication (0-10 ms), as on a real dVRK.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import subprocess
 import sys
@@ -19,6 +18,8 @@ import time
 from typing import Literal
 
 import numpy as np
+
+from app.bench.output import finish
 
 
 @dataclasses.dataclass(frozen=True)
@@ -130,9 +131,9 @@ def main(argv: list[str]) -> int:
         proc.terminate()
         proc.wait(timeout=10)
         master.stop()
-    if args.json:
-        print(json.dumps(out))
-    else:
-        for kind, r in out["transports"].items():  # type: ignore[union-attr]
-            print(f"{kind:10s} {r}")
-    return 0
+    return finish(out, args.json, _print)
+
+
+def _print(out: dict) -> None:
+    for kind, r in out["transports"].items():
+        print(f"{kind:10s} {r}")

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import tyro
 
+from app.bench.output import finish_report
 from app.interfaces import robots
 
 EXPERIMENTS = ("s_shape", "true_s", "mixed", "weights", "sensors", "noise", "paths")
@@ -38,7 +39,7 @@ MIXED_WEIGHTS = (0.5, 2.0, 8.0)
 
 
 @dataclasses.dataclass(frozen=True)
-class BeyondBenchConfig:
+class GoalVariantsConfig:
     """Options of ``ddpmi bench beyond``."""
 
     out: pathlib.Path = pathlib.Path("bench-beyond")
@@ -68,7 +69,7 @@ class Spec:
     """Keyword arguments of :class:`app.backend.session.headless.RunConfig`."""
 
 
-def specs(cfg: BeyondBenchConfig) -> list[Spec]:
+def specs(cfg: GoalVariantsConfig) -> list[Spec]:
     """Every run of the selected experiments."""
     seeds = range(cfg.seeds)
     out: list[Spec] = []
@@ -180,7 +181,7 @@ def _extras(spec: Spec, res: dict[str, Any], recs: list) -> dict[str, Any]:
     return {}
 
 
-def run(cfg: BeyondBenchConfig) -> tuple[pathlib.Path, list[dict[str, Any]]]:
+def run(cfg: GoalVariantsConfig) -> tuple[pathlib.Path, list[dict[str, Any]]]:
     """Run every spec, write results.json, report.md and the figures; returns the report path."""
     from app.bench.goal_variants_report import write_report
 
@@ -198,7 +199,7 @@ def run(cfg: BeyondBenchConfig) -> tuple[pathlib.Path, list[dict[str, Any]]]:
     return write_report(cfg.out, rows, vars_of(cfg)), rows
 
 
-def vars_of(cfg: BeyondBenchConfig) -> dict[str, Any]:
+def vars_of(cfg: GoalVariantsConfig) -> dict[str, Any]:
     """The configuration as JSON-friendly values (stored in the report)."""
     return {
         k: (str(v) if isinstance(v, pathlib.Path) else v)
@@ -208,7 +209,7 @@ def vars_of(cfg: BeyondBenchConfig) -> dict[str, Any]:
 
 def main(argv: list[str]) -> int:
     """Parse ``argv``, run the benchmark, print where the report is."""
-    cfg = tyro.cli(BeyondBenchConfig, args=argv, prog="ddpmi bench beyond", description=__doc__)
+    cfg = tyro.cli(GoalVariantsConfig, args=argv, prog="ddpmi bench beyond", description=__doc__)
     unknown = sorted(set(cfg.experiments) - set(EXPERIMENTS))
     if unknown or cfg.seeds < 1 or cfg.max_steps < 1:
         print(f"ddpmi bench beyond: experiments must be among {', '.join(EXPERIMENTS)}"
@@ -216,9 +217,4 @@ def main(argv: list[str]) -> int:
         return 2
     logging.basicConfig(level=logging.ERROR, stream=sys.stderr)
     report, rows = run(cfg)
-    if cfg.json:
-        errors = sum(1 for r in rows if r.get("error"))
-        print(json.dumps({"report": str(report), "runs": len(rows), "errors": errors}))
-    else:
-        print(report)
-    return 0
+    return finish_report(report, rows, cfg.json)

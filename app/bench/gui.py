@@ -27,7 +27,6 @@ changes that figure, not the server's.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import time
 from typing import Any
@@ -36,6 +35,7 @@ import numpy as np
 import tyro
 
 from app.backend.engine import commands as c
+from app.bench.output import finish
 from app.ui.config import GuiConfig
 
 #: Counts decoded JPEG textures and records pointer-up times, before the page loads.
@@ -191,10 +191,10 @@ def run(cfg: GuiBenchConfig) -> dict[str, Any]:
 def main(argv: list[str]) -> int:
     """Entry point of ``ddpmi bench gui``."""
     cfg = tyro.cli(GuiBenchConfig, args=argv, prog="ddpmi bench gui")
-    result = run(cfg)
-    if cfg.json:
-        print(json.dumps(result))
-        return 0
+    return finish(run(cfg), cfg.json, lambda result: _print(result, cfg))
+
+
+def _print(result: dict, cfg: GuiBenchConfig) -> None:
     print(f"{result['browser']}; {result['machine']}")
     print(f"click -> SetTarget received: p95 {result['click_to_command_ms_p95']} ms, "
           f"median {result['click_to_command_ms_median']} ms ({result['clicks_received']}/{cfg.clicks} clicks)")  # fmt: skip
@@ -203,4 +203,3 @@ def main(argv: list[str]) -> int:
           f" {result['encoded_hz']} Hz encoded, camera {result['camera_hz']} Hz"
           f" ({result['redraws']} redraws)")  # fmt: skip
     print(f"load average before (1, 5, 15 min) and after: {result['load_average']}")
-    return 0

@@ -16,7 +16,6 @@ process's own CPU time, all its threads, between open and close), the time ``ope
 from __future__ import annotations
 
 import dataclasses
-import json
 import sys
 import tempfile
 import time
@@ -29,6 +28,7 @@ import tyro
 from app.backend.engine.telemetry import StepRecord
 from app.backend.recording.config import RecorderConfig
 from app.backend.recording.meta import SessionMeta
+from app.bench.output import finish, print_fields
 
 
 @dataclasses.dataclass(frozen=True)
@@ -198,10 +198,4 @@ def run(cfg: RecordBenchConfig) -> dict:
 def main(argv: list[str]) -> int:
     """``ddpmi bench record [--json] ...``."""
     cfg = tyro.cli(RecordBenchConfig, args=argv, prog="ddpmi bench record", description=__doc__)
-    res = run(cfg)
-    if cfg.json:
-        print(json.dumps(res))
-    else:
-        for k, v in res.items():
-            print(f"{k:>24}: {v}")
-    return 0
+    return finish(run(cfg), cfg.json, lambda res: print_fields(res, 24))

@@ -18,14 +18,13 @@
 * ``--demo`` adds the sanity demonstration: DD-PMI on ground-truth points towards a sampled
   target in every scene for both robots (steps to EDE < 1 px, contact on the way).
 
-Targets on the 2-core box (issue 3): render + track <= 12 ms at 320 x 240; headless >= 200
+Targets on the 2-core box: render + track <= 12 ms at 320 x 240; headless >= 200
 control steps/s. Other processes share the machine: the figures are noisy, ``load_avg`` says how.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import platform
 import time
@@ -34,6 +33,7 @@ import numpy as np
 import tyro
 
 import sim
+from app.bench.output import finish
 from app.interfaces.robots import ROBOTS
 from sim import SimWorld, list_scenes
 
@@ -236,10 +236,10 @@ def run(cfg: SimBenchConfig) -> dict:
 def main(argv: list[str]) -> int:
     """Entry point of ``ddpmi bench sim``."""
     cfg = tyro.cli(SimBenchConfig, args=argv, prog="ddpmi bench sim")
-    result = run(cfg)
-    if cfg.json:
-        print(json.dumps(result))
-        return 0
+    return finish(run(cfg), cfg.json, _print)
+
+
+def _print(result: dict) -> None:
     print(result["machine"], "load", result["load_avg"])
     for scene, per in result["physics_rtf"].items():
         print(f"physics RTF {scene:18s} " + "  ".join(f"{r} {x:6.1f}x" for r, x in per.items()))
@@ -253,4 +253,3 @@ def main(argv: list[str]) -> int:
         for robot, r in per.items():
             steps = [x["steps"] for x in r["runs"] if x["reached"]]
             print(f"demo {scene:18s} {robot:10s} reached {r['reached']}, steps {steps}")
-    return 0

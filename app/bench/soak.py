@@ -19,7 +19,6 @@ vary with the load, not with the session.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import tempfile
 import time
@@ -28,6 +27,8 @@ from typing import Any
 
 import numpy as np
 import tyro
+
+from app.bench.output import finish, print_fields
 
 
 @dataclasses.dataclass(frozen=True)
@@ -202,11 +203,4 @@ def _figures(cfg, sim_s, samples, counts, wall_s, steps, health, size_mb) -> dic
 def main(argv: list[str]) -> int:
     """``ddpmi bench soak [--quick] [--json] ...``."""
     cfg = tyro.cli(SoakConfig, args=argv, prog="ddpmi bench soak", description=__doc__)
-    res = run(cfg)
-    if cfg.json:
-        print(json.dumps(res))
-    else:
-        for k, v in res.items():
-            if k != "samples":
-                print(f"{k:>16}: {v}")
-    return 0
+    return finish(run(cfg), cfg.json, lambda res: print_fields(res, 16, skip=("samples",)))

@@ -13,7 +13,6 @@ goal moving so the controller never settles into the cheap ``converged`` branch.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import platform
 import time
@@ -21,6 +20,7 @@ import time
 import numpy as np
 import tyro
 
+from app.bench.output import finish
 from app.control.config import ControllerConfig, QPBackend, paper_config
 from app.control.controller import DDPMIController
 from app.control.features import Overlay
@@ -107,13 +107,12 @@ def run(cfg: StepBenchConfig) -> dict:
 def main(argv: list[str]) -> int:
     """Entry point of ``ddpmi bench step``."""
     cfg = tyro.cli(StepBenchConfig, args=argv, prog="ddpmi bench step")
-    result = run(cfg)
-    if cfg.json:
-        print(json.dumps(result))
-        return 0
+    return finish(run(cfg), cfg.json, _print)
+
+
+def _print(result: dict) -> None:
     print(result["machine"])
     for c in result["cases"]:
         print(f"N={c['N']} n={c['n']} {c['backend']:>5}: median {c['median_us']:7.2f} µs, "
               f"p99 {c['p99_us']:7.2f} µs")  # fmt: skip
     print(f"default backend: {result['default_backend']}")
-    return 0
