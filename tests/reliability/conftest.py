@@ -8,46 +8,32 @@ from typing import Any
 import numpy as np
 import pytest
 
-from app.backend.engine import EngineConfig, SessionEngine
+from app.backend.engine import SessionEngine
 from app.backend.engine import commands as c
+from app.backend.engine.parts import SessionParts
 from app.backend.engine.telemetry import EngineState, StepRecord
-from app.backend.session.factory import SimOptions, sim_parts
-from app.backend.session.presets import method_config
+from tests.support.engines import build_engine, engines
 
 from .faults import FaultyArm, FaultySource
 
 SRC = "test"
 
 
-def build(
-    robot: str = "endowrist5",
-    scene: str = "free",
-    *,
-    seed: int = 0,
-    render: bool = False,
-    method: str = "paper",
-    config: EngineConfig | None = None,
-) -> SessionEngine:
-    """A lockstep engine whose source is a :class:`FaultySource` and arm a :class:`FaultyArm`."""
-    parts = sim_parts(robot, scene, seed, SimOptions(render=render))
+def with_faults(parts: SessionParts, seed: int) -> SessionParts:
+    """A :class:`FaultySource` in front of the source and a :class:`FaultyArm` of the arm."""
     parts.source = FaultySource(parts.source, parts.roles["tip"], seed)
     parts.arm = FaultyArm(parts.arm)
-    cfg = method_config(method, robot, len(parts.arm.joint_names))
-    return SessionEngine(parts, cfg, config or EngineConfig(method=method))
+    return parts
+
+
+def build(*args: Any, seed: int = 0, **kwargs: Any) -> SessionEngine:
+    """A lockstep engine on the simulator behind the fault injectors (see :func:`build_engine`)."""
+    return build_engine(*args, seed=seed, wrap=lambda p: with_faults(p, seed), **kwargs)
 
 
 @pytest.fixture
 def make() -> Iterator[Any]:
-    made: list[SessionEngine] = []
-
-    def factory(*args: Any, **kwargs: Any) -> SessionEngine:
-        e = build(*args, **kwargs)
-        made.append(e)
-        return e
-
-    yield factory
-    for e in made:
-        e.close()
+    yield from engines(build)
 
 
 def ok(engine: SessionEngine, cmd: c.Command) -> None:
