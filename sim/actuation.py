@@ -51,9 +51,9 @@ class ActuationConfig:
     pretension_m: float = 0.0
     """Cable stretch at the neutral input, m (tension = kp x pretension)."""
     cable_rate_m_per_s: float = 0.010
-    """Motor slew limit on the cable inputs, m/s (notes: 10 mm/s)."""
+    """Motor slew limit on the cable inputs, m/s (docs/design/simulator.md: 10 mm/s)."""
     angle_rate_rad_per_s: float = 2.0
-    """Motor slew limit on angular inputs (roll, wrist), rad/s (notes: 2 rad/s)."""
+    """Motor slew limit on angular inputs (roll, wrist), rad/s (docs/design/simulator.md: 2 rad/s)."""
 
     def __post_init__(self) -> None:
         for field in ("slack_m", "hysteresis_m", "pretension_m"):
@@ -68,8 +68,8 @@ class ActuationConfig:
 def default_actuation(robot: str) -> ActuationConfig:
     """The paper's robots: cm3 has hysteresis and slack; the EndoWrist has neither.
 
-    cm3: 0.15 mm slack per cable (notes: dead band measured as the flat zone) and a 0.3 mm
-    loop from sheath friction (notes: 0.5 N gave ~0.4 mm; 0.3 mm keeps the loop visible but
+    cm3: 0.15 mm slack per cable (docs/design/simulator.md: the dead band is the flat zone) and a 0.3 mm
+    loop from sheath friction (docs/design/simulator.md: 0.5 N gave ~0.4 mm; 0.3 mm keeps the loop visible but
     below the largest per-step command). EndoWrist: pretensioned (0.2 mm = 1 N per cable),
     no measurable hysteresis (paper: 'in contrast to the 5 mm instrument, the 3 mm manipulator
     shows hysteresis').

@@ -1,6 +1,6 @@
 """Compose a MuJoCo model: robot file + floor, lights, camera and the scene's obstacles.
 
-Rendering settings follow ``/work/shared/notes/sim-mujoco.md``: shadows off, no MSAA, lights
+Rendering settings follow docs/design/simulator.md: shadows off, no MSAA, lights
 without shadows, a floor and an explicit ``statistic`` extent so that the far clipping plane
 does not fall in front of a millimetre-scale robot (the black-image pitfall).
 """
@@ -134,7 +134,7 @@ def _add_environment(spec: mujoco.MjSpec, config: SceneConfig) -> None:
 def _visual(spec: mujoco.MjSpec, config: SceneConfig, resolution: tuple[int, int]) -> None:
     vis = spec.visual
     vis.quality.shadowsize = 0  # a 4096^2 shadow map costs ~100 ms per frame on llvmpipe
-    vis.quality.offsamples = 0  # no MSAA: marker colours stay exact (vision notes)
+    vis.quality.offsamples = 0  # no MSAA: marker colours stay exact (docs/design/vision.md)
     vis.global_.offwidth = max(resolution[0], MAX_RENDER[0])
     vis.global_.offheight = max(resolution[1], MAX_RENDER[1])
     vis.headlight.ambient = [0.35, 0.35, 0.35]

@@ -23,7 +23,7 @@ import numpy as np
 from app.interfaces.camera import Frame
 from sim.scene import NoiseSpec
 
-cv2.setNumThreads(1)  # 2 cores: llvmpipe already uses threads (vision notes)
+cv2.setNumThreads(1)  # 2 cores: llvmpipe already uses threads (docs/design/vision.md)
 
 
 class SimCamera:

@@ -3,7 +3,7 @@
 Every band is a flat-shaded, fully saturated primary or secondary colour (rgb channels are
 0 or 1, emission 1), so the rendered pixels have exactly that colour whatever the lighting:
 each channel that is 0 stays 0 and each channel that is 1 saturates. That makes a colour
-mask equal to the rendered band (see ``/work/shared/notes/vision.md``).
+mask equal to the rendered band (see docs/design/vision.md).
 
 Hues are 30 OpenCV units apart (OpenCV hue runs 0..180): red 0, yellow 30, green 60,
 cyan 90, blue 120, magenta 150 (magenta is the roll stripe on the shaft, never a marker).

@@ -18,7 +18,7 @@ MODELS_DIR = pathlib.Path(__file__).parent / "models"
 """Directory of the generated robot files."""
 
 TIMESTEP_S = 0.002
-"""Physics step, s (discrete integrator: stable for all robots and obstacles, notes)."""
+"""Physics step, s (discrete integrator: stable for all robots and obstacles; docs/design/simulator.md)."""
 
 SHAFT_RGBA = "0.12 0.12 0.13 1"
 LINK_RGBA = {"cm3": "0.62 0.62 0.64 1", "endowrist5": "0.55 0.56 0.58 1"}
@@ -71,7 +71,7 @@ def _header(d: RobotDesign) -> list[str]:
         "  -->",
         '  <compiler angle="radian" autolimits="true"/>',
         "  <!-- discrete integrator: Euler and implicitfast diverged with 0.1 g links on stiff",
-        "       cables; elliptic cones + 2 noslip iterations remove stick-slip on plates (notes). -->",
+        "       cables; elliptic cones + 2 noslip iterations remove stick-slip on plates (docs/design/simulator.md). -->",
         f'  <option timestep="{_f(TIMESTEP_S)}" integrator="discrete" cone="elliptic" '
         'noslip_iterations="2"/>',
     ]
@@ -94,7 +94,7 @@ def _defaults(d: RobotDesign, frictionloss: float) -> list[str]:
         f'rgba="{LINK_RGBA[d.name]}"/>',
         '      <site size="0.0002" group="4" rgba="1 1 1 0.5"/>',
         "      <!-- tendon friction: solimpfriction near 1 makes dry friction hold (the default",
-        "           impedance lets the tendon creep and shows no hysteresis; notes). -->",
+        "           impedance lets the tendon creep and shows no hysteresis; docs/design/simulator.md). -->",
         f'      <tendon frictionloss="{_f(frictionloss)}" solimpfriction="0.9999 0.9999 0.001" '
         f'width="0.0002" rgba="{TENDON_RGBA}"/>',
         f'      <default class="{d.name}_band">',

@@ -1,6 +1,6 @@
 """Obstacles as MuJoCo bodies: rigid, spring-mounted (known N/m), soft-then-stiff, or a soft rod.
 
-Why springs on joints rather than soft contacts (``/work/shared/notes/sim-mujoco.md``): MuJoCo's
+Why springs on joints rather than soft contacts (docs/design/simulator.md): MuJoCo's
 contact softness (solref/solimp) is mass-normalised and nonlinear, so it cannot be set in N/m,
 and a large penetration hides the markers inside the obstacle. A rigid-contact body on slide
 joints with ``stiffness`` k deflects at exactly k N/m. ``gravcomp = 1`` keeps it where it was
@@ -88,7 +88,7 @@ def _add_springs(spec: mujoco.MjSpec, body: mujoco.MjsBody, o: ObstacleSpec) -> 
     if s.kind == "variable":
         # soft up to depth_m, then stiff: a fixed tendon on the first slide joint whose
         # spring has a dead band [-depth, +depth] (springlength = two values) and adds
-        # stiff_stiffness beyond it (notes: 100 / 100 / 3029 N/m measured)
+        # stiff_stiffness beyond it (100 / 100 / 3029 N/m measured, docs/design/simulator.md)
         tendon = spec.add_tendon(
             name=f"{body.name}__cushion",
             stiffness=s.stiff_stiffness_n_per_m,

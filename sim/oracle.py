@@ -9,7 +9,7 @@ measured by exact projection and
 
 (``mode="forward"``/``"backward"`` use the settled current pose as the other end). Near a
 make/break of contact, inside the slack dead band or against friction the map is not smooth:
-compare one-sided differences there (notes). Runs on a private copy of the physics
+compare one-sided differences there (docs/design/simulator.md). Runs on a private copy of the physics
 (:class:`sim.rollout.Rollout`), so the live simulation is untouched. Cost: ~2 n settles.
 """
 
@@ -26,9 +26,9 @@ if TYPE_CHECKING:
     from sim.world import SimWorld
 
 EPS_M = 5e-5
-"""Default step for cable inputs, m (notes)."""
+"""Default step for cable inputs, m (docs/design/simulator.md)."""
 EPS_RAD = 0.01
-"""Default step for angular inputs, rad (notes)."""
+"""Default step for angular inputs, rad (docs/design/simulator.md)."""
 
 
 def jacobian(

@@ -68,7 +68,7 @@ class BandCentroids:
 
     A colour tracker measures the centroid of the band pixels, not the projection of the axis
     point: the visible half of the band sits towards the camera, which shifts the centroid
-    along the projected axis by up to ``(2/π) R |cos(view, axis)|`` (vision notes). This
+    along the projected axis by up to ``(2/π) R |cos(view, axis)|`` (docs/design/vision.md). This
     computes that centroid from samples of the band's lateral surface and of the annulus of
     the end cap facing the camera (the link, of ``core_radius``, fills the cap's centre); an
     element of area ``dA`` with normal ``n`` at ``p`` covers the image area

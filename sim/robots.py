@@ -3,7 +3,7 @@
 Both robots are chains of rigid capsule links on elastic hinges (hinge stiffness
 ``k = N * EI / L`` for ``N`` links over a flexible length ``L``), bent by pull-only spatial
 tendons routed through one site per link, on a rigid shaft that rolls
-(recipe and measurements: ``/work/shared/notes/sim-mujoco.md``). The MJCF files in
+(recipe and measurements: docs/design/simulator.md). The MJCF files in
 ``sim/models/`` are generated from these designs by :mod:`sim.mjcf_robot`.
 
 Frames: the robot base (the distal end of the rigid shaft, where the flexible section
@@ -114,27 +114,27 @@ class RobotDesign:
 CM3 = RobotDesign(
     name="cm3",
     description="3.3 mm OD nitinol tendon-driven CM, 40 mm, one bending plane both ways, shaft roll",
-    n_links=16,  # 16 links: tip deflection 5.57 mm vs 5.33 mm beam theory under 0.05 N (notes)
+    n_links=16,  # 16 links: tip deflection 5.57 mm vs 5.33 mm beam theory under 0.05 N
     flex_length_m=0.040,  # paper
     radius_m=0.00165,  # paper: 3.3 mm outer diameter
     planes=1,
     hinge_range_deg=30.0,  # notched nitinol segment: +/-30 deg per 2.5 mm link (assumed)
     # EI assumed: nitinol tube (E ~ 40 GPa austenite, I of a 3.3/1.8 mm tube ~ 5.3e-12 m^4 gives
-    # 2e-4 N m^2) after the notching that makes it bend (notes: 2e-4 N m^2 -> 0.08 N m/rad per hinge).
+    # 2e-4 N m^2) after the notching that makes it bend (2e-4 N m^2 -> 0.08 N m/rad per hinge).
     bending_ei_nm2=2e-4,
     # nitinol (6450 kg/m^3) x tube area pi/4 (3.3^2 - 1.8^2) mm^2 x 2.5 mm = 0.097 g per link
     link_mass_kg=1.0e-4,
     hinge_damping=4e-4,  # near critical with the armature below (settles in ~0.2 s)
     hinge_armature=1e-6,
-    tendon_offset_m=0.0012,  # notes: 1.2 mm (inside the 1.65 mm wall, outside the 0.9 mm channel)
-    cable_kp_n_per_m=5000.0,  # notes: cable + drive, 3 N stretches 0.6 mm
+    tendon_offset_m=0.0012,  # 1.2 mm (inside the 1.65 mm wall, outside the 0.9 mm channel)
+    cable_kp_n_per_m=5000.0,  # cable + drive, 3 N stretches 0.6 mm
     cable_kv_ns_per_m=2.0,
     cable_max_force_n=20.0,  # dVRK instrument cables are rated for tens of N (assumed)
     shaft_length_m=0.050,
     roll_kp=0.5,
     roll_kv=0.02,
     roll_armature=2e-6,
-    band_length_m=0.0012,  # notes/vision.md: 1.2 mm bands
+    band_length_m=0.0012,  # docs/design/vision.md: 1.2 mm bands
     markers=(
         make_marker("m1", "yellow", 0.2),
         make_marker("m2", "cyan", 0.4),
@@ -149,16 +149,16 @@ CM3 = RobotDesign(
 ENDOWRIST5 = RobotDesign(
     name="endowrist5",
     description="5 mm snake-style EndoWrist: 14 mm wrist bending in two planes on a rolling shaft",
-    n_links=7,  # notes: 7 x 2 hinges, +/-20 deg each (a disc-stack wrist, 2 mm per disc)
+    n_links=7,  # 7 x 2 hinges, +/-20 deg each (a disc-stack wrist, 2 mm per disc)
     flex_length_m=0.014,  # paper: 'The flexible part of the instrument is 14 mm long'
     radius_m=0.0025,  # 5 mm instrument
     planes=2,
     hinge_range_deg=20.0,
-    bending_ei_nm2=4e-5,  # assumed (notes): 4e-5 N m^2 -> 0.02 N m/rad per hinge
+    bending_ei_nm2=4e-5,  # assumed: 4e-5 N m^2 -> 0.02 N m/rad per hinge
     link_mass_kg=2.0e-4,  # stainless disc 5 mm x 2 mm with lumens, ~0.2 g (assumed)
     hinge_damping=2e-4,
     hinge_armature=1e-6,
-    tendon_offset_m=0.0018,  # notes: 1.8 mm
+    tendon_offset_m=0.0018,  # 1.8 mm
     cable_kp_n_per_m=5000.0,
     cable_kv_ns_per_m=2.0,
     cable_max_force_n=20.0,

@@ -10,7 +10,7 @@ import sys
 
 #: benchmark -> (module, one-line help)
 BENCHES: dict[str, tuple[str, str]] = {
-    "step": ("app.bench.step", "one controller step per QP backend (issue: control core)"),
+    "step": ("app.bench.step", "one controller step per QP backend"),
     "sim": ("app.bench.sim", "physics RTF, render, tracking and closed-loop rates"),
     "record": ("app.bench.record", "logging cost on the control thread and recording size"),
     "gui": ("app.bench.gui", "click-to-command latency and image rate in a browser"),

@@ -56,7 +56,7 @@ class PerfConfig:
     timeout_s: float = 900.0
     """Give up on one benchmark after this long, s."""
     markdown: bool = False
-    """Print the README's markdown table instead (``--from-json`` reuses a saved object)."""
+    """Print the performance summary as a markdown table instead (``--from-json`` reuses a saved object)."""
     from_json: str | None = None
     """Read a saved ``--json`` object from this file instead of running the benchmarks."""
 

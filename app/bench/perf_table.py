@@ -1,4 +1,4 @@
-"""The ``ddpmi bench perf`` object as the README's markdown table (``--markdown``)."""
+"""The ``ddpmi bench perf`` object as the performance summary's markdown table (``--markdown``)."""
 
 from __future__ import annotations
 

@@ -3,7 +3,7 @@
 :func:`paper_config` is the paper's exact setting (Alambeigi et al., "Method" and the free-space
 experiments): Ĵ(0) all ones, β = 0.7, Λ = diag(2, ...), ε = 1 px, 15 Hz, no extra guards.
 :func:`robust_config` adds what improved the algorithm on our synthetic plants
-(../shared/notes/control.md and tests/control): probing initialisation and stall re-probe.
+(docs/design/control.md and tests/control): probing initialisation and stall re-probe.
 """
 
 from __future__ import annotations

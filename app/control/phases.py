@@ -16,7 +16,7 @@ prediction of the pre-update estimate):
 :math:`r_\parallel \approx 1` in free motion, :math:`< 1` when motion is blocked and
 :math:`> 1` on release. A step is *informative* only when :math:`\lVert p\rVert \ge p_{min}`.
 
-State machine (see ``shared/notes/control.md``):
+State machine (docs/design/control.md):
 
 * LEARNING until :math:`\nu < \nu_{learned}` on ``learned_steps`` consecutive
   informative steps (the detector is armed only after learning);

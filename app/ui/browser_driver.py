@@ -1,7 +1,6 @@
 """Drive the console in Debian's headless Chromium through Playwright (tests and ``bench gui``).
 
-Never downloads a browser: it launches ``/usr/bin/chromium`` with the flags from the team
-notes. :func:`pixel_to_page` finds where an image pixel appears on the page from the view
+Never downloads a browser: it launches ``/usr/bin/chromium`` with the flags of docs/design/console.md. :func:`pixel_to_page` finds where an image pixel appears on the page from the view
 pose the console set for that browser (not from the lagging ``client.camera`` state), after
 :func:`wait_view_settled` has seen the browser report that pose back.
 """

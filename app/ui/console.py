@@ -1,6 +1,6 @@
 """The viser console: server, per-browser sessions, clicks on the image, the refresh thread.
 
-Thread model (see ../shared notes on viser): viser runs sync callbacks on its thread pool;
+Thread model (docs/design/console.md): viser runs sync callbacks on its thread pool;
 they only validate and submit commands to the engine. One GUI thread
 (:mod:`app.ui.refresh`) pushes every new camera frame once, as the camera loop publishes
 it, and every ``1/status_hz`` s (~10 Hz) refreshes the status, plots, event log, roles and

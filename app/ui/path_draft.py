@@ -16,7 +16,7 @@ import numpy as np
 
 from app.backend.goals.paths import PathError, TargetPath
 
-#: Allowed drawing speed, px/s (the engine follows a few px/s well; see the README, "Beyond the paper").
+#: Allowed drawing speed, px/s (the engine follows a few px/s well; see docs/goals.md, "Moving targets").
 SPEED_RANGE_PX_S = (0.5, 100.0)
 #: Most vertices of one drawn path.
 MAX_PATH_POINTS = 200

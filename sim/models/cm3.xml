@@ -15,7 +15,7 @@
   -->
   <compiler angle="radian" autolimits="true"/>
   <!-- discrete integrator: Euler and implicitfast diverged with 0.1 g links on stiff
-       cables; elliptic cones + 2 noslip iterations remove stick-slip on plates (notes). -->
+       cables; elliptic cones + 2 noslip iterations remove stick-slip on plates (docs/design/simulator.md). -->
   <option timestep="0.002" integrator="discrete" cone="elliptic" noslip_iterations="2"/>
   <default>
     <default class="cm3">
@@ -26,7 +26,7 @@
       <geom type="capsule" size="0.00165" contype="1" conaffinity="0" condim="3" friction="0.3 0.005 0.0001" mass="0.0001" rgba="0.62 0.62 0.64 1"/>
       <site size="0.0002" group="4" rgba="1 1 1 0.5"/>
       <!-- tendon friction: solimpfriction near 1 makes dry friction hold (the default
-           impedance lets the tendon creep and shows no hysteresis; notes). -->
+           impedance lets the tendon creep and shows no hysteresis; docs/design/simulator.md). -->
       <tendon frictionloss="0.375" solimpfriction="0.9999 0.9999 0.001" width="0.0002" rgba="0.2 0.2 0.2 1"/>
       <default class="cm3_band">
         <!-- marker bands: visual only (no contact, no mass), radius 1.08 r so the

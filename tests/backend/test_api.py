@@ -133,7 +133,7 @@ def test_stream_delivers_the_state(served):
     assert {"state", "phase", "ede", "ymm", "jacobian", "theta", "events"} <= set(msgs[-1])
 
 
-def test_goals_beyond_the_paper(served):
+def test_shape_mixed_sensor_and_path_goals(served):
     engine, _, client = served
     assert client.post("/api/enable").status_code == 200
     r = client.post("/api/mixed", json={"u": 150.0, "v": 100.0, "radius_px": 300.0})

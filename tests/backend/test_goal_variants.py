@@ -1,5 +1,6 @@
-"""Beyond the paper, on the real simulator (ground-truth features, ``--no-render``): S-shape
-and mixed goals, EM and FBG feedback, a followed circle; the commands' checks; ``ddpmi run``."""
+"""Goals other than a tip target or a radius, on the real simulator (ground-truth features,
+``--no-render``): S-shape and mixed goals, EM and FBG feedback, a followed circle; the
+commands' checks; ``ddpmi run``."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from app.backend.engine import commands as c
 from app.backend.engine.telemetry import EngineState
 from app.backend.goals.goal import KPX
 from app.backend.session.factory import SimOptions, sim_factory
-from app.backend.session.goal_options import beyond_goal_command
+from app.backend.session.goal_options import option_goal_command
 from app.backend.session.headless import RunConfig, run_session
 from app.backend.session.presets import method_config
 
@@ -62,7 +63,7 @@ def test_sensor_feedback_converges_in_mm(robot, seed, method, feedback):
     reached in truth (the sensor's noise-free reading), not only in the filtered estimate."""
     engine = _sensor_engine(robot, feedback, seed, method)
     try:
-        goal = beyond_goal_command(RunConfig(robot=robot, feedback=feedback, target="random",
+        goal = option_goal_command(RunConfig(robot=robot, feedback=feedback, target="random",
                                              seed=seed), engine)  # fmt: skip
         for cmd in (c.Enable(home=True, source="cli"), goal, c.Start(source="cli")):
             assert engine.submit_wait(cmd).ok

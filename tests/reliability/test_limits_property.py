@@ -8,7 +8,7 @@ costs a few milliseconds (homing, from the home pose, takes 10 ms of simulated t
 instead of the arm's 0.2 s minimum move). Each case enables, sets a goal and starts, then applies up to
 three random commands (valid or not: targets outside the image, huge jogs, NaN, step bounds
 changed mid-run, E-stop, pause, teleop ...) with a few control steps after each.
-``DDPMI_PROPERTY_CASES`` changes the number of cases (the issue asks for 10,000).
+``DDPMI_PROPERTY_CASES`` changes the number of cases (10,000 for a thorough run).
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """Goal samplers give reachable goals (obstructed: with contact on the way), and a DD-PMI loop
-on ground-truth points reaches sampled targets (the sanity demonstration of issue 3)."""
+on ground-truth points reaches sampled targets (a sanity demonstration)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Issue 10's goals from a real browser: a mixed goal with its fitted arc, a drawn path followed.
+"""Shape and path goals from a real browser: a mixed goal with its fitted arc, a drawn path followed.
 
 One console (real-time MuJoCo EndoWrist, no recorder) and one headless Chromium page serve
 the module; the tests run in order as an operator would: a mixed goal (tip clicked, radius

@@ -1,6 +1,6 @@
 """Joint maps: which PSM joints are the controller's inputs, and each joint's safety numbers.
 
-A joint map is a TOML file (built-ins in ``jointmaps/``; see the README, "The joint map", for the schema)::
+A joint map is a TOML file (built-ins in ``jointmaps/``; see docs/dvrk.md, "The joint map", for the schema)::
 
     description = "5 mm snake tool (400117 style) as the endowrist5 robot"
 

@@ -156,7 +156,7 @@ def curvature_goal(*, radius_px: float | None = None, kappa: float | None = None
     return Goal("radius", (1.0 / float(kappa),), "curvature")
 
 
-#: Default ε of an S-shape goal, 1/kpx (see the README, "Beyond the paper", for how it was chosen).
+#: Default ε of an S-shape goal, 1/kpx (see docs/goals.md, "Goals and their EDE", for how it was chosen).
 S_SHAPE_EPS = 0.5
 #: Default curvature weight of a mixed goal, px per 1/kpx: 1 px of tip error weighs as much
 #: as 0.5 /kpx of curvature (≈ 40 px of radius at 300 px). It roughly balances the noise of

@@ -1,6 +1,6 @@
 """Turn a :class:`StepRecord` into the ROS 2 messages of ``session.mcap`` (plain dicts).
 
-Stamps (see ../shared notes on recording): the MCAP ``log_time`` of every per-step message
+Stamps (docs/design/recording.md): the MCAP ``log_time`` of every per-step message
 is the step's wall time (when the engine received the data); ``header.stamp`` carries the
 data's own capture time where one exists (the camera frame's stamp on the camera clock) and
 the step's wall time otherwise. ``sequence`` is the step index. All floats are float64.

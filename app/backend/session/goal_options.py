@@ -1,8 +1,8 @@
-"""``ddpmi run`` goals beyond the paper's: ``--shape s|mixed``, ``--feedback em|fbg``, ``--path``.
+"""``ddpmi run`` goal options other than a tip target or a radius: ``--shape s|mixed``, ``--feedback em|fbg``, ``--path``.
 
-:func:`beyond_goal_command` turns those options into one engine command (None when only the
+:func:`option_goal_command` turns those options into one engine command (None when only the
 classic ``--target`` / ``--radius`` are used, which :mod:`app.backend.session.headless` handles as
-before); :func:`beyond_result` adds the matching keys to the ``--json`` result. Random goals
+before); :func:`option_goal_result` adds the matching keys to the ``--json`` result. Random goals
 are sampled from the seed, reachable by construction (:mod:`sim.reachable`).
 """
 
@@ -137,7 +137,7 @@ def _mixed_command(cfg, engine, rng) -> c.SetMixed:
                       curvature_weight=cfg.curvature_weight, source=SOURCE)  # fmt: skip
 
 
-def beyond_goal_command(cfg, engine) -> c.Command | None:
+def option_goal_command(cfg, engine) -> c.Command | None:
     """The goal command for ``--path``, ``--feedback em|fbg`` or ``--shape s|mixed``.
 
     Returns:
@@ -160,7 +160,7 @@ def beyond_goal_command(cfg, engine) -> c.Command | None:
     return None
 
 
-def beyond_result(cfg, engine) -> dict[str, Any]:
+def option_goal_result(cfg, engine) -> dict[str, Any]:
     """Extra ``--json`` keys: goal kind, EDE unit, feedback, and the path's tracking error."""
     goal = engine.goal
     path = engine.path_dict()

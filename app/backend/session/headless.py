@@ -1,7 +1,7 @@
 """Headless sessions: build, enable, set the goal, run until converged or out of steps.
 
 This is what ``ddpmi run`` and the benchmark battery call. The result dictionary is the
-``ddpmi run --json`` contract (keys and types exactly as issue 4 specifies).
+``ddpmi run --json`` contract (its keys and types do not change).
 """
 
 from __future__ import annotations
@@ -19,7 +19,11 @@ from app.backend.engine import EngineConfig, SessionEngine
 from app.backend.engine import commands as c
 from app.backend.engine.telemetry import EngineState, Phase, StepRecord
 from app.backend.session.factory import build_parts
-from app.backend.session.goal_options import GoalOptionError, beyond_goal_command, beyond_result
+from app.backend.session.goal_options import (
+    GoalOptionError,
+    option_goal_command,
+    option_goal_result,
+)
 from app.backend.session.presets import SIM_ONLY, controller_factory, method_config
 from app.control.phase_scoring import intervals_from_flags
 from app.interfaces.robots import RobotName
@@ -71,7 +75,7 @@ class RunConfig:
     """With ``--feedback em|fbg``: the sensor's noise, mm (EM per-axis σ, default 0.05; FBG σ
     at the tip, default 0.1)."""
     path: str | None = None
-    """Follow a moving target: a ``.csv``/``.json`` path file (:mod:`app.backend.goals.paths`), or
+    """Follow a moving target: a ``.csv``/``.json`` path file (app/backend/goals/paths.py), or
     ``circle`` / ``circle:R,T`` (R px, T s) inside the tip's workspace; RMS/max error reported."""
     dynamic: bool = True
     """With ``--path``: the dynamic Broyden variant with feed-forward (``--no-dynamic``: the
@@ -193,7 +197,7 @@ def run_session(
     records: list[StepRecord] = []
     try:
         try:
-            goal = beyond_goal_command(cfg, engine) or _goal_command(cfg, engine)
+            goal = option_goal_command(cfg, engine) or _goal_command(cfg, engine)
         except GoalOptionError as exc:
             raise RunError(str(exc)) from None
         for cmd in (c.Enable(home=True, source=SOURCE), goal, c.Start(source=SOURCE)):
@@ -272,5 +276,5 @@ def _result(cfg, engine, records, converged_at, wall_s) -> dict[str, Any]:
         "wall_s": round(float(wall_s), 3),
         "recording": cfg.record,
         "fault": engine.fault_reason or None,
-        **beyond_result(cfg, engine),
+        **option_goal_result(cfg, engine),
     }

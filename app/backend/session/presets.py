@@ -2,7 +2,7 @@
 
 ``paper`` is the paper-faithful configuration (Ĵ(0) all ones, β = 0.7, Λ = 2 1/s,
 ε = 1 px, 15 Hz). ``ddpmi`` is our default: whatever ``ddpmi bench battery`` shows best
-(see README "Benchmarks"). Step bounds are per robot, in the arm's joint units, chosen well
+(see docs/benchmarks.md). Step bounds are per robot, in the arm's joint units, chosen well
 below the dVRK's tracking-error tolerance (0.5 rad / 0.6 rad on the discs).
 
 The baselines ``yip2014``, ``oracle`` and ``pmd`` (:mod:`app.control.baselines`) share the

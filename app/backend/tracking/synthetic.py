@@ -25,7 +25,7 @@ MARKER_RGB: dict[str, tuple[int, int, int]] = {
     "m3": (230, 230, 0),
     "tip": (230, 0, 0),
 }
-"""The simulator's band colours (vision notes): green, blue, yellow, red tip."""
+"""The simulator's band colours (docs/design/vision.md): green, blue, yellow, red tip."""
 
 
 @dataclasses.dataclass(frozen=True)

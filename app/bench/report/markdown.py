@@ -52,7 +52,7 @@ def cell_table(stats: Sequence[MethodStats], *, detection: bool = True) -> list[
 
 
 def main_table(stats: Sequence[MethodStats]) -> list[str]:
-    """Experiments x methods: success rate and median steps (the table the README quotes)."""
+    """Experiments x methods: success rate and median steps (the report's main table)."""
     labels = sorted({s.label for s in stats}, key=_order)
     by = {(s.experiment, s.label): s for s in stats}
     out = ["| experiment | " + " | ".join(labels) + " |", "|---" * (len(labels) + 1) + "|"]

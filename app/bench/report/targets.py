@@ -1,4 +1,4 @@
-"""The issue's targets for ``ddpmi``, checked against the battery (reported, never asserted)."""
+"""The project's performance targets for ``ddpmi``, checked against the battery (reported, never asserted)."""
 
 from __future__ import annotations
 

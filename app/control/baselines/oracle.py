@@ -2,7 +2,7 @@
 
 The true Jacobian comes from outside the control package (the simulator's
 ``SimWorld.oracle_jacobian``: finite differences of the settled pose, see
-``shared/notes/sim-mujoco.md``). Any estimator under the same step law can at best match
+docs/design/simulator.md). Any estimator under the same step law can at best match
 this controller; its steps to ε are the yardstick the battery divides by.
 """
 

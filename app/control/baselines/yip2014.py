@@ -18,7 +18,7 @@ Per control call (θ and the points low-pass filtered as in DD-PMI):
 
 Ĵ(0) is measured by wiggling each actuator once (the original's initialisation).
 
-Deviations from the original (see ``shared/notes/control.md``; the PDF was not available,
+Deviations from the original (see docs/design/control.md; the PDF was not available,
 so the law is rebuilt from a teaching implementation that quotes its eqs. 8-10):
 
 * no tension sensing: the original minimises tendon tension ‖τ + K_τ Δq‖² subject to

@@ -1,9 +1,9 @@
-"""Issue 3 §8: the marker tracker agrees with the ground-truth projection in the free scene.
+"""The marker tracker agrees with the ground-truth projection in the free scene.
 
 Rendered frames from the simulator (real MuJoCo, offscreen) at 320x240, ten random settled
 poses per robot; detections are compared with ``world.true_points()`` (the exact projection
 of each band's axis point). The remaining error is the band's visible-surface bias (see
-the vision notes), which the mean over markers and poses must keep below 1 px.
+docs/design/vision.md), which the mean over markers and poses must keep below 1 px.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import sim
 from app.backend.tracking import MarkerTracker
 
 if not hasattr(sim, "SimWorld"):
-    pytest.skip("sim.SimWorld has not landed yet (issue 3)", allow_module_level=True)
+    pytest.skip("sim.SimWorld is not available", allow_module_level=True)
 
 POSES = 10
 

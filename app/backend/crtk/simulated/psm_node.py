@@ -1,7 +1,7 @@
 """A simulated dVRK PSM on ROS 1: any :class:`~app.interfaces.arm.Arm` behind the CRTK topics.
 
 The node publishes what a dVRK 2.x PSM publishes and obeys what it obeys (topic names, types,
-rates, naming style and message texts as in ``../shared/notes/crtk-dvrk.md``):
+rates, naming style and message texts as on a dVRK 2.x PSM; docs/design/crtk.md):
 
 * ``measured_js`` / ``setpoint_js`` (all ``N`` joints of the joint map) at ``rate_hz``;
 * ``operating_state`` (latched, on change), ``error`` / ``warning`` / ``status`` (latched);
