@@ -1,11 +1,14 @@
 """The layers run one way: every import in the tree (at module level or inside a function)
 obeys the rules below, so no cycle can come back through a lazy import.
 
-    app.interfaces   the arm, camera and tracker protocols: imports nothing of the project
-    app.control      the controller (pure numerics): imports nothing else of the project
-    sim              the simulator: imports app.interfaces only
-    app.backend      engine, sessions, API, CLI: never app.ui or app.bench
-    app.ui           the console: never sim (sessions only through app.backend)
+    app.interfaces       the arm, camera, tracker and feature-source protocols: nothing of the project
+    app.control          the controller (pure numerics): nothing else of the project
+    sim                  the simulator: app.interfaces only
+    app.backend          engine, sessions, API, CLI: never app.ui or app.bench
+    app.backend.engine   the engine: never sim, the dVRK bridge, the API, the CLI or recording
+    app.backend.goals    goal definitions: app.control and app.interfaces only
+    app.ui               the console: never sim, nor the engine's internals (its public API:
+                         SessionEngine, commands, snapshot, telemetry, config)
 """
 
 from __future__ import annotations
@@ -29,12 +32,41 @@ class Rule(NamedTuple):
     forbidden: tuple[str, ...] = ()
 
 
+ENGINE_INTERNALS = tuple(
+    f"app.backend.engine.{m}"
+    for m in (
+        "core",
+        "context",
+        "state",
+        "handlers",
+        "loop",
+        "watchdogs",
+        "goal_commands",
+        "path_following",
+        "arbiter",
+        "parts",
+    )
+)
+
 RULES = (
     Rule("app.interfaces", allowed=("app.interfaces",)),
     Rule("app.control", allowed=("app.control",)),
     Rule("sim", allowed=("sim", "app.interfaces")),
     Rule("app.backend", allowed=None, forbidden=("app.ui", "app.bench")),
-    Rule("app.ui", allowed=None, forbidden=("sim", "app.bench")),
+    Rule(
+        "app.backend.engine",
+        allowed=None,
+        forbidden=(
+            "sim",
+            "app.backend.crtk",
+            "app.backend.api",
+            "app.backend.cli",
+            "app.backend.recording",
+            "app.backend.rerun_log",
+        ),
+    ),
+    Rule("app.backend.goals", allowed=("app.backend.goals", "app.control", "app.interfaces")),
+    Rule("app.ui", allowed=None, forbidden=("sim", "app.bench", *ENGINE_INTERNALS)),
 )
 
 
@@ -121,6 +153,9 @@ def test_every_layer_exists() -> None:
             True,
         ),
         ("app.interfaces.arm", "import numpy as np\n", False, False),
+        ("app.ui.panels.run", "from app.backend.engine.loop import ControlStep\n", False, True),
+        ("app.ui.panels.run", "from app.backend.engine import commands as c\n", False, False),
+        ("app.backend.engine.core", "import sim\n", False, True),
     ],
 )
 def test_the_rules_catch_what_they_should(
