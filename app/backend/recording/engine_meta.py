@@ -9,11 +9,14 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from app.backend.recording.meta import SessionMeta
+
+if TYPE_CHECKING:
+    from app.backend.engine import SessionEngine
 
 
 def _scene_file_name(scene: str) -> str:
@@ -21,7 +24,7 @@ def _scene_file_name(scene: str) -> str:
     return p.name if p.suffix else f"{scene}.toml"
 
 
-def session_config_dict(engine: Any) -> dict[str, Any]:
+def session_config_dict(engine: SessionEngine) -> dict[str, Any]:
     """The resolved configuration of ``engine`` as JSON-serialisable data."""
     from app.backend.session.presets import config_to_dict
 
@@ -44,7 +47,7 @@ def session_config_dict(engine: Any) -> dict[str, Any]:
     }
 
 
-def meta_from_engine(engine: Any) -> SessionMeta:
+def meta_from_engine(engine: SessionEngine) -> SessionMeta:
     """The meta of the session ``engine`` runs now (call before its first step)."""
     parts = engine.parts
     return SessionMeta(

@@ -7,13 +7,16 @@ is dropped); real-time runs drop frames rather than delay control, as the consol
 from __future__ import annotations
 
 import pathlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from app.backend.recording import Recorder, RecorderConfig, RecordingError
 from app.backend.recording.engine_meta import meta_from_engine
 
+if TYPE_CHECKING:
+    from app.backend.engine import SessionEngine
 
-def attach_recorder(engine: Any, directory: str) -> Recorder:
+
+def attach_recorder(engine: SessionEngine, directory: str) -> Recorder:
     """Open a recording of ``engine``'s session in ``directory`` and add it as a sink.
 
     Raises:
