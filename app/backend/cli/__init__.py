@@ -1,0 +1,1 @@
+"""The headless subcommands: ``ddpmi run``, ``ddpmi replay`` and ``ddpmi export``."""
