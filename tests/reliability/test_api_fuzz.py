@@ -80,7 +80,7 @@ def _fuzz(op, mode, url: str, calls: list, failures: list) -> None:
 
 
 def _assert_consistent(engine: SessionEngine, server: ApiServer) -> None:
-    assert engine._thread is not None and engine._thread.is_alive(), "the control loop died"
+    assert engine.loop_alive, "the control loop died"
     with httpx.Client(base_url=server.url, timeout=30, headers={"X-DDPMI-Client": "check"}) as cl:
         st = cl.get("/api/state").json()
         assert st["state"] in {s.value for s in EngineState}

@@ -21,7 +21,6 @@ Public API: :meth:`~SessionEngine.submit` / :meth:`~SessionEngine.submit_wait` (
 
 from __future__ import annotations
 
-import collections
 import concurrent.futures
 import dataclasses
 import logging
@@ -37,11 +36,14 @@ from app.backend.engine import commands as c
 from app.backend.engine.arbiter import Arbiter, ControlDenied
 from app.backend.engine.config import EngineConfig
 from app.backend.engine.context import SessionState
+from app.backend.engine.events import EventLog
 from app.backend.engine.goal_commands import GoalSetter
 from app.backend.engine.handlers import CommandHandlers, CommandRejected
 from app.backend.engine.loop import ControlStep
 from app.backend.engine.parts import PartsFactory, SessionParts
 from app.backend.engine.path_following import PathFollower
+from app.backend.engine.realtime import RealTimeLoops
+from app.backend.engine.samples import SampleBoard
 from app.backend.engine.snapshot import EngineSnapshot, take_snapshot
 from app.backend.engine.state import StateMachine
 from app.backend.engine.telemetry import EngineState, Phase, SessionEvent, StepRecord
@@ -101,20 +103,12 @@ class SessionEngine:
         self._sinks: list[StepSink] = []
         self._queue: queue.Queue[tuple[c.Command, concurrent.futures.Future]] = queue.Queue()
         self._estop = threading.Event()
-        self._events: collections.deque[SessionEvent] = collections.deque(
-            maxlen=self.config.event_history
-        )
-        self._pending_events: list[SessionEvent] = []
-        self._events_lock = threading.Lock()
+        self._events = EventLog(self.config.event_history)
         self._latest: StepRecord | None = None
-        self._latest_sample: FeatureSample | None = None
-        self._sample_lock = threading.Lock()
-        # Viewers wait on this for the camera loop's next sample (wait_sample).
-        self._sample_ready = threading.Condition(self._sample_lock)
-        self._source_lock = threading.Lock()
-        self._thread: threading.Thread | None = None
-        self._camera_thread: threading.Thread | None = None
-        self._running = threading.Event()
+        self.samples = SampleBoard()
+        self.loops = RealTimeLoops(
+            self.step, self.period_s, self._read_source, self._camera_sample, self.config.camera_hz
+        )
         self._t0 = time.monotonic()
         self.session = SessionState(len(parts.arm.joint_names))
         self.path_follower = PathFollower(self)
@@ -235,8 +229,7 @@ class SessionEngine:
 
     def latest_sample(self) -> FeatureSample | None:
         """The newest feature sample (with its frame), for viewers."""
-        with self._sample_lock:
-            return self._latest_sample
+        return self.samples.latest()
 
     def wait_sample(self, after: int | None, timeout_s: float) -> FeatureSample | None:
         """The newest sample once its index differs from ``after``; None after ``timeout_s``.
@@ -244,18 +237,11 @@ class SessionEngine:
         The real-time camera loop wakes the waiters on every sample, so a viewer can push
         each camera frame exactly once; lockstep samples do not notify (poll those).
         """
-        with self._sample_ready:
-            self._sample_ready.wait_for(
-                lambda: self._latest_sample is not None and self._latest_sample.index != after,
-                max(0.0, timeout_s),
-            )
-            s = self._latest_sample
-        return s if s is not None and s.index != after else None
+        return self.samples.wait(after, timeout_s)
 
     def recent_events(self, limit: int = 50) -> list[SessionEvent]:
         """The newest events, oldest first."""
-        with self._events_lock:
-            return list(self._events)[-limit:]
+        return self._events.recent(limit)
 
     # ------------------------------------------------------------------ sinks and events
     def add_sink(self, sink: StepSink) -> None:
@@ -275,9 +261,7 @@ class SessionEngine:
     def emit(self, kind: str, message: str, level: str = "info", **data: Any) -> SessionEvent:
         """Record an event (it goes out with the next step record)."""
         ev = SessionEvent(self.session.step_index, self.t_s, kind, level, message, dict(data))
-        with self._events_lock:
-            self._events.append(ev)
-            self._pending_events.append(ev)
+        self._events.add(ev)
         (log.warning if level != "info" else log.info)("%s: %s", kind, message)
         if kind == "recording" and level == "error" and self.config.pause_on_recording_error:
             self._pause_for(f"recording failed: {message}")
@@ -344,9 +328,9 @@ class SessionEngine:
     def replace_parts(self, parts: SessionParts) -> None:
         """Swap in a new session's parts; the old ones are closed, the session starts afresh."""
         old = self.parts
-        with self.arm_lock, self._source_lock, self._sample_lock:
+        with self.arm_lock, self.samples.source_lock, self.samples.lock:
             self.parts = parts
-            self._latest_sample = None
+            self.samples.sample = None
             self._session_id += 1
         old.close()
         self.path_follower.clear()
@@ -398,7 +382,7 @@ class SessionEngine:
         fut = self.submit(cmd)
         if fut.done():
             return fut.result()
-        if self._thread is None:
+        if not self.loops.started:
             self._drain_commands()
         try:
             return fut.result(timeout=timeout_s)
@@ -436,9 +420,7 @@ class SessionEngine:
             log.exception("control step failed")
             self.fault(f"internal error in the control step: {type(exc).__name__}: {exc}")
             rec = self.control.hold_record()
-        with self._events_lock:
-            events, self._pending_events = tuple(self._pending_events), []
-        rec = dataclasses.replace(rec, events=events)
+        rec = dataclasses.replace(rec, events=self._events.take_pending())
         self._publish(rec)
         self._advance()
         self.session.step_index += 1
@@ -449,8 +431,7 @@ class SessionEngine:
         if self.parts.lockstep:
             sample = self.parts.source.sample()
             if sample is not None:
-                with self._sample_lock:
-                    self._latest_sample = sample
+                self.samples.put(sample, notify=False)  # lockstep samples wake no viewer
         else:
             sample = self.latest_sample()
         s = self.session
@@ -475,26 +456,11 @@ class SessionEngine:
     # ------------------------------------------------------------------ real time
     def start_loop(self) -> None:
         """Run the control loop (and, in real time, the camera loop) in threads."""
-        if self._thread is not None:
-            return
-        self._running.set()
-        if not self.parts.lockstep:
-            self._camera_thread = threading.Thread(
-                target=self._camera_loop, name="ddpmi-camera", daemon=True
-            )
-            self._camera_thread.start()
-        self._thread = threading.Thread(
-            target=self._control_loop, name="ddpmi-control", daemon=True
-        )
-        self._thread.start()
+        self.loops.start(camera=not self.parts.lockstep)
 
     def stop_loop(self, timeout_s: float = 3.0) -> None:
         """Stop the loop threads (the arm is held)."""
-        self._running.clear()
-        for t in (self._thread, self._camera_thread):
-            if t is not None:
-                t.join(timeout=timeout_s)
-        self._thread = self._camera_thread = None
+        self.loops.stop(timeout_s)
         with self.arm_lock:
             try:
                 self.parts.arm.hold()
@@ -504,48 +470,22 @@ class SessionEngine:
     @property
     def loop_alive(self) -> bool:
         """True while the control-loop thread runs."""
-        return self._thread is not None and self._thread.is_alive()
+        return self.loops.alive
 
-    def _control_loop(self) -> None:
-        period = self.period_s
-        deadline = time.monotonic()
-        while self._running.is_set():
-            self.step()
-            deadline += period
-            delay = deadline - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            else:  # late (load, homing): a full period from now; catching up would burst
-                deadline = time.monotonic() + period
-                time.sleep(period)
+    def _read_source(self) -> FeatureSample | None:
+        with self.samples.source_lock:
+            return self.parts.source.sample()
 
-    def _camera_loop(self) -> None:
-        period = 1.0 / self.config.camera_hz
-        deadline = time.monotonic()
-        while self._running.is_set():
-            try:
-                with self._source_lock:
-                    sample = self.parts.source.sample()
-            except Exception as exc:  # noqa: BLE001 - a camera error is reported, not fatal here
-                log.error("camera/tracker failed: %s", exc)
-                sample = None
-            if sample is not None:
-                with self._sample_ready:
-                    self._latest_sample = sample
-                    self._sample_ready.notify_all()
-                for sink in list(self._sinks):
-                    write_frame = getattr(sink, "write_frame", None)
-                    if write_frame is not None:
-                        try:
-                            write_frame(sample)
-                        except Exception as exc:  # noqa: BLE001
-                            log.error("frame sink %r failed: %s", sink, exc)
-            deadline += period
-            delay = deadline - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            else:
-                deadline = time.monotonic()
+    def _camera_sample(self, sample: FeatureSample) -> None:
+        """A sample of the camera loop: publish it, wake the viewers, feed the frame sinks."""
+        self.samples.put(sample, notify=True)
+        for sink in list(self._sinks):
+            write_frame = getattr(sink, "write_frame", None)
+            if write_frame is not None:
+                try:
+                    write_frame(sample)
+                except Exception as exc:  # noqa: BLE001
+                    log.error("frame sink %r failed: %s", sink, exc)
 
     def close(self) -> None:
         """Stop threads, close sinks and parts; idempotent."""
