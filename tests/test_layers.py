@@ -45,6 +45,9 @@ ENGINE_INTERNALS = tuple(
         "path_following",
         "arbiter",
         "parts",
+        "events",
+        "samples",
+        "realtime",
     )
 )
 
