@@ -4,8 +4,8 @@
   (rospy) or rosbridge (roslibpy), with the bridge's own safety layer.
 * :class:`RosImageCamera` - the :class:`~app.interfaces.camera.Camera` protocol on a ROS image topic.
 * :func:`load_joint_map` - which PSM joints are the controller's inputs (TOML, ``jointmaps/``).
-* ``ddpmi dvrk-sim`` (:mod:`.simulated.dvrk_sim`) - a simulated PSM (:class:`.simulated.psm_node.PsmNode`) backed
-  by the MuJoCo robot; :mod:`.simulated.rosbridge_server` - a rosbridge v2 server for it and the tests.
+* :mod:`.simulated` - ``ddpmi dvrk-sim``, a simulated PSM backed by the MuJoCo robot (or a
+  kinematic arm), and a rosbridge v2 server for it and the tests.
 * ``python -m app.backend.crtk.smoke`` - the read-only check to run before any motion.
 
 Nothing here imports ROS at import time: rospy and roslibpy load when a transport opens.
@@ -23,5 +23,3 @@ from app.backend.crtk.ros_camera import RosImageCamera as RosImageCamera
 from app.backend.crtk.ros_camera import RosImageCameraConfig as RosImageCameraConfig
 from app.backend.crtk.session import CrtkSessionConfig as CrtkSessionConfig
 from app.backend.crtk.session import crtk_factory as crtk_factory
-from app.backend.crtk.simulated.kinematic_arm import KinematicArm as KinematicArm
-from app.backend.crtk.simulated.kinematic_arm import KinematicArmConfig as KinematicArmConfig
