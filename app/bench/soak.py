@@ -19,7 +19,6 @@ vary with the load, not with the session.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import tempfile
 import time
@@ -28,6 +27,8 @@ from typing import Any
 
 import numpy as np
 import tyro
+
+from app.bench.output import finish, print_fields
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,8 +75,8 @@ def _rss_mb(pids: list[int]) -> float:
 
 def _engine(cfg: SoakConfig):
     from app.backend.engine import EngineConfig, SessionEngine
-    from app.backend.session_config import method_config
-    from app.backend.session_factory import SimOptions, sim_parts
+    from app.backend.session.factory import SimOptions, sim_parts
+    from app.backend.session.presets import method_config
 
     parts = sim_parts(cfg.robot, cfg.scene, cfg.seed, SimOptions(render=cfg.render))
     ctrl = method_config(cfg.method, cfg.robot, len(parts.arm.joint_names))
@@ -90,8 +91,8 @@ def _submit(engine, cmd) -> None:
 
 def run(cfg: SoakConfig) -> dict[str, Any]:
     """Run the soak session; returns the figures."""
-    from app.backend import commands as c
-    from app.backend.telemetry import EngineState
+    from app.backend.engine import commands as c
+    from app.backend.engine.telemetry import EngineState
 
     sim_s = 120.0 if cfg.quick else cfg.sim_s
     sample_s = 5.0 if cfg.quick else cfg.sample_s
@@ -111,7 +112,7 @@ def run(cfg: SoakConfig) -> dict[str, Any]:
             recorder = Recorder(RecorderConfig(root=Path(tmp.name), rrd=cfg.rrd))
             recorder.start()
             recorder.open(meta_from_engine(engine))
-            engine.sinks.append(recorder)
+            engine.add_sink(recorder)
             if recorder.logger_pid is not None:
                 pids.append(recorder.logger_pid)
         _submit(engine, c.Enable(home=True, source="soak"))
@@ -151,7 +152,7 @@ def run(cfg: SoakConfig) -> dict[str, Any]:
         health = recorder.health() if recorder is not None else None
         size_mb = None
         if recorder is not None:
-            engine.sinks.remove(recorder)
+            engine.remove_sink(recorder)
             recorder.close({"status": "soak", "steps": engine.step_index})
             directory = recorder.directory
             size_mb = sum(p.stat().st_size for p in directory.iterdir()) / 1e6
@@ -202,11 +203,4 @@ def _figures(cfg, sim_s, samples, counts, wall_s, steps, health, size_mb) -> dic
 def main(argv: list[str]) -> int:
     """``ddpmi bench soak [--quick] [--json] ...``."""
     cfg = tyro.cli(SoakConfig, args=argv, prog="ddpmi bench soak", description=__doc__)
-    res = run(cfg)
-    if cfg.json:
-        print(json.dumps(res))
-    else:
-        for k, v in res.items():
-            if k != "samples":
-                print(f"{k:>16}: {v}")
-    return 0
+    return finish(run(cfg), cfg.json, lambda res: print_fields(res, 16, skip=("samples",)))

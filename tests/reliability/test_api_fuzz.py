@@ -18,11 +18,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis.errors import Unsatisfiable
 
-from app.backend.api import ApiServer, create_app
+from app.backend.api.server import ApiServer, create_app
 from app.backend.engine import EngineConfig, SessionEngine
-from app.backend.session_config import method_config
-from app.backend.session_factory import SimOptions, sim_factory
-from app.backend.telemetry import EngineState
+from app.backend.engine.telemetry import EngineState
+from app.backend.session.factory import SimOptions, sim_factory
+from app.backend.session.presets import method_config
 
 schemathesis = pytest.importorskip("schemathesis")
 from schemathesis import GenerationMode  # noqa: E402
@@ -80,7 +80,7 @@ def _fuzz(op, mode, url: str, calls: list, failures: list) -> None:
 
 
 def _assert_consistent(engine: SessionEngine, server: ApiServer) -> None:
-    assert engine._thread is not None and engine._thread.is_alive(), "the control loop died"
+    assert engine.loop_alive, "the control loop died"
     with httpx.Client(base_url=server.url, timeout=30, headers={"X-DDPMI-Client": "check"}) as cl:
         st = cl.get("/api/state").json()
         assert st["state"] in {s.value for s in EngineState}

@@ -8,7 +8,7 @@ costs a few milliseconds (homing, from the home pose, takes 10 ms of simulated t
 instead of the arm's 0.2 s minimum move). Each case enables, sets a goal and starts, then applies up to
 three random commands (valid or not: targets outside the image, huge jogs, NaN, step bounds
 changed mid-run, E-stop, pause, teleop ...) with a few control steps after each.
-``DDPMI_PROPERTY_CASES`` changes the number of cases (the issue asks for 10,000).
+``DDPMI_PROPERTY_CASES`` changes the number of cases (10,000 for a thorough run).
 """
 
 from __future__ import annotations
@@ -22,11 +22,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from app.backend import commands as c
 from app.backend.engine import EngineConfig, SessionEngine
-from app.backend.session_config import method_config
-from app.backend.session_factory import SimOptions, sim_parts
-from app.backend.sources import TruthSource
+from app.backend.engine import commands as c
+from app.backend.session.factory import SimOptions, sim_parts
+from app.backend.session.presets import method_config
+from app.backend.session.sources import TruthSource
 from sim.arm import SimArmConfig
 
 CASES = int(os.environ.get("DDPMI_PROPERTY_CASES", "10000"))

@@ -12,12 +12,11 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from app.backend.crtk import transport as tp
 from app.backend.crtk.config import CrtkConfig
 from app.backend.crtk.crtk_arm import CrtkArm
-from app.backend.crtk.feature_topic import TRUTH_TOPIC, TopicTruthSource
 from app.backend.crtk.ros_camera import RosImageCamera, RosImageCameraConfig
-from app.backend.parts import PartsFactory, SessionParts
+from app.backend.crtk.simulated.feature_topic import TRUTH_TOPIC, TopicTruthSource
+from app.backend.engine.parts import PartsFactory, SessionParts
 
 #: The joint map each robot uses by default.
 ROBOT_JOINT_MAPS = {"endowrist5": "snake5mm", "cm3": "cm3_discs"}
@@ -41,7 +40,7 @@ def _design(
     robot: str, scene: str
 ) -> tuple[tuple[Any, ...], dict[str, tuple[int, ...]], tuple[int, int], str | None]:
     """Marker specs, feature roles, image size and scene text of ``robot`` in ``scene``."""
-    from app.backend.session_factory import scene_text
+    from app.backend.session.factory import scene_text
     from sim import sensing
     from sim.robots import get_design
     from sim.scene_parse import load_scene
@@ -76,17 +75,11 @@ def crtk_parts(
     if joint_map is not None:
         arm_cfg = dataclasses.replace(arm_cfg, joint_map=joint_map)
     markers, roles, resolution, text = _design(robot, scene)
-    transport = tp.make_transport(
-        arm_cfg.transport,
-        ros_master_uri=arm_cfg.ros_master_uri,
-        rosbridge_url=arm_cfg.rosbridge_url,
-        ros_version=arm_cfg.ros_version,
-        connect_timeout_s=arm_cfg.connect_timeout_s,
-    )
+    transport = arm_cfg.open_transport(arm_cfg.connect_timeout_s)
     try:
         arm = CrtkArm(arm_cfg, transport=transport)
         if render:
-            from app.backend.sources import TrackedSource
+            from app.backend.session.sources import TrackedSource
             from app.backend.tracking import MarkerTracker
 
             camera = RosImageCamera(

@@ -12,7 +12,7 @@ from typing import Any
 
 import viser
 
-from app.backend import commands as c
+from app.backend.engine import commands as c
 from app.ui.clicks import CLICK_MODES
 from app.ui.client import ClientSession
 from app.ui.panels.path import build_path_section
@@ -77,7 +77,7 @@ def _waypoints(gui: viser.GuiApi, s: ClientSession) -> None:
 
 def build_goal_tab(gui: viser.GuiApi, s: ClientSession) -> None:
     """Add the goal controls to ``gui``."""
-    if getattr(s.console.engine, "point_dim", 2) != 2:
+    if s.console.engine.snapshot(events=0).point_dim != 2:
         build_sensor_section(gui, s)
         build_path_section(gui, s)
         return

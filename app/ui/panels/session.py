@@ -2,28 +2,19 @@
 
 from __future__ import annotations
 
-import logging
 from typing import Any
 
 import viser
 
-from app.backend import commands as c
+from app.backend.engine import commands as c
+from app.backend.session import factory as session_factory
+from app.interfaces.robots import ROBOTS, check_robot
 from app.ui.client import ClientSession
-
-log = logging.getLogger(__name__)
-
-ROBOTS = ("endowrist5", "cm3")
 
 
 def builtin_scenes(current: str) -> tuple[str, ...]:
     """The simulator's built-in scene names (plus ``current`` if it is not one of them)."""
-    try:
-        from sim.scene_parse import list_scenes
-
-        names = list(list_scenes())
-    except Exception as exc:  # noqa: BLE001 - hardware sessions have no simulator
-        log.debug("no scene list: %s", exc)
-        names = []
+    names = list(session_factory.builtin_scenes())
     if current not in names:
         names.append(current)
     return tuple(names)
@@ -35,8 +26,7 @@ def session_command(robot: str, scene: str, path: str, seed: Any, source: str) -
     Raises:
         ValueError: for an unknown robot or a seed that is not a non-negative integer.
     """
-    if robot not in ROBOTS:
-        raise ValueError(f"robot must be one of {ROBOTS}, got {robot!r}")
+    check_robot(robot)
     try:
         seed_i = int(seed)
     except (TypeError, ValueError):
@@ -56,26 +46,25 @@ def _robot_step_bounds(s: ClientSession) -> None:
     previous robot's joint units (rad vs. m of tendon): on cm3 the endowrist's 0.01 would
     be a 10 mm tendon step, a tracking-error FAULT at once.
     """
-    from app.backend.session_config import step_max_for
+    from app.backend.session.presets import step_max_for
 
-    engine = s.console.engine
-    names = engine.parts.arm.joint_names
-    bounds = step_max_for(engine.parts.robot, len(names))
-    if tuple(engine.controller_config.step_max or ()) != bounds:
+    snap = s.console.engine.snapshot(events=0)
+    bounds = step_max_for(snap.robot, len(snap.joint_names))
+    if tuple(snap.controller_config.step_max or ()) != bounds:
         s.submit(c.SetParams(step_max=bounds, source=s.source),
-                 ok=f"step bounds for {engine.parts.robot}: {', '.join(f'{x:g}' for x in bounds)}")  # fmt: skip
+                 ok=f"step bounds for {snap.robot}: {', '.join(f'{x:g}' for x in bounds)}")  # fmt: skip
 
 
 def build_session_tab(gui: viser.GuiApi, s: ClientSession) -> None:
     """Add the session chooser to ``gui``."""
-    parts = s.console.engine.parts
+    snap = s.console.engine.snapshot(events=0)
     robot = gui.add_dropdown(
-        "Robot", ROBOTS, initial_value=parts.robot if parts.robot in ROBOTS else ROBOTS[0]
+        "Robot", ROBOTS, initial_value=snap.robot if snap.robot in ROBOTS else ROBOTS[0]
     )
-    scenes = builtin_scenes(str(parts.scene))
-    scene = gui.add_dropdown("Scene", scenes, initial_value=str(parts.scene))
+    scenes = builtin_scenes(snap.scene)
+    scene = gui.add_dropdown("Scene", scenes, initial_value=snap.scene)
     path = gui.add_text("…or scene file", "", hint="Path to a scene .toml (overrides the list)")
-    seed = gui.add_number("Seed", int(parts.seed), min=0, step=1)
+    seed = gui.add_number("Seed", snap.seed, min=0, step=1)
     load = gui.add_button("Load session", color="blue", hint="Rebuild the session (stop it first)")
 
     def on_load(_: Any) -> None:

@@ -8,17 +8,17 @@ import ast
 import numpy as np
 import pytest
 
-from app.backend import commands as c
-from app.backend.arm import PointStatus
+from app.backend.cli.replay import main as replay_main
 from app.backend.engine import EngineConfig, SessionEngine
+from app.backend.engine import commands as c
 from app.backend.recording.config import RecorderConfig
 from app.backend.recording.engine_meta import meta_from_engine
 from app.backend.recording.reader import load_recording
 from app.backend.recording.recompute import recompute
 from app.backend.recording.recorder import Recorder
-from app.backend.replay_cmd import main as replay_main
-from app.backend.session_config import method_config
-from app.backend.session_factory import build_parts
+from app.backend.session.factory import build_parts
+from app.backend.session.presets import method_config
+from app.interfaces.tracker import PointStatus
 
 N_STEPS = 200
 
@@ -59,7 +59,7 @@ def _record(directory, steps: int, wrap=None) -> list:
     records = []
     try:
         recorder.open(meta_from_engine(engine))
-        engine.sinks.append(recorder)
+        engine.add_sink(recorder)
         u, v = parts.world.sample_target(np.random.default_rng([3, 11]))
         for cmd in (c.Enable(home=True), c.SetTarget(u=float(u), v=float(v)), c.Start()):
             assert engine.submit_wait(cmd).ok
