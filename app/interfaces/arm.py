@@ -72,7 +72,8 @@ class JointLimits:
 
     def clip(self, q: np.ndarray) -> np.ndarray:
         """Clip ``q`` into ``[lower, upper]`` element-wise."""
-        return np.clip(q, self.lower, self.upper)
+        clipped: np.ndarray = np.clip(q, self.lower, self.upper)
+        return clipped
 
 
 @dataclasses.dataclass(frozen=True)

@@ -27,7 +27,7 @@ class FeatureSample(NamedTuple):
     """Capture time of the frame, s."""
     frame: Frame | None
     """The frame (None for ground truth)."""
-    index: int
+    index: int  # type: ignore[assignment]  # a field named like tuple.index
     """Frame counter (increases by at least one per new sample)."""
 
 

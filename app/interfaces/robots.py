@@ -25,4 +25,4 @@ def check_robot(name: str) -> RobotName:
     """
     if name not in ROBOTS:
         raise ValueError(f"robot must be one of {ROBOTS}, got {name!r}")
-    return name  # type: ignore[return-value]
+    return name

@@ -57,7 +57,7 @@ def _start_console(**overrides):
     refreshed at half rate to leave the CPU to the simulator (software WebGL is costly), and
     "rapid" clicks are widened to 1.5 s (a loaded browser needs up to a second per click).
     Method "paper": the "ddpmi" preset does not converge on cm3 shape goals in real time (it
-    does in lockstep); see the README's console limitations.
+    does in lockstep); see docs/console.md, "Limitations".
     """
     from app.backend.engine.config import EngineConfig
     from app.ui.config import ConsoleConfig, GuiConfig
