@@ -32,11 +32,9 @@ class SafetyConfig:
 
 
 @dataclasses.dataclass(frozen=True)
-class CrtkConnection:
-    """Which arm, and how to reach it: the fields every CRTK client shares."""
+class RosLink:
+    """How to reach the robot's ROS graph: the fields every ROS client here shares."""
 
-    arm: str = "PSM1"
-    """Arm namespace: ``PSM1``, ``PSM2`` ... (topics ``/PSM1/measured_js`` ...); may be nested."""
     transport: Literal["ros1", "rosbridge"] = "ros1"
     """``ros1``: rospy on a ROS 1 master; ``rosbridge``: roslibpy to a rosbridge server."""
     ros_master_uri: str | None = None
@@ -46,6 +44,35 @@ class CrtkConnection:
     ros_version: Literal[1, 2] = 1
     """ROS version of the robot side of rosbridge (dVRK 2.4 recommends ROS 2)."""
 
+    def open_transport(self, connect_timeout_s: float = 5.0) -> Transport:
+        """Connect: rospy (this process joins the ROS graph as a node) or roslibpy (a
+        WebSocket to the rosbridge server; no ROS on this machine), imported only now.
+
+        Raises:
+            RosUnavailable: the middleware is missing or the master/server does not answer.
+        """
+        if self.transport == "ros1":
+            from app.backend.crtk.transport_ros1 import Ros1Transport
+
+            return Ros1Transport(self.ros_master_uri)
+        if self.transport == "rosbridge":
+            from app.backend.crtk.transport_rosbridge import RosbridgeTransport
+
+            return RosbridgeTransport(
+                self.rosbridge_url,
+                ros_version=self.ros_version,
+                connect_timeout_s=connect_timeout_s,
+            )
+        raise ValueError(f"unknown transport {self.transport!r}; expected 'ros1' or 'rosbridge'")
+
+
+@dataclasses.dataclass(frozen=True)
+class CrtkConnection(RosLink):
+    """Which arm, and how to reach it."""
+
+    arm: str = "PSM1"
+    """Arm namespace: ``PSM1``, ``PSM2`` ... (topics ``/PSM1/measured_js`` ...); may be nested."""
+
     @property
     def namespace(self) -> str:
         """``/PSM1`` form of :attr:`arm` (leading slash, no trailing one)."""
@@ -54,22 +81,6 @@ class CrtkConnection:
     def topic(self, name: str) -> str:
         """Full topic name, e.g. ``topic("measured_js") == "/PSM1/measured_js"``."""
         return f"{self.namespace}/{name}"
-
-    def open_transport(self, connect_timeout_s: float = 5.0) -> Transport:
-        """Connect (rospy or roslibpy, imported only now).
-
-        Raises:
-            RosUnavailable: the middleware is missing or the master/server does not answer.
-        """
-        from app.backend.crtk.transport import make_transport
-
-        return make_transport(
-            self.transport,
-            ros_master_uri=self.ros_master_uri,
-            rosbridge_url=self.rosbridge_url,
-            ros_version=self.ros_version,
-            connect_timeout_s=connect_timeout_s,
-        )
 
     def __post_init__(self) -> None:
         if not self.arm.strip("/"):

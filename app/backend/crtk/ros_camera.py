@@ -15,27 +15,20 @@ import time
 from typing import Any, Literal
 
 from app.backend.crtk import transport as tp
+from app.backend.crtk.config import RosLink
 from app.backend.crtk.image_codec import decode_compressed, decode_raw
 from app.backend.crtk.msgconv import stamp_from_dict
 from app.interfaces.camera import Frame
 
 
 @dataclasses.dataclass(frozen=True)
-class RosImageCameraConfig:
+class RosImageCameraConfig(RosLink):
     """Which image topic to read and how to reach it."""
 
     topic: str = "/dvrk_sim/camera/image_raw/compressed"
     """Image topic; a name ending in ``/compressed`` is a ``CompressedImage`` (``kind=auto``)."""
     kind: Literal["auto", "raw", "compressed"] = "auto"
     """Message type: ``raw`` (``sensor_msgs/Image``), ``compressed`` or from the topic name."""
-    transport: Literal["ros1", "rosbridge"] = "ros1"
-    """``ros1`` (rospy) or ``rosbridge`` (roslibpy)."""
-    ros_master_uri: str | None = None
-    """ROS 1 master; None uses ``$ROS_MASTER_URI``."""
-    rosbridge_url: str = "ws://127.0.0.1:9090"
-    """rosbridge server."""
-    ros_version: Literal[1, 2] = 1
-    """ROS version behind rosbridge."""
     first_frame_timeout_s: float = 5.0
     """Wait this long (s) for the first image when opening."""
 
@@ -70,12 +63,7 @@ class RosImageCamera:
         self._read_index = -1
         self._resolution: tuple[int, int] | None = None
         self._owns = transport is None
-        self._transport = transport or tp.make_transport(
-            c.transport,
-            ros_master_uri=c.ros_master_uri,
-            rosbridge_url=c.rosbridge_url,
-            ros_version=c.ros_version,
-        )
+        self._transport = transport or c.open_transport()
         self._sub = self._transport.subscribe(c.topic, c.msg_type, self._on_message, queue_length=1)
         try:
             deadline = time.monotonic() + c.first_frame_timeout_s

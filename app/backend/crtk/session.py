@@ -40,7 +40,7 @@ def _design(
     robot: str, scene: str
 ) -> tuple[tuple[Any, ...], dict[str, tuple[int, ...]], tuple[int, int], str | None]:
     """Marker specs, feature roles, image size and scene text of ``robot`` in ``scene``."""
-    from app.backend.session.factory import scene_text
+    from app.backend.session.scenes import scene_text
     from sim import sensing
     from sim.robots import get_design
     from sim.scene_parse import load_scene

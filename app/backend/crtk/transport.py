@@ -74,37 +74,3 @@ class Transport(Protocol):
     def close(self) -> None:
         """Close every publisher and subscription and the connection; idempotent."""
         ...
-
-
-def make_transport(
-    kind: TransportKind,
-    *,
-    ros_master_uri: str | None = None,
-    rosbridge_url: str = "ws://127.0.0.1:9090",
-    ros_version: Literal[1, 2] = 1,
-    connect_timeout_s: float = 5.0,
-) -> Transport:
-    """Open a transport of ``kind`` (imports its middleware only now).
-
-    Args:
-        kind: ``"ros1"`` (rospy, this process joins the ROS graph as a node) or ``"rosbridge"``
-            (roslibpy over WebSocket to a rosbridge server; no ROS needed on this machine).
-        ros_master_uri: ROS 1 master (``"ros1"``); None uses ``$ROS_MASTER_URI``.
-        rosbridge_url: ``ws://host:port`` of the rosbridge server (``"rosbridge"``).
-        ros_version: ROS version on the robot side of rosbridge (time fields and type names).
-        connect_timeout_s: How long to wait for the connection, s.
-
-    Raises:
-        RosUnavailable: the middleware is missing or the master/server does not answer.
-    """
-    if kind == "ros1":
-        from app.backend.crtk.transport_ros1 import Ros1Transport
-
-        return Ros1Transport(ros_master_uri)
-    if kind == "rosbridge":
-        from app.backend.crtk.transport_rosbridge import RosbridgeTransport
-
-        return RosbridgeTransport(
-            rosbridge_url, ros_version=ros_version, connect_timeout_s=connect_timeout_s
-        )
-    raise ValueError(f"unknown transport {kind!r}; expected 'ros1' or 'rosbridge'")

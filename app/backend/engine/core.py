@@ -44,7 +44,7 @@ from app.backend.engine.parts import PartsFactory, SessionParts
 from app.backend.engine.path_following import PathFollower
 from app.backend.engine.realtime import RealTimeLoops
 from app.backend.engine.samples import SampleBoard
-from app.backend.engine.snapshot import EngineSnapshot, take_snapshot
+from app.backend.engine.snapshot import EngineSnapshot
 from app.backend.engine.state import StateMachine
 from app.backend.engine.telemetry import EngineState, Phase, SessionEvent, StepRecord
 from app.backend.engine.watchdogs import Watchdogs
@@ -224,8 +224,48 @@ class SessionEngine:
         return self.path_follower.as_dict()
 
     def snapshot(self, events: int = 20) -> EngineSnapshot:
-        """One consistent read of everything an operator view shows (no arm call)."""
-        return take_snapshot(self, events)
+        """One consistent read of everything an operator view shows (no arm call); the
+        newest ``events`` events with it."""
+        parts, follower = self.parts, self.path_follower
+        source = parts.source
+        return EngineSnapshot(
+            state=self.state,
+            mode=self.mode,
+            phase=self.phase,
+            estop=self.estopped,
+            fault=self.fault_reason,
+            holder=self.arbiter.holder,
+            robot=parts.robot,
+            scene=str(parts.scene),
+            seed=int(parts.seed),
+            arm_kind=parts.arm_kind,
+            method=self.config.method,
+            joint_names=tuple(parts.arm.joint_names),
+            joint_limits=parts.arm.joint_limits,
+            marker_names=tuple(parts.marker_names),
+            roles=dict(parts.roles),
+            resolution=(int(parts.resolution[0]), int(parts.resolution[1])),
+            goal=self.goal,
+            waypoints=tuple(self.waypoints),
+            nogo=self.nogo,
+            controller_config=self.controller_config,
+            feedback=getattr(source, "kind", "camera"),
+            point_dim=int(getattr(source, "point_dim", 2)),
+            point_unit=getattr(source, "units", "px"),
+            path=follower.path,
+            path_phase=follower.phase,
+            path_t_s=follower.t_s,
+            path_dynamic=follower.dynamic,
+            tracking=None if follower.tracking is None else follower.tracking.as_dict(),
+            tracking_measured=(
+                None if follower.tracking_measured is None else follower.tracking_measured.as_dict()
+            ),
+            world=parts.world,
+            session_id=self.session_id,
+            latest=self.latest,
+            sample=self.latest_sample(),
+            events=tuple(self.recent_events(events)) if events > 0 else (),
+        )
 
     def latest_sample(self) -> FeatureSample | None:
         """The newest feature sample (with its frame), for viewers."""

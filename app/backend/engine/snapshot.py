@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -22,9 +22,6 @@ from app.backend.goals.shape_fit import fitted_arcs
 from app.control.config import ControllerConfig
 from app.interfaces.arm import JointLimits
 from app.interfaces.features import FeatureSample
-
-if TYPE_CHECKING:
-    from app.backend.engine.core import SessionEngine
 
 
 @dataclasses.dataclass(frozen=True)
@@ -174,50 +171,6 @@ class EngineSnapshot:
             shape_fit=self.shape_fit(),
         )
         return out
-
-
-def take_snapshot(engine: SessionEngine, events: int = 20) -> EngineSnapshot:
-    """Read ``engine`` once (its published state only)."""
-    parts, follower = engine.parts, engine.path_follower
-    source = parts.source
-    return EngineSnapshot(
-        state=engine.state,
-        mode=engine.mode,
-        phase=engine.phase,
-        estop=engine.estopped,
-        fault=engine.fault_reason,
-        holder=engine.arbiter.holder,
-        robot=parts.robot,
-        scene=str(parts.scene),
-        seed=int(parts.seed),
-        arm_kind=parts.arm_kind,
-        method=engine.config.method,
-        joint_names=tuple(parts.arm.joint_names),
-        joint_limits=parts.arm.joint_limits,
-        marker_names=tuple(parts.marker_names),
-        roles=dict(parts.roles),
-        resolution=(int(parts.resolution[0]), int(parts.resolution[1])),
-        goal=engine.goal,
-        waypoints=tuple(engine.waypoints),
-        nogo=engine.nogo,
-        controller_config=engine.controller_config,
-        feedback=getattr(source, "kind", "camera"),
-        point_dim=int(getattr(source, "point_dim", 2)),
-        point_unit=getattr(source, "units", "px"),
-        path=follower.path,
-        path_phase=follower.phase,
-        path_t_s=follower.t_s,
-        path_dynamic=follower.dynamic,
-        tracking=None if follower.tracking is None else follower.tracking.as_dict(),
-        tracking_measured=(
-            None if follower.tracking_measured is None else follower.tracking_measured.as_dict()
-        ),
-        world=parts.world,
-        session_id=engine.session_id,
-        latest=engine.latest,
-        sample=engine.latest_sample(),
-        events=tuple(engine.recent_events(events)) if events > 0 else (),
-    )
 
 
 def goal_json(goal: Goal) -> dict[str, Any]:

@@ -7,12 +7,12 @@ here, and a factory (robot, scene, seed) -> parts for ``ChooseSession``.
 from __future__ import annotations
 
 import dataclasses
-import pathlib
 from typing import Literal
 
 import numpy as np
 
 from app.backend.engine.parts import PartsFactory, SessionParts
+from app.backend.session.scenes import scene_text
 from app.backend.session.sources import TrackedSource, TruthSource
 
 
@@ -35,27 +35,6 @@ class SimOptions:
     sensor_noise_mm: float | None = None
     """3-D sensor noise override, mm: the EM tracker's per-axis σ or the FBG's σ at the tip
     (None: the defaults of :mod:`sim.sensors`)."""
-
-
-def builtin_scenes() -> tuple[str, ...]:
-    """The simulator's built-in scene names; empty where the simulator cannot be imported."""
-    try:
-        from sim.scene_parse import list_scenes
-
-        return tuple(list_scenes())
-    except Exception:  # noqa: BLE001 - a hardware-only install has no simulator
-        return ()
-
-
-def scene_text(scene: str) -> str | None:
-    """The text of the scene file (built-in name or path), or None when unreadable."""
-    try:
-        from sim.scene import scene_path
-
-        return pathlib.Path(scene_path(scene)).read_text()
-    except Exception:  # noqa: BLE001 - text is informational only
-        p = pathlib.Path(scene)
-        return p.read_text() if p.is_file() else None
 
 
 def sim_parts(robot: str, scene: str, seed: int, options: SimOptions | None = None) -> SessionParts:

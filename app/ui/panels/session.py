@@ -7,14 +7,14 @@ from typing import Any
 import viser
 
 from app.backend.engine import commands as c
-from app.backend.session import factory as session_factory
+from app.backend.session import scenes as session_scenes
 from app.interfaces.robots import ROBOTS, check_robot
 from app.ui.client import ClientSession
 
 
 def builtin_scenes(current: str) -> tuple[str, ...]:
     """The simulator's built-in scene names (plus ``current`` if it is not one of them)."""
-    names = list(session_factory.builtin_scenes())
+    names = list(session_scenes.builtin_scenes())
     if current not in names:
         names.append(current)
     return tuple(names)
