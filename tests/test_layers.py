@@ -9,6 +9,8 @@ obeys the rules below, so no cycle can come back through a lazy import.
     app.backend.goals    goal definitions: app.control and app.interfaces only
     app.ui               the console: never sim, nor the engine's internals (its public API:
                          SessionEngine, commands, snapshot, telemetry, config)
+
+and no two modules of app/ import each other, directly or round a circle.
 """
 
 from __future__ import annotations
@@ -165,3 +167,53 @@ def test_the_rules_catch_what_they_should(
     module: str, source: str, is_package: bool, offends: bool
 ) -> None:
     assert bool(violations(module, imports_of(source, module, is_package))) is offends
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components of more than one module (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    out: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_import_cycles_in_app() -> None:
+    paths = sorted((ROOT / "app").rglob("*.py"))
+    modules = {module_name(p, ROOT): p for p in paths}
+    graph: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        targets = {t for _, t in imports_of(path.read_text(), name, path.name == "__init__.py")}
+        # a package's __init__ re-exports: an import of the package is not an edge into it
+        graph[name] = {
+            t for t in targets if t in modules and t != name and not name.startswith(t + ".")
+        }
+    assert not _cycles(graph), f"import cycles: {_cycles(graph)}"
+
+
+def test_the_cycle_finder_finds_cycles() -> None:
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert _cycles({"a": {"b"}, "b": set()}) == []
