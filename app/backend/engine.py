@@ -77,7 +77,8 @@ class SessionEngine(CommandHandlers, ControlStep):
         self.arbiter = Arbiter()
         self.phase_detector = PhaseDetector()
         self.sinks: list[Any] = []
-        self._queue: queue.Queue[tuple[c.Command, concurrent.futures.Future]] = queue.Queue()
+        # (command, its future, whether control ownership applies: not to the engine's own)
+        self._queue: queue.Queue[tuple[c.Command, concurrent.futures.Future, bool]] = queue.Queue()
         self._arm_lock = threading.RLock()
         self._estop = threading.Event()
         self._events: collections.deque[SessionEvent] = collections.deque(
@@ -209,7 +210,7 @@ class SessionEngine(CommandHandlers, ControlStep):
     def _pause_for(self, reason: str) -> None:
         """Queue a Pause on behalf of the engine itself (any thread); refused unless running."""
         fut: concurrent.futures.Future[CommandResult] = concurrent.futures.Future()
-        self._queue.put((c.Pause(source=f"engine: {reason}"), fut))
+        self._queue.put((c.Pause(source=f"engine: {reason}"), fut, False))
 
     def fault(self, reason: str, **data: Any) -> None:
         """Enter FAULT: hold the arm and say why."""
@@ -243,7 +244,7 @@ class SessionEngine(CommandHandlers, ControlStep):
             return fut
         if isinstance(cmd, c.EStop):
             self._estop_now(cmd.source)
-        self._queue.put((cmd, fut))
+        self._queue.put((cmd, fut, True))
         return fut
 
     def submit_wait(self, cmd: c.Command, timeout_s: float = 5.0) -> CommandResult:
@@ -272,10 +273,12 @@ class SessionEngine(CommandHandlers, ControlStep):
     def _drain_commands(self) -> None:
         while True:
             try:
-                cmd, fut = self._queue.get_nowait()
+                cmd, fut, owned = self._queue.get_nowait()
             except queue.Empty:
                 return
             try:
+                if owned:  # again: control may have changed hands since it was queued
+                    self.arbiter.check(cmd)
                 message = self.apply(cmd)
                 result = CommandResult(True, message)
             except ControlDenied as exc:

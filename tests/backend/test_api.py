@@ -64,10 +64,8 @@ def test_session_runs_through_the_api(served):
     assert client.post("/api/estop").status_code == 200
     st = _wait(client, lambda s: s["estop"])
     assert st["state"] == "FAULT"
-    step = st["step"]
-    time.sleep(0.3)
-    st2 = client.get("/api/state").json()
-    assert st2["step"] > step and all(d == 0 for d in st2["dtheta"])
+    st2 = _wait(client, lambda s, step=st["step"]: s["step"] > step + 1)  # the loop goes on
+    assert all(d == 0 for d in st2["dtheta"])  # commanding nothing
     assert client.post("/api/start").status_code == 409  # E-stop needs an explicit enable
     assert client.post("/api/enable").status_code == 200
 

@@ -84,9 +84,10 @@ def _assert_consistent(engine: SessionEngine, server: ApiServer) -> None:
     with httpx.Client(base_url=server.url, timeout=30, headers={"X-DDPMI-Client": "check"}) as cl:
         st = cl.get("/api/state").json()
         assert st["state"] in {s.value for s in EngineState}
-        step = st["step"]
-        time.sleep(0.3)
-        assert cl.get("/api/state").json()["step"] > step, "the loop no longer steps"
+        step, deadline = st["step"], time.monotonic() + 30
+        while cl.get("/api/state").json()["step"] <= step:
+            assert time.monotonic() < deadline, "the loop no longer steps"
+            time.sleep(0.05)
         assert cl.post("/api/control", json={"force": True}).status_code == 200
         assert cl.post("/api/stop").status_code in (200, 409)
         if (
@@ -106,6 +107,8 @@ def _assert_consistent(engine: SessionEngine, server: ApiServer) -> None:
             time.sleep(0.05)
         assert any(d != 0 for d in st["dtheta"]), "a fresh session no longer moves"
         assert cl.post("/api/estop").status_code == 200
-        time.sleep(0.3)
-        st = cl.get("/api/state").json()
+        step, deadline = cl.get("/api/state").json()["step"], time.monotonic() + 30
+        while (st := cl.get("/api/state").json())["step"] <= step + 1:  # a step after it
+            assert time.monotonic() < deadline, "the loop no longer steps"
+            time.sleep(0.05)
         assert st["state"] == "FAULT" and st["estop"] and all(d == 0 for d in st["dtheta"])

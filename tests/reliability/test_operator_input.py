@@ -91,41 +91,87 @@ def test_non_numeric_input_is_refused_and_changes_nothing(make, path, body):
     assert (engine.goal, engine.state, engine.controller_config, engine.nogo) == before
 
 
+def _holders_and_goals(recs) -> list[tuple[str | None, str]]:
+    """(holder at that moment, goal source) for every goal event of ``recs``, in order."""
+    holder, out = None, []
+    for ev in (e for r in recs for e in r.events):
+        if ev.kind == "control" and "released" not in ev.message and "did not" not in ev.message:
+            holder = ev.data["source"]
+        elif ev.kind == "goal":
+            out.append((holder, ev.data["source"]))
+    return out
+
+
 def test_two_operators_racing_for_control_never_both_command(make):
+    """Two threads submit at the same time every round (their order within a round is up to
+    the scheduler); the test's thread applies each round with one step. Take-overs are
+    scheduled by round, so both operators hold control for some rounds whatever the order."""
     engine = make("endowrist5", "free", seed=5)
     start(engine)
-    accepted: dict[str, list] = {"gui:a": [], "gui:b": []}
-    barrier = threading.Barrier(2)
+    names, rounds = ("gui:a", "gui:b"), 30
+    takeover = {0: "gui:a", 5: "gui:b", 10: "gui:a", 15: "gui:b", 20: "gui:a", 25: "gui:b"}
+    results: dict[str, list] = {n: [] for n in names}
+    submitted, errors = threading.Barrier(3, timeout=30), []
 
     def operator(name: str, u: float) -> None:
-        barrier.wait()
-        for i in range(30):
-            if i % 10 == 0:  # take control over, as an impatient second operator would
-                engine.submit(c.AcquireControl(force=True, source=name)).result(timeout=10)
-            fut = engine.submit(c.SetTarget(u=u, v=100.0 + i, source=name))
-            accepted[name].append((fut, fut.result(timeout=10)))
+        try:
+            for i in range(rounds):
+                futs = []
+                if takeover.get(i) == name:  # an impatient operator takes control over
+                    futs.append(engine.submit(c.AcquireControl(force=True, source=name)))
+                futs.append(engine.submit(c.SetTarget(u=u, v=100.0 + i, source=name)))
+                submitted.wait()  # both submitted: the test's thread steps once
+                results[name].append((i, futs[-1].result(timeout=30)))
+                for f in futs[:-1]:
+                    assert f.result(timeout=30).ok
+        except BaseException as exc:  # noqa: BLE001 - reported by the test's thread
+            errors.append(exc)
+            submitted.abort()
 
     assert engine.submit_wait(c.ReleaseControl(source=SRC)).ok
-
-    threads = [threading.Thread(target=operator, args=(n, u)) for n, u in (("gui:a", 60.0),
-                                                                         ("gui:b", 200.0))]  # fmt: skip
+    run(engine, 1)  # the set-up's events (its own goal) are not part of the race
+    threads = [
+        threading.Thread(target=operator, args=a) for a in zip(names, (60.0, 200.0), strict=True)
+    ]
     for t in threads:
         t.start()
-    while any(t.is_alive() for t in threads):
-        engine.step()
-    recs = run(engine, 3)
-    holder = engine.arbiter.holder
-    assert holder in ("gui:a", "gui:b")
-    for ev in [e for r in recs for e in r.events if e.kind == "goal"]:
-        assert ev.data["source"] == holder
-    # every refusal names the holder and says how to take over; nothing is half-applied
-    for results in accepted.values():
-        for _, res in results:
-            if not res.ok:
-                assert res.code == "denied" and "control is held by" in res.message
-    assert all(any(res.ok for _, res in r) for r in accepted.values())  # both got turns
+    recs = []
+    for _ in range(rounds):
+        try:
+            submitted.wait()
+        except threading.BrokenBarrierError:
+            break
+        recs.append(engine.step())
+    for t in threads:
+        t.join(timeout=60)
+    assert not errors, errors
+    assert engine.arbiter.holder == "gui:b"  # the last take-over
+    # never both: every goal applied came from whoever held control at that moment
+    pairs = _holders_and_goals(recs)
+    assert len(pairs) >= rounds - 6 and all(h == src for h, src in pairs), pairs
+    for name in names:
+        refused = [res for _, res in results[name] if not res.ok]
+        assert all(r.code == "denied" and "control is held by" in r.message for r in refused)
+        # a round after its own take-over (not the take-over round itself) always lands
+        held = [i for i, res in results[name] if res.ok]
+        assert any(i - 1 in takeover and takeover[i - 1] == name for i in held), (name, held)
     assert engine.goal.gamma_d[0] in (60.0, 200.0)  # one operator's target, never a mix
-    other = "gui:b" if holder == "gui:a" else "gui:a"
-    res = engine.submit_wait(c.SetTarget(u=150.0, v=150.0, source=other))
+    res = engine.submit_wait(c.SetTarget(u=150.0, v=150.0, source="gui:a"))
     assert not res.ok and res.code == "denied"
-    assert engine.submit_wait(c.EStop(source=other)).ok  # but anyone may stop the robot
+    assert engine.submit_wait(c.EStop(source="gui:a")).ok  # but anyone may stop the robot
+
+
+def test_a_command_queued_before_a_takeover_is_refused_when_it_applies(make):
+    """The holder's command passes the check at submit, a take-over is queued before it:
+    applied after the take-over, it must be refused (else both operators command)."""
+    engine = make("endowrist5", "free", seed=5)
+    start(engine)
+    assert engine.submit_wait(c.AcquireControl(force=True, source="gui:a")).ok
+    take = engine.submit(c.AcquireControl(force=True, source="gui:b"))
+    late = engine.submit(c.SetTarget(u=60.0, v=100.0, source="gui:a"))  # gui:a still holds
+    goal = engine.goal
+    engine.step()
+    assert take.result(timeout=5).ok and engine.arbiter.holder == "gui:b"
+    res = late.result(timeout=5)
+    assert not res.ok and res.code == "denied" and "control is held by gui:b" in res.message
+    assert engine.goal == goal

@@ -23,13 +23,15 @@ from app.ui.session_recording import SessionRecording
 from .conftest import events, held, run, start
 
 
-def _run_until_paused(engine, max_steps: int = 900) -> list:
-    recs = []
-    for _ in range(max_steps):
+def _run_until_paused(engine, timeout_s: float = 120.0) -> list:
+    """Step until the engine pauses (the recording watcher, a thread polling every 0.1 s,
+    noticed the failure), however long a loaded machine takes for that."""
+    recs, deadline = [], time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
         recs.append(engine.step())
         if engine.state is EngineState.PAUSED:
             break
-        time.sleep(0.005)  # the recording watcher polls every 0.1 s
+        time.sleep(0.005)  # leave the watcher thread the CPU
     return recs
 
 

@@ -78,7 +78,7 @@ def _operator(app, chromium):
     page = bd.open_console(chromium, app.urls.gui)
     session = bd.session_for(app.console, set())
     bd.wait_for(
-        lambda: app.engine.arbiter.holder == session.source, 5, "the first browser to get control"
+        lambda: app.engine.arbiter.holder == session.source, 30, "the first browser to get control"
     )
     bd.wait_view_settled(session)
     return page, session

@@ -57,7 +57,7 @@ def test_click_sets_the_target_at_the_clicked_pixel(app, ui, artifacts):
         bd.close_notifications(page)
         before = engine.goal
         bd.click_pixel(page, s, u, v)
-        bd.wait_for(lambda b=before: engine.goal is not b, 5, "the target command")
+        bd.wait_for(lambda b=before: engine.goal is not b, 30, "the target command")
         gu, gv = engine.goal.gamma_d
         assert abs(gu - u) <= 0.5 and abs(gv - v) <= 0.5, (gu, gv, u, v)
     page.screenshot(path=str(artifacts / "click_target.png"))
@@ -68,32 +68,33 @@ def test_waypoint_and_nogo_modes_send_what_was_clicked(app, ui):
     engine = app.engine
     bd.open_tab(page, "Goal")
     page.get_by_role("button", name="waypoints", exact=True).click()
-    bd.wait_for(lambda: s.tool.mode == "waypoints", 5, "waypoint mode")
+    bd.wait_for(lambda: s.tool.mode == "waypoints", 30, "waypoint mode")
     for u, v in ((80.0, 190.0), (240.0, 200.0)):
         bd.close_notifications(page)
         n = len(s.tool.waypoints)
         bd.click_pixel(page, s, u, v)
-        bd.wait_for(lambda n=n: len(s.tool.waypoints) == n + 1, 5, "a waypoint in the draft")
+        bd.wait_for(lambda n=n: len(s.tool.waypoints) == n + 1, 30, "a waypoint in the draft")
     page.get_by_role("button", name="Send waypoints").click()
-    bd.wait_for(lambda: len(engine.waypoints) == 1, 5, "the waypoint list")
+    bd.wait_for(lambda: len(engine.waypoints) == 1, 30, "the waypoint list")
     assert (
         abs(engine.goal.gamma_d[0] - 80.0) <= 0.5
         and abs(engine.waypoints[0].gamma_d[1] - 200.0) <= 0.5
     )
     page.get_by_role("button", name="no-go", exact=True).click()
-    bd.wait_for(lambda: s.tool.mode == "no-go", 5, "no-go mode")
-    for u, v in ((150.0, 150.0), (190.0, 210.0)):
-        bd.close_notifications(page)
-        bd.click_pixel(page, s, u, v)
-        page.wait_for_timeout(300)
-    bd.wait_for(lambda: len(engine.nogo) == 1, 5, "the no-go region")
+    bd.wait_for(lambda: s.tool.mode == "no-go", 30, "no-go mode")
+    bd.close_notifications(page)
+    bd.click_pixel(page, s, 150.0, 150.0)
+    bd.wait_for(lambda: s.tool.corner is not None, 30, "the no-go region's first corner")
+    bd.close_notifications(page)
+    bd.click_pixel(page, s, 190.0, 210.0)
+    bd.wait_for(lambda: len(engine.nogo) == 1, 30, "the no-go region")
     assert all(
         abs(a - b) <= 0.5 for a, b in zip(engine.nogo[0], (150.0, 150.0, 190.0, 210.0), strict=True)
     )
     page.get_by_role("button", name="Clear no-go regions").click()
-    bd.wait_for(lambda: engine.nogo == (), 5, "cleared no-go regions")
+    bd.wait_for(lambda: engine.nogo == (), 30, "cleared no-go regions")
     page.get_by_role("button", name="target", exact=True).click()
-    bd.wait_for(lambda: s.tool.mode == "target", 5, "target mode")
+    bd.wait_for(lambda: s.tool.mode == "target", 30, "target mode")
 
 
 def test_start_converges_while_plots_and_status_update(app, ui, artifacts):
@@ -104,17 +105,17 @@ def test_start_converges_while_plots_and_status_update(app, ui, artifacts):
     bd.close_notifications(page)
     bd.click_pixel(page, s, u, v)
     bd.wait_for(
-        lambda: engine.goal is not None and abs(engine.goal.gamma_d[0] - u) < 0.5, 5, "goal"
+        lambda: engine.goal is not None and abs(engine.goal.gamma_d[0] - u) < 0.5, 30, "goal"
     )
     plots_before = s.panel.plot_updates
     start_step = engine.latest.step
     page.get_by_role("button", name="Start", exact=True).click()
-    bd.wait_for(lambda: engine.state.value == "RUNNING", 5, "RUNNING")
+    bd.wait_for(lambda: engine.state.value == "RUNNING", 30, "RUNNING")
     final = _wait_converged(engine, start_step, 90)
     assert final <= engine.controller_config.eps
     assert s.panel.plot_updates > plots_before + 10
     shown = lambda: int(page.locator("[data-status='step']").first.inner_text())  # noqa: E731
-    bd.wait_for(lambda: shown() > start_step + 20, 5, "the status block to follow the steps")
+    bd.wait_for(lambda: shown() > start_step + 20, 30, "the status block to follow the steps")
     assert page.locator("[data-status='EDE']").first.inner_text().endswith(" px")
     t, ede, _ = app.console.series.arrays()
     ede = ede[np.isfinite(ede)]
@@ -131,16 +132,22 @@ def test_escape_estop_halts_motion(app, ui, artifacts):
     u, v = engine.parts.world.sample_target(rng)
     bd.close_notifications(page)
     bd.click_pixel(page, s, u, v)
-    bd.wait_for(lambda: engine.state.value == "RUNNING", 5, "control to resume on the new target")
+    bd.wait_for(lambda: engine.state.value == "RUNNING", 30, "control to resume on the new target")
     bd.wait_for(lambda: np.max(np.abs(engine.latest.theta - start)) > 0.02, 30, "the arm to move")
+    after = Records()  # every control step from the E-stop on
     page.locator("body").press("Escape")
-    bd.wait_for(lambda: engine.estopped, 2, "the E-stop")
-    time.sleep(0.3)
-    held = np.asarray(engine.latest.theta)
-    time.sleep(1.0)
-    assert np.max(np.abs(np.asarray(engine.latest.theta) - held)) < 1e-3
+    bd.wait_for(lambda: engine.estopped, 30, "the E-stop")
+    engine.sinks.append(after)
+    try:  # 30 control periods, however long the machine takes for them
+        bd.wait_for(lambda: len(after.recs) >= 30, 60, "control steps after the E-stop")
+    finally:
+        engine.sinks.remove(after)
+    recs = after.recs[2:]  # (the step running when the key was pressed may have sent one)
+    assert all(not np.any(r.dtheta) for r in recs)  # nothing commanded: the setpoint is held
+    assert all(np.array_equal(r.theta_cmd, recs[0].theta_cmd) for r in recs)
+    settled = np.asarray([r.theta for r in recs[8:]])  # the motors stay where they stopped
+    assert np.max(np.abs(settled - settled[0])) < 1e-3
     assert engine.state.value == "FAULT"
-    assert all(not np.any(r) for r in [engine.latest.dtheta])
     bd.close_notifications(page)
     bd.open_tab(page, "Run")
     page.get_by_role("button", name="Start", exact=True).click()
@@ -160,15 +167,15 @@ def test_teleop_jog_moves_one_joint_within_its_step_bound(app, ui):
     before = np.asarray(engine.latest.theta)
     bound = engine.controller_config.step_max[0]
     page.get_by_role("button", name="+", exact=True).first.click()
-    bd.wait_for(lambda: engine.mode == "teleop", 5, "teleop mode")
-    bd.wait_for(lambda: engine.latest.theta[0] - before[0] > 4 * bound, 10, "the jog of joint 0")
+    bd.wait_for(lambda: engine.mode == "teleop", 30, "teleop mode")
+    bd.wait_for(lambda: engine.latest.theta[0] - before[0] > 4 * bound, 30, "the jog of joint 0")
     moved = np.asarray(engine.latest.theta) - before
     assert moved[0] <= 5 * bound + 1e-3 and np.all(np.abs(moved[1:]) < bound)
     assert np.all(
         np.abs(engine.latest.dtheta) <= np.asarray(engine.controller_config.step_max) + 1e-12
     )
     page.get_by_role("button", name="autonomy", exact=True).click()
-    bd.wait_for(lambda: engine.mode == "autonomy", 5, "back to autonomy")
+    bd.wait_for(lambda: engine.mode == "autonomy", 30, "back to autonomy")
 
 
 def test_a_second_browser_is_read_only_until_handed_over(app, ui, chromium, artifacts):
@@ -193,30 +200,30 @@ def test_a_second_browser_is_read_only_until_handed_over(app, ui, chromium, arti
         assert engine.goal is goal
         page2.screenshot(path=str(artifacts / "read_only.png"))
         page2.get_by_role("button", name="Take control").click()
-        bd.wait_for(lambda: engine.arbiter.holder == s2.source, 5, "the hand-over")
+        bd.wait_for(lambda: engine.arbiter.holder == s2.source, 30, "the hand-over")
         bd.wait_for(lambda: page.get_by_role("button", name="Start", exact=True).is_disabled(), 5,
                     "the first browser to become read-only")  # fmt: skip
-        page2.wait_for_timeout(500)  # let the hand-over notices arrive, then clear them
+        bd.wait_notification(page2, "took control")  # the hand-over notice, then clear them
         bd.close_notifications(page2)
         bd.click_pixel(page2, s2, 250.0, 200.0)  # clear of the notification corner
         try:
-            bd.wait_for(lambda: engine.goal is not goal, 10, "the new operator's target")
+            bd.wait_for(lambda: engine.goal is not goal, 30, "the new operator's target")
         except TimeoutError as exc:
             page2.screenshot(path=str(artifacts / "read_only_click_failed.png"))
             raise AssertionError(f"{exc}; notices {bd.notifications(page2)}; events "
                                  f"{[e.message for e in engine.recent_events(8)]}") from None  # fmt: skip
         page2.get_by_role("button", name="Start", exact=True).click()
-        bd.wait_for(lambda: engine.state.value == "RUNNING", 5, "the new operator's Start")
+        bd.wait_for(lambda: engine.state.value == "RUNNING", 30, "the new operator's Start")
     finally:
         page2.context.close()
     # Deadman: the operator's browser went away while running -> paused, control freed.
-    bd.wait_for(lambda: engine.state.value == "PAUSED", 10, "the pause on disconnect")
-    bd.wait_for(lambda: engine.arbiter.holder is None, 5, "control to be freed")
+    bd.wait_for(lambda: engine.state.value == "PAUSED", 30, "the pause on disconnect")
+    bd.wait_for(lambda: engine.arbiter.holder is None, 30, "control to be freed")
     bd.wait_notification(page, "Control is free")
     page.get_by_role("button", name="Take control").click()
-    bd.wait_for(lambda: engine.arbiter.holder == s.source, 5, "control back to the first browser")
+    bd.wait_for(lambda: engine.arbiter.holder == s.source, 30, "control back to the first browser")
     page.get_by_role("button", name="Stop", exact=True).click()
-    bd.wait_for(lambda: engine.state.value == "HOMED", 5, "stopped")
+    bd.wait_for(lambda: engine.state.value == "HOMED", 30, "stopped")
 
 
 def test_bad_input_is_refused_with_a_notice_and_changes_nothing(app, ui):
@@ -232,7 +239,7 @@ def test_bad_input_is_refused_with_a_notice_and_changes_nothing(app, ui):
     bd.fill(page, "Δθmax per joint", ", ".join(f"{x:g}" for x in cfg.step_max))
     bd.fill(page, "β (Broyden rate)", "0.5")
     page.get_by_role("button", name="Apply parameters").click()
-    bd.wait_for(lambda: engine.controller_config.beta == 0.5, 5, "β applied")
+    bd.wait_for(lambda: engine.controller_config.beta == 0.5, 30, "β applied")
     bd.wait_for(
         lambda: page.locator("[data-param='β']").first.inner_text() == "0.5",
         5,
@@ -247,14 +254,13 @@ def test_bad_input_is_refused_with_a_notice_and_changes_nothing(app, ui):
     # Rapid clicks (away from the notification corner): noticed, and the newest one counts.
     spots = [bd.pixel_to_page(page, s, 200.0 + 10 * k, 180.0) for k in range(4)]
     notices = s.rapid_notices
-    for x, y in spots:
+    for x, y in spots:  # back to back: each reaches the server, in order, within 1.5 s
         page.mouse.click(int(x), int(y))
-        page.wait_for_timeout(250)  # still "rapid" (< 0.5 s), but each reaches the server
-    bd.wait_for(lambda: s.rapid_notices > notices, 5, "the server to notice the rapid clicks")
+    bd.wait_for(lambda: s.rapid_notices > notices, 30, "the server to notice the rapid clicks")
     bd.wait_notification(page, "Rapid clicks")
-    bd.wait_for(lambda: abs(engine.goal.gamma_d[0] - 230.0) <= 1.0, 5, "the newest click's target")
+    bd.wait_for(lambda: abs(engine.goal.gamma_d[0] - 230.0) <= 1.0, 30, "the newest click's target")
     page.locator("body").press("Escape")  # leave the arm holding for the session change
-    bd.wait_for(lambda: engine.estopped, 2, "E-stop")
+    bd.wait_for(lambda: engine.estopped, 30, "E-stop")
 
 
 def test_curvature_goal_converges_on_cm3(app, ui, artifacts):
@@ -266,7 +272,7 @@ def test_curvature_goal_converges_on_cm3(app, ui, artifacts):
     bd.wait_for(lambda: engine.parts.robot == "cm3", 30, "the cm3 session")
     s = bd.wait_for(lambda: next((x for x in app.console.all_sessions() if x.source == s.source and x.panel), None),
                     10, "the rebuilt GUI")  # fmt: skip
-    bd.wait_for(lambda: page.get_by_role("tab", name="Goal").count() > 0, 10, "the rebuilt panel")
+    bd.wait_for(lambda: page.get_by_role("tab", name="Goal").count() > 0, 30, "the rebuilt panel")
     _enable(page, engine)
     radius = 300.0  # the paper's radius: reached from the home pose in a few seconds
     bd.open_tab(page, "Goal")
@@ -274,7 +280,7 @@ def test_curvature_goal_converges_on_cm3(app, ui, artifacts):
     assert engine.goal is None  # typing sends nothing: the form commits on Apply
     page.get_by_role("button", name="Apply curvature").click()
     bd.wait_for(
-        lambda: engine.goal is not None and engine.goal.kind == "radius", 5, "the radius goal"
+        lambda: engine.goal is not None and engine.goal.kind == "radius", 30, "the radius goal"
     )
     assert abs(engine.goal.gamma_d[0] - round(radius, 1)) < 1e-9
     bd.open_tab(page, "Run")
@@ -298,20 +304,31 @@ def test_a_recording_replays_in_the_console(app, ui, artifacts):
     assert s.replay.data.length > 100 and len(s.replay.data.frames) > 100
     page.get_by_role("button", name="Play", exact=True).click()
     bd.wait_for(lambda: s.replay.frames_shown > 15, 20, "replayed frames")
-    bd.wait_for(lambda: page.locator("[data-replay]").count() > 0, 5, "the replay status")
+    bd.wait_for(lambda: page.locator("[data-replay]").count() > 0, 30, "the replay status")
     k1 = s.replay.cursor.index
-    time.sleep(0.5)
-    assert s.replay.cursor.index > k1  # playing moves the cursor
+    bd.wait_for(lambda: s.replay.cursor.index > k1, 20, "the cursor to move while playing")
     page.get_by_role("button", name="Pause", exact=True).click()
-    bd.wait_for(lambda: not s.replay.cursor.playing, 5, "pause")
+    bd.wait_for(lambda: not s.replay.cursor.playing, 30, "pause")
     k2 = s.replay.cursor.index
     time.sleep(0.4)
     assert s.replay.cursor.index == k2
     # Scrub (what the slider's callback does) to where the first run converged.
     best = int(np.nanargmin(s.replay.data.ede))
     s.replay.seek(best)
-    bd.wait_for(lambda: page.locator(f"[data-replay='{best}']").count() > 0, 5, "the scrubbed step")
+    bd.wait_for(
+        lambda: page.locator(f"[data-replay='{best}']").count() > 0, 30, "the scrubbed step"
+    )
     assert s.replay.data.overlay_at(best).target is not None
     bd.screenshot(page, str(artifacts / "replay.png"))
     page.get_by_role("button", name="Back to live").click()
-    bd.wait_for(lambda: s.replay is None, 5, "back to live")
+    bd.wait_for(lambda: s.replay is None, 30, "back to live")
+
+
+class Records:
+    """An engine sink keeping every step record written to it (from the control thread)."""
+
+    def __init__(self) -> None:
+        self.recs: list = []
+
+    def write(self, rec) -> None:
+        self.recs.append(rec)

@@ -27,7 +27,7 @@ def engine():
     eng.close()
 
 
-def _wait(pred, timeout_s=5.0):
+def _wait(pred, timeout_s=30.0):
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if pred():
@@ -68,9 +68,12 @@ def test_refresh_thread_pushes_frames_and_moves_the_3d_view(engine):
         for _ in range(3):
             engine.step()
         assert _wait(lambda: console.live.frames_sent >= 1), "no frame pushed to the image node"
-        time.sleep(0.3)  # the refresh thread catches up with the last sample
-        sent = console.live.frames_sent
-        time.sleep(0.3)
+        last = engine.latest_sample().index  # the refresh thread catches up with it
+        assert _wait(lambda: console.live._last_index == last, 30)
+        ticks = console.refresher.ticks
+        assert _wait(lambda: console.refresher.ticks >= ticks + 2, 30)  # that push finished
+        sent, ticks = console.live.frames_sent, console.refresher.ticks
+        assert _wait(lambda: console.refresher.ticks >= ticks + 4, 30)  # a few more rounds
         assert console.live.frames_sent == sent  # no new sample: nothing re-sent
         engine.submit_wait(c.SetTarget(u=100.0, v=80.0, source="t"))
         assert _wait(lambda: console.live.frames_sent > sent), "a new goal must redraw the overlay"

@@ -102,7 +102,7 @@ def test_every_camera_frame_is_pushed_once_as_it_arrives():
         assert again is not None and again.index != first.index
         console = Console(engine, port=0)
         live = console.live
-        wait_for(lambda: live.frames_encoded, 10, "the first push")
+        wait_for(lambda: live.frames_encoded, 30, "the first push")
         enc0, start = live.frames_encoded, engine.latest_sample().index
         wait_for(lambda: engine.latest_sample().index >= start + 30, 20, "30 more camera frames")
         console.stop()

@@ -112,7 +112,8 @@ def test_stream_that_vanishes_is_reported_then_reconnected(mjpeg_server):
         mjpeg_server.stop()  # the camera disappears
         wait_for(lambda: not cam.connected)
         cam.read()  # at most one frame captured before the loss
-        time.sleep(0.5)  # reopening fails meanwhile (every 0.2 s): still no frame, same reason
+        # reopening fails meanwhile (every 0.2 s): still no frame, same reason
+        wait_for(lambda: "reconnecting failed" in (cam.error or ""), 30.0)
         assert cam.read() is None and cam.read() is None and not cam.connected
         assert "no frame" in cam.error and "reconnecting failed: cannot open stream" in cam.error
         events = cam.drain_events()

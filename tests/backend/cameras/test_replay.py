@@ -86,13 +86,20 @@ def test_unplayable_input_is_refused_at_construction():
 
 
 def test_realtime_returns_the_newest_due_frame_and_never_repeats():
-    cam = ReplayCamera(images(40), fps=100.0, realtime=True)
-    first = cam.read()
+    cam = ReplayCamera(images(400), fps=100.0, realtime=True)  # 4 s of frames
+    first = cam.read()  # the replay's clock starts here
+    t0 = time.monotonic()
     assert first.index == 0
-    time.sleep(0.1)  # about 10 more frames are due; only the newest is returned
-    newest = cam.read()
-    assert newest.index >= 9
-    later = [f.index for f in (cam.read() for _ in range(3)) if f is not None]
-    assert all(i > newest.index for i in later)
+    while time.monotonic() - t0 < 0.105:  # frames 1..10 fall due meanwhile
+        time.sleep(0.01)
+    newest = cam.read()  # one read returns the newest due frame, skipping the others
+    assert newest is not None and newest.index >= 10
+    seen, deadline = [newest.index], time.monotonic() + 60.0
+    while len(seen) < 4 and not cam.eof and time.monotonic() < deadline:
+        frame = cam.read()  # None while no new frame is due, else a later one
+        if frame is not None:
+            assert frame.index > seen[-1], (frame.index, seen)
+            seen.append(frame.index)
+    assert len(seen) == 4 or seen[-1] == 399  # more frames came (or the replay ended)
     cam.close()
     assert cam.read() is None

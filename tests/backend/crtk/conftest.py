@@ -119,14 +119,14 @@ class Wire:
         with self._lock:
             return list(self.messages)
 
-    def wait_count(self, n: int, timeout_s: float = 3.0) -> list[dict[str, Any]]:
+    def wait_count(self, n: int, timeout_s: float = 15.0) -> list[dict[str, Any]]:
         deadline = time.monotonic() + timeout_s
         while len(self.snapshot()) < n and time.monotonic() < deadline:
             time.sleep(0.005)
         return self.snapshot()
 
     def wait_connected(
-        self, publisher: Any = None, subscribers: int = 1, timeout_s: float = 3.0
+        self, publisher: Any = None, subscribers: int = 1, timeout_s: float = 15.0
     ) -> None:
         """Wait until a publisher is connected to the wire (messages sent before are lost).
 
@@ -163,7 +163,7 @@ def wire(ros_node: Any) -> Iterator[Callable[[str, str], Wire]]:
         w.close()
 
 
-def _wait_until(predicate: Callable[[], bool], timeout_s: float = 3.0) -> bool:
+def _wait_until(predicate: Callable[[], bool], timeout_s: float = 15.0) -> bool:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if predicate():
@@ -174,5 +174,6 @@ def _wait_until(predicate: Callable[[], bool], timeout_s: float = 3.0) -> bool:
 
 @pytest.fixture
 def wait_until() -> Callable[..., bool]:
-    """``wait_until(predicate, timeout_s=3.0)``: poll every 5 ms; the predicate's final value."""
+    """``wait_until(predicate, timeout_s=15.0)``: poll every 5 ms; the predicate's final value
+    (generous: it returns as soon as the predicate holds)."""
     return _wait_until

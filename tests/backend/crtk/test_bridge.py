@@ -39,8 +39,12 @@ def ready(b: CrtkArm) -> CrtkArm:
     return b
 
 
-def stream(b: CrtkArm, q, n: int, hz: float = 50.0) -> None:
-    for _ in range(n):
+def stream(b: CrtkArm, q, n: int, hz: float = 50.0, timeout_s: float = 60.0) -> None:
+    """Stream ``q`` at about ``hz`` until ``n`` commands went out (on a loaded machine some
+    are held for stale feedback, correctly: those do not count)."""
+    goal, deadline = b.counters["sent"] + n, time.monotonic() + timeout_s
+    while b.counters["sent"] < goal:
+        assert time.monotonic() < deadline, b.counters
         b.servo_jp(np.asarray(q, float))
         time.sleep(1.0 / hz)
 
@@ -97,12 +101,13 @@ def test_snake_pairs_stay_equal_on_the_wire(psm, bridge, arm_ns, wire) -> None:
     sent = wire(f"/{arm_ns}/servo_jp")
     sent.wait_connected(b._pub["servo_jp"])
     rng = np.random.default_rng(3)
-    q = b.setpoint_js().position
-    for _ in range(40):
+    q, deadline = b.setpoint_js().position, time.monotonic() + 60.0
+    while b.counters["sent"] < 30:  # held commands (stale feedback under load) do not count
+        assert time.monotonic() < deadline, b.counters
         q = q + rng.uniform(-0.05, 0.05, 3)
         b.servo_jp(q)
         time.sleep(0.01)
-    msgs = np.array([m["position"] for m in sent.wait_count(b.counters["sent"])])
+    msgs = np.array([m["position"] for m in sent.wait_count(b.counters["sent"], 30.0)])
     assert len(msgs) == b.counters["sent"] >= 30
     np.testing.assert_array_equal(msgs[:, 4], msgs[:, 7])  # wrist_pitch1 == wrist_pitch2
     np.testing.assert_array_equal(msgs[:, 5], msgs[:, 6])  # wrist_yaw1 == wrist_yaw2
@@ -146,7 +151,8 @@ def test_servo_is_ignored_until_ready_and_bad_input_is_rejected(psm, bridge, arm
     for bad in ([np.nan, 0.0, 0.0], [0.1, 0.2]):
         with pytest.raises(ValueError):
             b.servo_jp(np.array(bad))
-    time.sleep(0.1)
+    assert b.counters["sent"] == 0
+    time.sleep(0.1)  # nothing arrives either
     assert sent.snapshot() == []
 
 
@@ -287,20 +293,23 @@ def test_stale_feedback_holds_and_reports(ros_node, arm_ns, bridge, wire, wait_u
                 return len(sent.snapshot()) >= n
 
             assert wait_until(one)
-            time.sleep(0.1)  # let anything in flight arrive
-            return len(sent.snapshot())
+            # everything in flight arrived: the wire holds what the bridge counted as sent
+            assert wait_until(lambda: len(sent.snapshot()) == b.counters["sent"])
+            return b.counters["sent"]
 
         n0 = send_until(1)
         held0, holds0 = b.counters["held"], len(hold.snapshot())
         b.drain_events()
         fake.running.clear()
-        time.sleep(0.1)  # feedback stops: older than the 50 ms default
+        # feedback stops: older than the 50 ms default (and nothing of it still in flight)
+        assert wait_until(lambda: time.monotonic() - b.measured_js_full().received_s > 0.3)
         for _ in range(3):
             b.servo_jp(b.setpoint_js().position)
-        time.sleep(0.1)
-        assert len(sent.snapshot()) == n0  # nothing sent on stale feedback
-        assert len(hold.snapshot()) == holds0 + 1  # hold published once per episode
+        assert b.counters["sent"] == n0  # nothing sent on stale feedback
         assert b.counters["held"] == held0 + 3
+        assert wait_until(lambda: len(hold.snapshot()) == holds0 + 1)  # one hold per episode
+        time.sleep(0.1)  # and nothing else arrives
+        assert len(sent.snapshot()) == n0 and len(hold.snapshot()) == holds0 + 1
         assert any("stale feedback" in e.message for e in b.drain_events())
         fake.running.set()  # fresh again: streaming resumes
         send_until(n0 + 1)

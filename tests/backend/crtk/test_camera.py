@@ -57,6 +57,7 @@ def publisher(ros_node, arm_ns):
 
 
 def test_raw_image_over_ros1_is_exact(publisher, arm_ns, wait_until) -> None:
+    before_s = time.time()
     pub, source = publisher()
     cam = RosImageCamera(RosImageCameraConfig(topic=f"/{arm_ns}/image_raw"))
     try:
@@ -69,11 +70,11 @@ def test_raw_image_over_ros1_is_exact(publisher, arm_ns, wait_until) -> None:
         sent = next(f for f in source.sent.values() if f.image[0, 0, 2] == frame.image[0, 0, 2])
         np.testing.assert_array_equal(frame.image, sent.image)
         assert frame.jpeg is None
-        assert abs(frame.stamp_s - time.time()) < 2.0  # the header stamp, on the ROS (wall) clock
+        assert before_s <= frame.stamp_s <= time.time()  # the header stamp, on the ROS (wall) clock
         pub.close()
-        time.sleep(0.1)
-        cam.read()
-        assert cam.read() is None  # nothing new since the last read
+        late: list[Frame] = []  # frames still in flight, then nothing new: None, never a repeat
+        assert wait_until(lambda: (f := cam.read()) is None or late.append(f))
+        assert all(f.index > frame.index for f in late)
     finally:
         cam.close()
 

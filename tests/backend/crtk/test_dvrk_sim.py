@@ -54,10 +54,12 @@ def test_kinematic_sim_over_both_transports(ros_master, arm_ns) -> None:
         try:
             ros1.enable()
             ros1.home()
-            for _ in range(25):
+            deadline = time.monotonic() + 60  # held commands (stale feedback) do not count
+            while ros1.counters["sent"] < 25:
+                assert time.monotonic() < deadline, ros1.counters
                 ros1.servo_jp(np.array([0.3, 0.1, 0.2]))
                 time.sleep(0.02)
-            deadline = time.monotonic() + 3
+            deadline = time.monotonic() + 30
             while not np.allclose(bridged.measured_js().position, [0.3, 0.1, 0.2], atol=1e-3):
                 assert time.monotonic() < deadline, bridged.measured_js()
                 time.sleep(0.01)

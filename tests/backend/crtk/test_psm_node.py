@@ -72,17 +72,22 @@ def ready(client, wait_until) -> None:
     )
 
 
-def test_joint_states_at_100_hz_and_a_latched_state(psm, connect, wait_until) -> None:
-    psm()
+def test_joint_states_stream_in_order_and_the_state_is_latched(psm, connect, wait_until) -> None:
+    """The stream keeps coming, in publish order with rising stamps; the rate itself is a
+    figure of ``ddpmi bench crtk`` (``measured_js_hz``), not a test threshold."""
+    node = psm()
     client = connect()
+    assert node.config.rate_hz == 100.0  # the dVRK's default period, 10 ms
     assert wait_until(lambda: client.last_state() is not None)
     assert client.last_state()["state"] == "DISABLED"  # latched: received although published before
-    n0, t0 = len(client.measured.snapshot()), time.monotonic()
-    time.sleep(1.0)
-    rate = (len(client.measured.snapshot()) - n0) / (time.monotonic() - t0)
-    assert 60 < rate < 130  # 100 Hz nominal on a loaded 2-core machine
-    msg = client.measured.snapshot()[-1]
-    assert len(msg["name"]) == 8 and msg["header"]["stamp"]["secs"] > 0
+    n0 = len(client.measured.snapshot())
+    assert wait_until(lambda: len(client.measured.snapshot()) >= n0 + 50, 60.0)
+    msgs = client.measured.snapshot()[n0:]
+    seqs = [m["header"]["seq"] for m in msgs]
+    stamps = [m["header"]["stamp"]["secs"] + 1e-9 * m["header"]["stamp"]["nsecs"] for m in msgs]
+    assert all(b > a for a, b in zip(seqs, seqs[1:], strict=False))
+    assert all(b >= a for a, b in zip(stamps, stamps[1:], strict=False)) and stamps[0] > 0
+    assert len(msgs[-1]["name"]) == 8
 
 
 def test_servo_before_ready_warns_like_the_dvrk(psm, connect, arm_ns, wait_until) -> None:

@@ -71,7 +71,7 @@ def test_subscribe_latch_publish_unsubscribe(rosbridge, ros_node, arm_ns, wire, 
         a.send(op="publish", topic=f"/{arm_ns}/chatter", msg={"data": "from ws"})
         assert wait_until(lambda: [m["data"] for m in out.snapshot()] == ["from ws"])
         b.send(op="unsubscribe", id="s2", topic=topic)
-        time.sleep(0.1)
+        assert wait_until(lambda: len(rosbridge._topics[topic].clients) == 1)  # only a's
         latched.publish(data="again")
         assert a.recv_op("publish")["msg"] == {"data": "again"}
         with pytest.raises(TimeoutError):
@@ -147,11 +147,12 @@ def test_a_dropped_rosbridge_holds_then_resumes(psm, ros_node, arm_ns, wait_unti
         time.sleep(0.2)
         b.servo_jp(b.setpoint_js().position)
         assert b.counters["held"] == 1 and b.counters["sent"] == 0
+        restarted_s = time.monotonic()
         server = RosbridgeServer(port=port).start()
-        fresh = lambda: time.monotonic() - b.measured_js_full().received_s < 0.05  # noqa: E731
-        assert wait_until(fresh, timeout_s=15.0)  # roslibpy reconnects and re-subscribes
+        fresh = lambda: b.measured_js_full().received_s > restarted_s  # noqa: E731
+        assert wait_until(fresh, timeout_s=30.0)  # roslibpy reconnects and re-subscribes
         assert wait_until(
-            lambda: b.servo_jp(b.setpoint_js().position) or b.counters["sent"] > 0, 5.0
+            lambda: b.servo_jp(b.setpoint_js().position) or b.counters["sent"] > 0, 30.0
         )
         messages = [e.message for e in b.drain_events()]
         assert any("stale feedback" in m for m in messages) and any(

@@ -116,12 +116,9 @@ def test_rerun_sim_reproduces_the_recorded_outcome(sim_recording, capsys):
     code = replay_main([str(directory), "--mode", "rerun-sim"])
     lines = dict(x.split(":", 1) for x in capsys.readouterr().out.splitlines() if ":" in x)
     want, got = (ast.literal_eval(lines[k].strip()) for k in ("recorded", "re-run"))
-    stale = (want["stale_feedback_steps"], got["stale_feedback_steps"])
-    if code == 1 and stale[0] != stale[1]:
-        pytest.skip(
-            f"the engine's wall-clock watchdog held on stale arm feedback {stale} "
-            "times (machine too loaded for a repeatable run)"
-        )
+    # Both runs are lockstep: the engine advances the simulated arm itself, so no wall-clock
+    # watchdog can hold and the outcome does not depend on the machine's load.
+    assert want["stale_feedback_steps"] == got["stale_feedback_steps"] == 0
     assert code == 0, (want, got)
     assert want["converged"] == got["converged"] and want["steps"] == got["steps"]
 

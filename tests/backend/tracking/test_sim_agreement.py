@@ -14,9 +14,6 @@ import pytest
 import sim
 from app.backend.tracking import MarkerTracker
 
-if not hasattr(sim, "SimWorld"):
-    pytest.skip("sim.SimWorld has not landed yet (issue 3)", allow_module_level=True)
-
 POSES = 10
 
 
