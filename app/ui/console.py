@@ -14,6 +14,7 @@ import pathlib
 import threading
 from typing import Any
 
+import rich
 import viser
 
 from app.backend import commands as c
@@ -61,6 +62,9 @@ class Console:
         self.gui = gui or GuiConfig()
         self.recordings_dir = pathlib.Path(recordings_dir)
         self.rerun_url, self.rerun_note = rerun_url, rerun_note
+        # viser 1.1.1 prints its banner and "Server stopped" with rich.print whatever
+        # ``verbose`` says: rich's global console goes to stderr, stdout stays for --json.
+        rich.reconfigure(stderr=True)
         self.server = viser.ViserServer(host=host, port=port, label="DD-PMI console", verbose=False)
         # A share request from any browser would open a public tunnel: refuse it (the
         # handler looks the method up on the instance at call time).

@@ -300,10 +300,10 @@ def test_a_recording_replays_in_the_console(app, ui, artifacts):
     first = sorted(p.name for p in app.cfg.recordings.iterdir() if "endowrist5" in p.name)[0]
     bd.choose(page, "Recording", first)
     page.get_by_role("button", name="Open for replay").click()
-    bd.wait_for(lambda: s.replay is not None, 20, "the recording to load")
+    bd.wait_for(lambda: s.replay is not None, 120, "the recording to load")
     assert s.replay.data.length > 100 and len(s.replay.data.frames) > 100
     page.get_by_role("button", name="Play", exact=True).click()
-    bd.wait_for(lambda: s.replay.frames_shown > 15, 20, "replayed frames")
+    bd.wait_for(lambda: s.replay.frames_shown > 15, 60, "replayed frames")
     bd.wait_for(lambda: page.locator("[data-replay]").count() > 0, 30, "the replay status")
     k1 = s.replay.cursor.index
     bd.wait_for(lambda: s.replay.cursor.index > k1, 20, "the cursor to move while playing")

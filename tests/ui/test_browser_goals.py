@@ -36,9 +36,14 @@ def ui(app, chromium, operator):
     page.context.close()
 
 
-def drawn_after(live, encoded: int, timeout_s: float = 10.0):
-    """``(overlay data, image)`` of the first image drawn after ``encoded`` images."""
-    bd.wait_for(lambda: live.frames_encoded > encoded, timeout_s, "a newly drawn image")
+def drawn_after(live, encoded: int, timeout_s: float = 30.0, until=None):
+    """``(overlay data, image)`` of an image drawn after ``encoded`` images (and, with
+    ``until``, the first such one whose overlay data satisfy it: the GUI thread updates the
+    draft and the engine's goal at different moments)."""
+    bd.wait_for(
+        lambda: live.frames_encoded > encoded and (until is None or until(live.last_drawn[0])),
+        timeout_s, "a newly drawn image",
+    )  # fmt: skip
     return live.last_drawn
 
 
@@ -118,7 +123,8 @@ def test_a_drawn_path_is_sent_as_setpath_and_followed(app, ui, artifacts):
     assert np.allclose(engine.path.points, drawn)
     assert np.allclose(engine.path.times, np.concatenate([[0.0], np.cumsum(lengths)]) / 5.0)
     assert engine.path_dynamic and len(s.tool.path) == 0  # accepted: the draft is cleared
-    data, img = drawn_after(live, live.frames_encoded)
+    data, img = drawn_after(live, live.frames_encoded, until=lambda d: d.path is not None
+                            and not d.draft)  # fmt: skip
     p = engine.path.points  # along its segments (the start is under the target's cross)
     along = [a + f * (b - a) for a, b in zip(p[:-1], p[1:], strict=True) for f in (0.3, 0.5, 0.7)]
     assert share_coloured(img, along, ov.PATH, live.scale) == 1.0

@@ -73,36 +73,67 @@ def close_session_stream(rec: rr.RecordingStream, timeout_s: float = 5.0) -> Non
         rec.disconnect()
 
 
+def rrd_content(path: Path) -> tuple[dict[str, int], frozenset[str]]:
+    """What an ``.rrd`` holds: temporal rows per entity and the entities with static data.
+
+    Raises:
+        ValueError: the file cannot be read as an RRD.
+    """
+    import rerun.chunk
+
+    rows: dict[str, int] = {}
+    static: set[str] = set()
+    try:
+        for chunk in rerun.chunk.RrdReader(path).stream():
+            if chunk.is_static:
+                static.add(chunk.entity_path)
+            else:
+                rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
+    except Exception as exc:  # noqa: BLE001 - rerun raises RuntimeError/ValueError/OSError
+        raise ValueError(f"{path.name}: {exc}") from exc
+    return rows, frozenset(static)
+
+
 def optimize_rrd(path: Path, timeout_s: float = 300.0) -> str | None:
     """Compact ``path`` in place with ``rerun rrd optimize`` (atomic: temp file + rename).
 
     A live session writes many small chunks (one per batcher tick and entity); compaction
-    makes the file ~2-3x smaller and keeps every row, the blueprint and the footer.
+    makes the file ~2-3x smaller and keeps every row, the blueprint and the footer. The
+    binary's exit status is checked, and so is its result: the compacted file must hold the
+    same entities and rows as the original (``rerun rrd optimize`` exits 0 and writes an
+    empty file for input it cannot read), else the original is kept.
 
     Returns:
-        None on success, else why it was left as written (the file is still valid).
+        None on success, else why it was left as written.
     """
     import os
     import subprocess
-    import sys
+
+    from app.backend.rerun_log.cli import RerunCliMissing, rerun_binary, rerun_env
 
     tmp = path.with_name(path.name + ".optimizing")
-    cmd = [sys.executable, "-m", "rerun_cli", "rrd", "optimize", str(path), "-o", str(tmp)]
     try:
-        res = subprocess.run(
-            cmd,
-            capture_output=True,
-            text=True,
-            timeout=timeout_s,
-            env={**os.environ, "RERUN_ANALYTICS": "0"},
-            check=False,
-        )
-        if res.returncode != 0 or not tmp.is_file() or tmp.stat().st_size == 0:
+        try:
+            before = rrd_content(path)
+        except ValueError as exc:
+            return f"not optimized: the file does not read back as an RRD ({exc})"
+        cmd = [rerun_binary(), "rrd", "optimize", str(path), "-o", str(tmp)]
+        res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s,
+                             env=rerun_env(), check=False)  # fmt: skip
+        if res.returncode != 0 or not tmp.is_file():
             tail = (res.stderr or res.stdout).strip().splitlines()[-1:] or ["no output"]
             return f"rerun rrd optimize failed (exit {res.returncode}): {tail[0]}"
+        try:
+            after = rrd_content(tmp)
+        except ValueError as exc:
+            return f"rerun rrd optimize wrote an unreadable file ({exc})"
+        if after != before or not before[0]:
+            n0, n1 = sum(before[0].values()), sum(after[0].values())
+            return (f"rerun rrd optimize changed the content ({n0} rows in {len(before[0])} "
+                    f"entities -> {n1} in {len(after[0])})")  # fmt: skip
         os.replace(tmp, path)
         return None
-    except (OSError, subprocess.TimeoutExpired) as exc:
+    except (OSError, subprocess.TimeoutExpired, RerunCliMissing) as exc:
         return f"rerun rrd optimize failed: {exc}"
     finally:
         tmp.unlink(missing_ok=True)

@@ -1,0 +1,97 @@
+"""Every ``ddpmi ... --json`` command prints exactly one JSON object on stdout, nothing else
+(banners, progress bars and notes go to stderr). Each runs for real, as a process, with its
+smallest options; the figures they print are not checked here, only the contract."""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+#: (id, arguments after ``ddpmi``, marks)
+COMMANDS = [
+    ("run", ["run", "--json", "--target", "random", "--max-steps", "20"], ()),
+    ("run-record", ["run", "--json", "--target", "random", "--max-steps", "20", "--record",
+                    "{tmp}/rec"], ()),  # fmt: skip
+    ("bench-step", ["bench", "step", "--json", "--steps", "20", "--warmup", "2"], ()),
+    ("bench-sim", ["bench", "sim", "--json", "--quick"], (pytest.mark.slow,)),
+    ("bench-record", ["bench", "record", "--json", "--seconds", "1", "--frames", "synthetic"], ()),
+    ("bench-soak", ["bench", "soak", "--json", "--sim-s", "10", "--sample-s", "2", "--no-render",
+                    "--no-record"], ()),  # fmt: skip
+    ("bench-perf", ["bench", "perf", "--json", "--only", "step"], ()),
+    ("bench-beyond", ["bench", "beyond", "--json", "--seeds", "1", "--max-steps", "20",
+                      "--experiments", "s_shape", "--out", "{tmp}/beyond"], ()),  # fmt: skip
+    ("bench-battery", ["bench", "battery", "--json", "--quick", "--seeds", "1", "--methods",
+                       "paper", "--robots", "endowrist5", "--scenes", "free", "--max-steps", "30",
+                       "--workers", "1", "--rendered-seeds", "0", "--no-candidates",
+                       "--oracle-seeds", "0", "--study-seeds", "0", "--out", "{tmp}/battery"],
+     (pytest.mark.slow,)),  # fmt: skip
+    ("bench-crtk", ["bench", "crtk", "--json", "--n", "10"], (pytest.mark.ros,)),
+    ("bench-gui", ["bench", "gui", "--json", "--clicks", "2"],
+     (pytest.mark.browser, pytest.mark.slow)),  # fmt: skip
+]
+
+
+def _requirements(name: str) -> str | None:
+    """Why ``name`` cannot run on this machine (None: it can)."""
+    if name == "bench-gui" and not pathlib.Path("/usr/bin/chromium").exists():
+        return "Debian chromium is not installed"
+    if name == "bench-crtk":
+        from app.backend.crtk._rospy import RosUnavailable, import_rospy
+
+        try:
+            import_rospy()
+        except (RosUnavailable, ImportError) as exc:
+            return f"ROS 1 not installed ({exc})"
+    return None
+
+
+def only_one_object(stdout: str) -> dict:
+    """The single JSON object ``stdout`` holds (raises when it holds anything else)."""
+    obj, end = json.JSONDecoder().raw_decode(stdout.lstrip())
+    rest = stdout.lstrip()[end:]
+    assert not rest.strip(), f"more than one JSON object on stdout: {rest[:200]!r}"
+    assert isinstance(obj, dict), f"stdout holds a {type(obj).__name__}, not an object"
+    return obj
+
+
+@pytest.mark.parametrize(
+    "args", [pytest.param(a, id=i, marks=m) for i, a, m in COMMANDS]
+)  # fmt: skip
+def test_a_json_command_prints_exactly_one_object_on_stdout(args, tmp_path):
+    name = next(i for i, a, _ in COMMANDS if a is args)
+    missing = _requirements(name)
+    if missing:
+        pytest.skip(missing)
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT),
+                                                                      os.environ.get("PYTHONPATH")]))}  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-m", "app.cli", *argv], cwd=tmp_path, env=env, capture_output=True,
+        text=True, timeout=900,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    obj = json.loads(proc.stdout)  # exactly one JSON document: nothing before or after it
+    assert only_one_object(proc.stdout) == obj and obj
+
+
+def test_the_checker_refuses_a_banner_or_two_objects():
+    with pytest.raises(ValueError):
+        only_one_object("viser banner\n{}")
+    with pytest.raises(AssertionError):
+        only_one_object('{"a": 1}\n{"b": 2}\n')
+    assert only_one_object('{"a": 1}\n') == {"a": 1}
+
+
+def test_every_json_command_is_covered():
+    """A new ``--json`` benchmark must be added to :data:`COMMANDS`."""
+    from app.bench import BENCHES
+
+    covered = {a[1] for _, a, _ in COMMANDS if a[0] == "bench"}
+    assert covered == set(BENCHES), set(BENCHES) - covered
