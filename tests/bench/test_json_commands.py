@@ -14,28 +14,23 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
-#: (id, arguments after ``ddpmi``, marks)
+#: (id, arguments after ``ddpmi``, marks); ``{tmp}`` is the test's temporary folder
 COMMANDS = [
-    ("run", ["run", "--json", "--target", "random", "--max-steps", "20"], ()),
-    ("run-record", ["run", "--json", "--target", "random", "--max-steps", "20", "--record",
-                    "{tmp}/rec"], ()),  # fmt: skip
-    ("bench-step", ["bench", "step", "--json", "--steps", "20", "--warmup", "2"], ()),
-    ("bench-sim", ["bench", "sim", "--json", "--quick"], (pytest.mark.slow,)),
-    ("bench-record", ["bench", "record", "--json", "--seconds", "1", "--frames", "synthetic"], ()),
-    ("bench-soak", ["bench", "soak", "--json", "--sim-s", "10", "--sample-s", "2", "--no-render",
-                    "--no-record"], ()),  # fmt: skip
-    ("bench-perf", ["bench", "perf", "--json", "--only", "step"], ()),
-    ("bench-beyond", ["bench", "beyond", "--json", "--seeds", "1", "--max-steps", "20",
-                      "--experiments", "s_shape", "--out", "{tmp}/beyond"], ()),  # fmt: skip
-    ("bench-battery", ["bench", "battery", "--json", "--quick", "--seeds", "1", "--methods",
-                       "paper", "--robots", "endowrist5", "--scenes", "free", "--max-steps", "30",
-                       "--workers", "1", "--rendered-seeds", "0", "--no-candidates",
-                       "--oracle-seeds", "0", "--study-seeds", "0", "--out", "{tmp}/battery"],
-     (pytest.mark.slow,)),  # fmt: skip
-    ("bench-crtk", ["bench", "crtk", "--json", "--n", "10"], (pytest.mark.ros,)),
-    ("bench-gui", ["bench", "gui", "--json", "--clicks", "2"],
-     (pytest.mark.browser, pytest.mark.slow)),  # fmt: skip
-]
+    ("run", "run --json --target random --max-steps 20", ()),
+    ("run-record", "run --json --target random --max-steps 20 --record {tmp}/rec", ()),
+    ("bench-step", "bench step --json --steps 20 --warmup 2", ()),
+    ("bench-sim", "bench sim --json --quick", (pytest.mark.slow,)),
+    ("bench-record", "bench record --json --seconds 1 --frames synthetic", ()),
+    ("bench-soak", "bench soak --json --sim-s 10 --sample-s 2 --no-render --no-record", ()),
+    ("bench-perf", "bench perf --json --only step", ()),
+    ("bench-beyond", "bench beyond --json --seeds 1 --max-steps 20 --experiments s_shape"
+     " --out {tmp}/beyond", ()),
+    ("bench-battery", "bench battery --json --quick --seeds 1 --methods paper --robots endowrist5"
+     " --scenes free --max-steps 30 --workers 1 --rendered-seeds 0 --no-candidates"
+     " --oracle-seeds 0 --study-seeds 0 --out {tmp}/battery", (pytest.mark.slow,)),
+    ("bench-crtk", "bench crtk --json --n 10", (pytest.mark.ros,)),
+    ("bench-gui", "bench gui --json --clicks 2", (pytest.mark.browser, pytest.mark.slow)),
+]  # fmt: skip
 
 
 def _requirements(name: str) -> str | None:
@@ -62,19 +57,17 @@ def only_one_object(stdout: str) -> dict:
 
 
 @pytest.mark.parametrize(
-    "args", [pytest.param(a, id=i, marks=m) for i, a, m in COMMANDS]
+    ("name", "args"), [pytest.param(i, a, id=i, marks=m) for i, a, m in COMMANDS]
 )  # fmt: skip
-def test_a_json_command_prints_exactly_one_object_on_stdout(args, tmp_path):
-    name = next(i for i, a, _ in COMMANDS if a is args)
+def test_a_json_command_prints_exactly_one_object_on_stdout(name, args, tmp_path):
     missing = _requirements(name)
     if missing:
         pytest.skip(missing)
-    argv = [a.replace("{tmp}", str(tmp_path)) for a in args]
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT),
-                                                                      os.environ.get("PYTHONPATH")]))}  # fmt: skip
+    argv = args.replace("{tmp}", str(tmp_path)).split()
+    path = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
     proc = subprocess.run(
-        [sys.executable, "-m", "app.cli", *argv], cwd=tmp_path, env=env, capture_output=True,
-        text=True, timeout=900,
+        [sys.executable, "-m", "app.cli", *argv], cwd=tmp_path, env={**os.environ, "PYTHONPATH": path},
+        capture_output=True, text=True, timeout=900, check=False,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-2000:]
     obj = json.loads(proc.stdout)  # exactly one JSON document: nothing before or after it
@@ -93,5 +86,5 @@ def test_every_json_command_is_covered():
     """A new ``--json`` benchmark must be added to :data:`COMMANDS`."""
     from app.bench import BENCHES
 
-    covered = {a[1] for _, a, _ in COMMANDS if a[0] == "bench"}
+    covered = {a.split()[1] for _, a, _ in COMMANDS if a.startswith("bench ")}
     assert covered == set(BENCHES), set(BENCHES) - covered
