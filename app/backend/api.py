@@ -4,7 +4,10 @@ queue as the GUI's, so the API can do nothing the console could not.
 Errors: malformed bodies and values the engine refuses (a target outside the image, a
 NaN) answer 422 with a message and change nothing; a command that the current state
 does not allow answers 409; a source without control answers 403.
-Bound to 127.0.0.1 unless told otherwise (see :func:`serve_api`).
+Bound to 127.0.0.1 unless told otherwise (see :func:`serve_api`). With an
+:class:`~app.backend.access.AccessPolicy` (the console always passes one) every request needs
+the console's token and a foreign Origin or Host is refused (401/403) before any route runs.
+``/docs`` (Swagger UI) and ``/redoc`` load their scripts from this server, never a CDN.
 """
 
 from __future__ import annotations
@@ -16,9 +19,11 @@ import threading
 from typing import Annotated, Any
 
 from fastapi import FastAPI, Header, HTTPException, WebSocket, WebSocketDisconnect
+from fastapi_offline import FastAPIOffline
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat
 
 from app.backend import commands as c
+from app.backend.access import AccessMiddleware, AccessPolicy
 from app.backend.recordings_index import RecordingNameError, list_recordings, recording_info
 from app.backend.snapshot import state_dict
 
@@ -144,9 +149,18 @@ class CommandResponse(BaseModel):
 Client = Annotated[str | None, Header(alias="X-DDPMI-Client", max_length=64)]
 
 
-def create_app(engine: Any, *, recordings_dir: str | pathlib.Path = "recordings") -> FastAPI:
-    """The API over one session engine."""
-    app = FastAPI(title="ddpmi-console", version="0.1.0", description=__doc__)
+def create_app(
+    engine: Any,
+    *,
+    recordings_dir: str | pathlib.Path = "recordings",
+    access: AccessPolicy | None = None,
+) -> FastAPI:
+    """The API over one session engine; ``access``: token, Origin and Host checks (None: none,
+    for in-process tests)."""
+    app = FastAPIOffline(title="ddpmi-console", version="0.1.0", description=__doc__,
+                         static_url="/docs-static")  # fmt: skip
+    if access is not None:
+        app.add_middleware(AccessMiddleware, policy=access)
     rec_dir = pathlib.Path(recordings_dir)
 
     def send(cmd: c.Command) -> CommandResponse:

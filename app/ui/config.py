@@ -66,6 +66,9 @@ class ConsoleConfig:
     """Random seed (camera perturbation, noise)."""
     host: str = "127.0.0.1"
     """Address the GUI and the API bind; anything but loopback is reachable from the network."""
+    no_auth: bool = False
+    """Serve the GUI and the API without the per-console token (any local program or page
+    that passes the Origin and Host checks may then move the robot; a warning is printed)."""
     port: int = 8080
     """GUI port (viser moves to the next free port when it is taken; the bound one is printed)."""
     api_port: int = 8000

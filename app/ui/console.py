@@ -18,6 +18,7 @@ import rich
 import viser
 
 from app.backend import commands as c
+from app.backend.access import AccessPolicy
 from app.backend.netsafety import warn_if_public
 from app.backend.telemetry import EngineState
 from app.ui.client import ClientSession
@@ -30,6 +31,7 @@ from app.ui.refresh import RefreshThread
 from app.ui.rolling import RollingSeries
 from app.ui.scene3d import Scene3D
 from app.ui.status_view import read_status
+from app.ui.viser_access import guarded_viser
 
 log = logging.getLogger(__name__)
 
@@ -44,7 +46,8 @@ class Console:
 
     def __init__(self, engine: Any, *, host: str = "127.0.0.1", port: int = 8080,
                  gui: GuiConfig | None = None, recordings_dir: str | pathlib.Path = "recordings",
-                 rerun_url: str | None = None, rerun_note: str = "not running") -> None:  # fmt: skip
+                 rerun_url: str | None = None, rerun_note: str = "not running",
+                 access: AccessPolicy | None = None) -> None:  # fmt: skip
         """Start the viser server (bound before this returns) and the refresh thread.
 
         Args:
@@ -55,6 +58,7 @@ class Console:
             recordings_dir: the folder the *Recordings* tab lists.
             rerun_url: URL of the live Rerun viewer, shown as a link (None: ``rerun_note``).
             rerun_note: why there is no Rerun viewer.
+            access: token, Origin and Host checks on the page and its websocket (None: none).
         """
         logging.getLogger("websockets").setLevel(logging.CRITICAL)
         warn_if_public("GUI", host)
@@ -65,7 +69,12 @@ class Console:
         # viser 1.1.1 prints its banner and "Server stopped" with rich.print whatever
         # ``verbose`` says: rich's global console goes to stderr, stdout stays for --json.
         rich.reconfigure(stderr=True)
-        self.server = viser.ViserServer(host=host, port=port, label="DD-PMI console", verbose=False)
+        self.access = access
+        with guarded_viser(access):
+            self.server = viser.ViserServer(host=host, port=port, label="DD-PMI console",
+                                            verbose=False)  # fmt: skip
+        if access is not None:
+            access.add_port(self.server.get_port())
         # A share request from any browser would open a public tunnel: refuse it (the
         # handler looks the method up on the instance at call time).
         self.server.request_share_url = refuse_share_url  # type: ignore[method-assign]
@@ -101,6 +110,11 @@ class Console:
     def url(self) -> str:
         """``http://host:port``."""
         return f"http://{self.server.get_host()}:{self.port}"
+
+    @property
+    def operator_url(self) -> str:
+        """What the operator opens: :attr:`url` with the token (``/?token=…``)."""
+        return self.url + "/" if self.access is None else self.access.url(self.url)
 
     def _set_initial_camera(self) -> None:
         pose = self.live.plane.viewer_pose(1.0, 16 / 9)

@@ -22,7 +22,11 @@ def _banner(urls: Any, cfg: ConsoleConfig) -> str:
     lines = [
         "ddpmi console",
         f"  GUI    {urls.gui}",
-        f"  API    {urls.api}  (docs: {urls.api}/docs)",
+        f"  API    {urls.api}  (docs: {urls.docs})",
+        "         token: "
+        + (
+            f"{urls.token}  (header 'Authorization: token …')" if urls.token else "none (--no-auth)"
+        ),
         f"  Rerun  {urls.rerun or urls.rerun_note}",
         f"  robot {cfg.robot}, scene {cfg.scene}, arm {cfg.arm}, feedback {cfg.feedback}, "
         f"method {cfg.method}, "

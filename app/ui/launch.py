@@ -21,9 +21,13 @@ class ConsoleUrls:
     """Where the operator finds each part."""
 
     gui: str
-    """The viser console."""
+    """The viser console, with the token (``http://127.0.0.1:8080/?token=…``)."""
     api: str
-    """The FastAPI service (docs at ``/docs``)."""
+    """The FastAPI service, ``http://host:port`` (send the token with every request)."""
+    docs: str
+    """The API's Swagger UI, with the token."""
+    token: str | None
+    """The console's secret (None with ``--no-auth``)."""
     rerun: str | None
     """The live Rerun web viewer, or None."""
     rerun_note: str
@@ -41,6 +45,7 @@ class ConsoleApp:
         self.api: Any = None
         self.console: Any = None
         self.urls: ConsoleUrls | None = None
+        self.access: Any = None
 
     def start(self) -> ConsoleUrls:
         """Start every part; on failure what was started is stopped again.
@@ -56,6 +61,7 @@ class ConsoleApp:
             raise
 
     def _start(self) -> ConsoleUrls:
+        from app.backend.access import AccessPolicy, warn_no_auth
         from app.backend.api import ApiServer, create_app
         from app.backend.engine import SessionEngine
         from app.backend.session_config import method_config
@@ -78,11 +84,17 @@ class ConsoleApp:
         self.engine = SessionEngine(parts, ctrl, engine_cfg, factory=factory)
         rerun_url, note = self._start_recording()
         self.engine.start_loop()
-        self.api = ApiServer(create_app(self.engine, recordings_dir=cfg.recordings),
-                             host=cfg.host, port=cfg.api_port).start()  # fmt: skip
+        self.access = access = AccessPolicy.generate(cfg.host, auth=not cfg.no_auth)
+        if cfg.no_auth:
+            warn_no_auth()
+        app = create_app(self.engine, recordings_dir=cfg.recordings, access=access)
+        self.api = ApiServer(app, host=cfg.host, port=cfg.api_port).start()
+        access.add_port(self.api.port)
         self.console = Console(self.engine, host=cfg.host, port=cfg.port, gui=cfg.gui,
-                               recordings_dir=cfg.recordings, rerun_url=rerun_url, rerun_note=note)  # fmt: skip
-        self.urls = ConsoleUrls(self.console.url, self.api.url, rerun_url, note)
+                               recordings_dir=cfg.recordings, rerun_url=rerun_url, rerun_note=note,
+                               access=access)  # fmt: skip
+        self.urls = ConsoleUrls(self.console.operator_url, self.api.url,
+                                access.url(self.api.url, "/docs"), access.token, rerun_url, note)  # fmt: skip
         return self.urls
 
     def _start_recording(self) -> tuple[str | None, str]:

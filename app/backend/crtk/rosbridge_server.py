@@ -6,7 +6,10 @@ not install from Debian or PyPI): ops ``advertise``, ``unadvertise``, ``publish`
 ``status`` replies on errors. A client subscribing to a latched topic receives the last latched
 message at once, as rospy gives a new subscriber. Type strings may be ROS 1 (``pkg/Type``) or
 ROS 2 (``pkg/msg/Type``); they must be importable here (crtk_msgs is generated on demand).
-Binds 127.0.0.1 unless told otherwise: rosbridge has no authentication.
+Binds 127.0.0.1 unless told otherwise: rosbridge has no authentication. A browser page may
+not connect unless its Origin is allowed (``allowed_origins``, none by default): a page the
+operator happens to open cannot reach the arm through ``ws://127.0.0.1:9090``. Clients that
+are not browsers (roslibpy, the bridge) send no Origin and are served.
 
 Run alone: ``python -m app.backend.crtk.rosbridge_server --port 9090``.
 """
@@ -83,12 +86,20 @@ class RosbridgeServer:
         host: Interface to bind; 127.0.0.1 by default (a warning is printed otherwise).
         port: TCP port, 0 for any free one (see :attr:`port` after :meth:`start`).
         master: ROS master URI (None: ``$ROS_MASTER_URI``).
+        allowed_origins: browser origins (``http://host:port``) allowed to connect; a
+            handshake with any other ``Origin`` header is refused (HTTP 403).
     """
 
     def __init__(
-        self, host: str = "127.0.0.1", port: int = 9090, *, master: str | None = None
+        self,
+        host: str = "127.0.0.1",
+        port: int = 9090,
+        *,
+        master: str | None = None,
+        allowed_origins: tuple[str, ...] = (),
     ) -> None:
         self.host, self.port = host, port
+        self.allowed_origins = tuple(allowed_origins)
         self.rospy = ensure_node("rosbridge", master)
         self.lock = threading.Lock()
         self._topics: dict[str, _Topic] = {}
@@ -125,7 +136,9 @@ class RosbridgeServer:
         async def main() -> None:
             self._loop = asyncio.get_running_loop()
             self._stopped = self._loop.create_future()
-            async with serve(self._handle, self.host, self.port, max_size=2**25) as server:
+            origins = [None, *self.allowed_origins]  # None: no Origin header (not a browser)
+            async with serve(self._handle, self.host, self.port, max_size=2**25,
+                             origins=origins) as server:  # fmt: skip
                 self.port = server.sockets[0].getsockname()[1]
                 ready.set()
                 await self._stopped

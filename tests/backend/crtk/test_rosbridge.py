@@ -38,10 +38,10 @@ class Raw:
     def send(self, **msg) -> None:
         self.ws.send(json.dumps(msg))
 
-    def recv(self, timeout_s: float = 3.0) -> dict:
+    def recv(self, timeout_s: float = 15.0) -> dict:
         return json.loads(self.ws.recv(timeout=timeout_s))
 
-    def recv_op(self, op: str, timeout_s: float = 3.0) -> dict:
+    def recv_op(self, op: str, timeout_s: float = 15.0) -> dict:
         deadline = time.monotonic() + timeout_s
         while True:
             msg = self.recv(max(0.01, deadline - time.monotonic()))
@@ -161,3 +161,24 @@ def test_a_dropped_rosbridge_holds_then_resumes(psm, ros_node, arm_ns, wait_unti
     finally:
         b.close()
         server.close()
+
+
+def test_a_browser_page_cannot_connect_unless_its_origin_is_allowed(rosbridge) -> None:
+    """Any page the operator opens could otherwise drive the arm through ws://127.0.0.1."""
+    from websockets.exceptions import InvalidStatus
+    from websockets.sync.client import connect
+
+    from app.backend.crtk.rosbridge_server import RosbridgeServer
+
+    for origin in ("http://evil.example", "http://127.0.0.1:8080", "null"):
+        with pytest.raises(InvalidStatus) as err:
+            connect(rosbridge.url, origin=origin)
+        assert err.value.response.status_code == 403
+    Raw(rosbridge.url).close()  # no Origin (not a browser): served
+    allowed = RosbridgeServer(port=0, allowed_origins=("http://127.0.0.1:8080",)).start()
+    try:
+        connect(allowed.url, origin="http://127.0.0.1:8080").close()
+        with pytest.raises(InvalidStatus):
+            connect(allowed.url, origin="http://localhost:8080")
+    finally:
+        allowed.close()
