@@ -73,8 +73,8 @@ class ConsoleConfig:
     """GUI port (viser moves to the next free port when it is taken; the bound one is printed)."""
     api_port: int = 8000
     """FastAPI port (0 = any free port)."""
-    rerun_port: int = 9090
-    """Rerun web-viewer port."""
+    rerun_port: int = 9877
+    """Rerun web-viewer port (was 9090, rosbridge's default)."""
     rerun_grpc_port: int = 9876
     """Rerun gRPC data port (what the web viewer pulls from)."""
     record: bool = True

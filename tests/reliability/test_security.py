@@ -116,3 +116,46 @@ def test_path_segments_never_reach_the_filesystem(client):
                  "/api/recordings//etc/passwd"):  # fmt: skip
         r = client.get(path)
         assert r.status_code in (400, 404, 405) and "stolen" not in r.text
+
+
+def test_the_rerun_viewer_port_is_not_rosbridges():
+    from app.backend.crtk.rosbridge_server import RosbridgeServer
+    from app.backend.rerun_log.config import ViewerConfig
+    from app.ui.config import ConsoleConfig
+
+    rosbridge = inspect.signature(RosbridgeServer.__init__).parameters["port"].default
+    assert rosbridge == 9090
+    assert ViewerConfig().web_port == ConsoleConfig().rerun_port == 9877 != rosbridge
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_the_console_process_tree_listens_on_loopback_only(tmp_path):
+    """The whole console with its defaults (GUI, API, recorder with the live Rerun viewer: the
+    logger process and the web viewer's own process): every listening socket is loopback."""
+    import psutil
+
+    from app.ui.config import ConsoleConfig
+    from app.ui.launch import ConsoleApp
+
+    cfg = ConsoleConfig(method="paper", port=0, api_port=0, rerun_port=_free_port(),
+                        rerun_grpc_port=_free_port(), recordings=tmp_path)  # fmt: skip
+    app = ConsoleApp(cfg)
+    try:
+        urls = app.start()
+        assert urls.rerun is not None, urls.rerun_note  # the live viewer runs
+        tree = [psutil.Process(), *psutil.Process().children(recursive=True)]
+        listening = {(p.pid, p.name(), c.laddr.ip, c.laddr.port)
+                     for p in tree for c in p.net_connections("inet")
+                     if c.status == psutil.CONN_LISTEN}  # fmt: skip
+        ports = {port for *_, port in listening}
+        assert {cfg.rerun_port, cfg.rerun_grpc_port, app.api.port, app.console.port} <= ports
+        assert all(is_loopback(ip) for _, _, ip, _ in listening), listening
+    finally:
+        app.stop()

@@ -10,15 +10,13 @@ from typing import Literal
 
 @dataclasses.dataclass(frozen=True)
 class ViewerConfig:
-    """Where the live viewer is served.
+    """Where the live viewer is served; both servers bind ``bind`` (loopback by default).
 
-    The gRPC server honours ``bind``; rerun-sdk 0.41's web-viewer file server has no bind
-    parameter and listens on **all interfaces** (``0.0.0.0:web_port``). It serves only the
-    viewer's static files (the data stays on the gRPC port), but firewall the port on
-    shared networks.
+    The web viewer's port was 9090 before, rosbridge's default port (and Prometheus'): it
+    is 9877 now.
     """
 
-    web_port: int = 9090
+    web_port: int = 9877
     """HTTP port of the web viewer (static files)."""
     grpc_port: int = 9876
     """gRPC port the viewer pulls the data from."""
@@ -29,7 +27,8 @@ class ViewerConfig:
     server_memory_limit: str = "256MiB"
     """Memory the gRPC server keeps for late viewers; the oldest data goes first."""
     cors_allow_origin: tuple[str, ...] = ()
-    """Extra origins allowed to pull data, e.g. ``("http://console-pc:*",)``."""
+    """Extra browser origins allowed to pull data, e.g. ``("http://console-pc:9877",)``
+    (rerun-sdk 0.41 always allows localhost and rerun.io besides)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,7 +64,7 @@ def grpc_uri(cfg: ViewerConfig) -> str:
 
 def viewer_url(cfg: ViewerConfig) -> str:
     """The web viewer URL with the live stream preselected, e.g.
-    ``http://127.0.0.1:9090/?url=rerun%2Bhttp://127.0.0.1:9876/proxy``."""
+    ``http://127.0.0.1:9877/?url=rerun%2Bhttp://127.0.0.1:9876/proxy``."""
     return f"http://{cfg.host}:{cfg.web_port}/?url={urllib.parse.quote(grpc_uri(cfg), safe=':/')}"
 
 
@@ -78,7 +77,7 @@ def check_ports(cfg: ViewerConfig) -> None:
     from app.backend.recording.errors import RecordingError
 
     for host, port, what in ((cfg.bind, cfg.grpc_port, "Rerun gRPC"),
-                             ("0.0.0.0", cfg.web_port, "Rerun web viewer")):  # fmt: skip
+                             (cfg.bind, cfg.web_port, "Rerun web viewer")):  # fmt: skip
         with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
             try:
                 s.bind((host, port))

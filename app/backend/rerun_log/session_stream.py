@@ -79,12 +79,17 @@ def rrd_content(path: Path) -> tuple[dict[str, int], frozenset[str]]:
     Raises:
         ValueError: the file cannot be read as an RRD.
     """
+    import warnings
+
     import rerun.chunk
 
     rows: dict[str, int] = {}
     static: set[str] = set()
     try:
-        for chunk in rerun.chunk.RrdReader(path).stream():
+        with warnings.catch_warnings():  # "no footer": a live file is read by a full scan
+            warnings.simplefilter("ignore")
+            reader = rerun.chunk.RrdReader(path)
+        for chunk in reader.stream():
             if chunk.is_static:
                 static.add(chunk.entity_path)
             else:
