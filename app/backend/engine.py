@@ -20,6 +20,7 @@ from __future__ import annotations
 import collections
 import concurrent.futures
 import logging
+import math
 import queue
 import threading
 import time
@@ -33,7 +34,7 @@ from app.backend.arbiter import Arbiter, ControlDenied
 from app.backend.arm import ArmState, Steppable
 from app.backend.engine_commands import CommandHandlers, CommandRejected
 from app.backend.engine_config import EngineConfig
-from app.backend.engine_guards import GapWatch, JumpGate, LatencyWatch, StallWatch
+from app.backend.engine_guards import CameraWatch, GapWatch, JumpGate, LatencyWatch, StallWatch
 from app.backend.engine_loop import ControlStep
 from app.backend.goals import Goal
 from app.backend.parts import PartsFactory, SessionParts
@@ -114,6 +115,8 @@ class SessionEngine(CommandHandlers, ControlStep):
         self.nogo: tuple[tuple[float, float, float, float], ...] = ()
         self._jog_remaining = np.zeros(len(self.parts.arm.joint_names))
         self._last_valid_t: float | None = None
+        self._last_valid_stamp: float | None = None
+        self._sample_age: tuple[int, float] | None = None  # (index, age at acquisition s)
         self._last_sample_index = -1
         self._prev_status = ""
         self._fault_reason = ""
@@ -131,6 +134,8 @@ class SessionEngine(CommandHandlers, ControlStep):
         self.latency_watch = LatencyWatch(cfg.max_frame_latency_s)
         self.frame_gap = GapWatch()
         self.feedback_gap = GapWatch()
+        self.camera_watch = CameraWatch(cfg.tracking_timeout_s, cfg.camera_hz,
+                                        cfg.camera_stall_fault_s)  # fmt: skip
         self._guard_key: tuple[int, int] | None = None
         self._stall_key: tuple[int, int] | None = None
         self._autonomy_step = -2
@@ -365,15 +370,18 @@ class SessionEngine(CommandHandlers, ControlStep):
         period = 1.0 / self.config.camera_hz
         deadline = time.monotonic()
         while self._running.is_set():
+            asked_s = self._arm_clock()  # the arm's time when the frame is asked for
             try:
                 with self._source_lock:
                     sample = self.parts.source.sample()
             except Exception as exc:  # noqa: BLE001 - a camera error is reported, not fatal here
                 log.error("camera/tracker failed: %s", exc)
                 sample = None
+            self.camera_watch.read(sample is not None, time.monotonic())
             if sample is not None:
                 with self._sample_ready:
                     self._latest_sample = sample
+                    self._sample_age = (sample.index, asked_s - sample.stamp_s)
                     self._sample_ready.notify_all()
                 for sink in list(self.sinks):
                     write_frame = getattr(sink, "write_frame", None)
@@ -388,6 +396,23 @@ class SessionEngine(CommandHandlers, ControlStep):
                 time.sleep(delay)
             else:
                 deadline = time.monotonic()
+
+    def _arm_clock(self) -> float:
+        """The arm's clock now (its feedback stamp), s; NaN when it cannot be read."""
+        try:
+            return float(self.parts.arm.measured_js().stamp_s)
+        except Exception:  # noqa: BLE001 - the feedback watchdog reports a dead arm
+            return math.nan
+
+    def frame_age(self, sample: FeatureSample, arm_stamp_s: float) -> float:
+        """Age of ``sample``'s frame for the latency check, s: the arm's clock when the
+        camera loop asked for it minus its stamp (what the camera and its link added);
+        in lockstep, or for a sample of unknown origin, ``arm_stamp_s`` minus its stamp."""
+        with self._sample_lock:
+            known = self._sample_age
+        if known is not None and known[0] == sample.index and math.isfinite(known[1]):
+            return known[1]
+        return arm_stamp_s - sample.stamp_s
 
     def close(self) -> None:
         """Stop threads, close sinks and parts; idempotent."""

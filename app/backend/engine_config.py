@@ -16,6 +16,10 @@ class EngineConfig:
     """Camera/tracking rate in real-time mode, Hz (the paper's 25 Hz)."""
     tracking_timeout_s: float = 1.0
     """Tracking lost longer than this while running -> FAULT, s (shorter losses only hold)."""
+    camera_stall_fault_s: float = 5.0
+    """Real time: no camera read completed for this long (a hung driver) -> FAULT, s. A
+    camera whose reads come back empty is lost after ``tracking_timeout_s`` of reads; one
+    whose reads are slow but bring frames (a loaded machine) is neither."""
     frame_gap_report_s: float = 0.25
     """A gap without new camera frames is reported once it lasts this long, s (shorter gaps
     only hold: a frame late by one period under load is not worth an operator's attention)."""
@@ -35,8 +39,10 @@ class EngineConfig:
     swapped marker, a frame of outliers): hold, no Jacobian update. px at 320 px image
     width (scaled with the width); 0: off. Robot motion is <= 4.5 px per step at 320 px."""
     max_frame_latency_s: float = 0.1
-    """A frame later than the session's best by more than this is stale: hold, s (age =
-    arm stamp − frame stamp, so constant clock offsets and steady delays do not count); 0: off."""
+    """A frame later than usual by more than this is stale: hold, s. Its age is the arm's
+    clock when the camera loop asked for it minus the frame's stamp: the camera's and the
+    link's delay, not the time our own rendering, tracking and scheduling took on a loaded
+    machine; constant clock offsets and steady delays do not count; 0: off."""
     jump_confirm_frames: int = 3
     """Consecutive consistent frames after which a jump is accepted as the new position."""
     unreachable_window_s: float = 15.0
@@ -50,7 +56,7 @@ class EngineConfig:
 
     def __post_init__(self) -> None:
         for name in ("control_hz", "camera_hz", "tracking_timeout_s", "feedback_timeout_s",
-                     "feedback_fault_s"):  # fmt: skip
+                     "feedback_fault_s", "camera_stall_fault_s"):  # fmt: skip
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"EngineConfig.{name} must be finite and > 0, got {value}")

@@ -9,6 +9,9 @@ are fit to act on, so that a bad frame or a stuck goal stops the arm instead of 
   constant clock offset or a steady pipeline delay does not count) is stale: hold.
 * :class:`GapWatch`: how long something has been missing (camera frames, fresh arm
   feedback): an episode starts, is reported once, and ends.
+* :class:`CameraWatch`: in real time, tells a camera that is lost (its reads come back
+  empty) or hung (no read completes) from one that is only slow (a loaded machine: reads
+  take longer but each brings a frame).
 * :class:`StallWatch`: no EDE progress over a window of active control steps means the goal
   is unreachable (a wall, a joint limit, a target outside the workspace): report and hold
   rather than push forever.
@@ -163,6 +166,52 @@ class GapWatch:
         was = self.since_s is not None and self.reported
         self.since_s, self.steps, self.reported = None, 0, False
         return was
+
+
+class CameraWatch:
+    """Counts the camera loop's reads: the evidence that tells a lost camera from a slow one.
+
+    Wall time alone cannot: on a loaded machine the camera thread may wait a second for the
+    CPU while the camera is fine. A lost camera answers, quickly and empty (``read()`` is
+    None, or raises); a hung one never answers. So the camera is *lost* after
+    ``ceil(timeout_s · rate_hz)`` empty reads in a row (``timeout_s`` of reads at the
+    nominal rate) and *hung* when no read has completed for ``stall_s`` of wall time; slow
+    reads that each bring a frame are neither. Written by the camera thread, read by the
+    control thread (plain int/float stores: no lock needed).
+
+    Args:
+        timeout_s: camera time without a frame that counts as lost, s.
+        rate_hz: the camera loop's nominal read rate, Hz.
+        stall_s: wall time without any completed read that counts as hung, s.
+    """
+
+    def __init__(self, timeout_s: float, rate_hz: float, stall_s: float) -> None:
+        self.rate_hz = float(rate_hz)
+        self.max_empty = max(1, math.ceil(float(timeout_s) * self.rate_hz))
+        self.stall_s = float(stall_s)
+        self.reset()
+
+    def reset(self, now_s: float | None = None) -> None:
+        """Nothing missing (a new session, or autonomy restarts at ``now_s``)."""
+        self.empty_reads = 0
+        self.last_read_s = now_s
+
+    def read(self, got_frame: bool, now_s: float) -> None:
+        """The camera loop completed a read at ``now_s`` (monotonic s)."""
+        self.empty_reads = 0 if got_frame else self.empty_reads + 1
+        self.last_read_s = now_s
+
+    def missing_s(self) -> float:
+        """Camera time without a frame, s (empty reads at the nominal rate)."""
+        return self.empty_reads / self.rate_hz
+
+    def verdict(self, now_s: float) -> str | None:
+        """``"lost"``, ``"hung"`` or None (only slow, or fine) at ``now_s``."""
+        if self.empty_reads >= self.max_empty:
+            return "lost"
+        if self.last_read_s is not None and now_s - self.last_read_s > self.stall_s:
+            return "hung"
+        return None
 
 
 class StallVerdict(NamedTuple):

@@ -126,7 +126,7 @@ class ControlStep(Watchdogs):
         if self.goal is None or self.controller is None:
             return np.zeros(n), "no_goal", False
         if self._autonomy_step != self.step_index - 1:  # autonomy (re)starts: fresh timeouts
-            self._last_valid_t = None
+            self._last_valid_t = self._last_valid_stamp = None
             self.frame_gap.back()
         self._autonomy_step = self.step_index
         key = (id(self.parts), id(self.controller))
@@ -142,7 +142,7 @@ class ControlStep(Watchdogs):
         pts = sample.points[idx]
         valid = np.array([sample.status[i].value == "ok" for i in idx], dtype=bool)
         why = ""  # why data flagged valid are not fit to act on
-        late = self.latency_watch.check(js.stamp_s - sample.stamp_s)
+        late = self.latency_watch.check(self.frame_age(sample, js.stamp_s))
         if late is not None:
             why = f"camera frame {late * 1e3:.0f} ms later than usual"
         elif valid.all() and np.isfinite(pts).all():
@@ -159,10 +159,10 @@ class ControlStep(Watchdogs):
         self._apply_nogo()
         out = self.controller.step(js.position, pts, valid=valid, theta_reference=sp.position)
         if out.status == "hold_invalid":
-            return np.zeros(n), self._tracking_hold(idx, valid, why), False
+            return np.zeros(n), self._tracking_hold(idx, valid, why, sample.stamp_s), False
         if self._prev_status == "hold_invalid":
             self.emit("tracking", "tracking back: control resumes")
-        self._last_valid_t = self.t_s
+        self._last_valid_t, self._last_valid_stamp = self.t_s, sample.stamp_s
         self._prev_status = out.status
         state = self.controller.state
         self._update_phase(prev, state)

@@ -51,16 +51,18 @@ class Watchdogs:
             self.fault(f"arm feedback stale for more than {cfg.feedback_fault_s:g} s")
         return True
 
-    def _tracking_hold(self, idx: list[int], valid: np.ndarray, why: str) -> str:
-        """Hold on unusable features: report once, FAULT after ``tracking_timeout_s``."""
-        now = self.t_s
+    def _tracking_hold(self, idx: list[int], valid: np.ndarray, why: str,
+                       stamp_s: float) -> str:  # fmt: skip
+        """Hold on unusable features: report once, FAULT after ``tracking_timeout_s`` of the
+        frames' own time (``stamp_s`` is this frame's) without a usable one: frames that a
+        loaded machine delivers late still count at the time they show."""
         lost = []
         if not why:
             lost = [self.parts.marker_names[i] for i, ok in zip(idx, valid, strict=True) if not ok]
             why = f"markers: {', '.join(lost)}" if lost else "features not finite"
-        if self._last_valid_t is None:
-            self._last_valid_t = now
-        if now - self._last_valid_t > self.config.tracking_timeout_s:
+        if self._last_valid_stamp is None or not np.isfinite(stamp_s):
+            self._last_valid_stamp = stamp_s
+        if stamp_s - self._last_valid_stamp > self.config.tracking_timeout_s:
             self.fault(f"tracking lost for more than {self.config.tracking_timeout_s:g} s ({why})",
                        markers=lost)  # fmt: skip
         elif self._prev_status != "hold_invalid":
@@ -70,7 +72,27 @@ class Watchdogs:
         return "hold_invalid"
 
     def _no_frame(self) -> str:
-        """Hold without a new frame: report from the second step on, FAULT after the timeout."""
+        """Hold without a new frame (no command goes out this period); report a gap that
+        lasts, FAULT on a lost or hung camera. Lockstep: one read per step, timed in sim
+        time. Real time: judged on the camera loop's reads (:class:`CameraWatch`), not on
+        wall time, so a camera thread waiting for the CPU is no fault."""
+        if self.parts.lockstep:
+            return self._no_frame_lockstep()
+        cfg, watch = self.config, self.camera_watch
+        duration = self.frame_gap.missing(self.t_s)
+        verdict = watch.verdict(time.monotonic())
+        if verdict == "lost":
+            self.fault(f"no camera frame for more than {cfg.tracking_timeout_s:g} s "
+                       f"({watch.empty_reads} reads in a row came back empty)")  # fmt: skip
+        elif verdict == "hung":
+            self.fault(f"the camera has not answered for more than {cfg.camera_stall_fault_s:g} s")
+        elif watch.missing_s() >= cfg.frame_gap_report_s and not self.frame_gap.reported:
+            self.frame_gap.reported = True
+            self.emit("tracking", f"no new camera frame for {max(duration, watch.missing_s()):.2f} s"
+                      ": holding", "warning")  # fmt: skip
+        return "no_frame"
+
+    def _no_frame_lockstep(self) -> str:
         now = self.t_s
         duration = self.frame_gap.missing(now)
         if self._last_valid_t is None:
