@@ -14,6 +14,10 @@ against the targets (growth < 50 MB, ratio > 0.8), and the session's counts (ste
 targets, convergences, faults, recording size and drops). ``--quick``: two minutes of
 simulated time (about 40 s here). Rates are wall-clock figures: on a loaded machine they
 vary with the load, not with the session.
+
+``--load N`` runs the other soak: a real-time console beside N CPU-bound processes (and a
+browser), counting spurious watchdog holds per hour beside injected faults
+(:mod:`app.bench.soak_load`).
 """
 
 from __future__ import annotations
@@ -58,6 +62,19 @@ class SoakConfig:
     """Memory and rate sampling period, s of sim time (``--quick``: 5 s)."""
     seed: int = 0
     """Seed of the world and of the target pool."""
+    load: int = 0
+    """CPU-bound processes to run beside the session. 0: the lockstep soak above; > 0: a
+    whole console in real time on a loaded machine, counting spurious watchdog holds beside
+    injected camera faults (see :mod:`app.bench.soak_load`)."""
+    load_s: float = 600.0
+    """With ``--load``: wall time of the real-time session, s (``--quick``: 90 s)."""
+    inject_every_s: float = 30.0
+    """With ``--load``: a fault is injected this long after the previous one ended, s."""
+    inject_s: float = 3.0
+    """With ``--load``: how long each injected fault lasts, s (longer than the tracking
+    timeout, so that each must end in a FAULT)."""
+    browser: bool = True
+    """With ``--load``: headless Chromium shows the GUI meanwhile (if installed)."""
 
 
 def _rss_mb(pids: list[int]) -> float:
@@ -202,7 +219,12 @@ def _figures(cfg, sim_s, samples, counts, wall_s, steps, health, size_mb) -> dic
 def main(argv: list[str]) -> int:
     """``ddpmi bench soak [--quick] [--json] ...``."""
     cfg = tyro.cli(SoakConfig, args=argv, prog="ddpmi bench soak", description=__doc__)
-    res = run(cfg)
+    if cfg.load > 0:
+        from app.bench.soak_load import run_load
+
+        res = run_load(cfg)
+    else:
+        res = run(cfg)
     if cfg.json:
         print(json.dumps(res))
     else:

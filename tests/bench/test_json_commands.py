@@ -22,6 +22,8 @@ COMMANDS = [
     ("bench-sim", "bench sim --json --quick", (pytest.mark.slow,)),
     ("bench-record", "bench record --json --seconds 1 --frames synthetic", ()),
     ("bench-soak", "bench soak --json --sim-s 10 --sample-s 2 --no-render --no-record", ()),
+    ("bench-soak-load", "bench soak --json --load 1 --load-s 40 --inject-every-s 5 --no-browser",
+     (pytest.mark.slow,)),
     ("bench-perf", "bench perf --json --only step", ()),
     ("bench-beyond", "bench beyond --json --seeds 1 --max-steps 20 --experiments s_shape"
      " --out {tmp}/beyond", ()),
@@ -72,6 +74,8 @@ def test_a_json_command_prints_exactly_one_object_on_stdout(name, args, tmp_path
     assert proc.returncode == 0, proc.stderr[-2000:]
     obj = json.loads(proc.stdout)  # exactly one JSON document: nothing before or after it
     assert only_one_object(proc.stdout) == obj and obj
+    if name == "bench-soak-load":  # every fault injected on purpose was caught (and held)
+        assert obj["faults_injected"] >= 1 and obj["faults_caught"] == obj["faults_injected"], obj
 
 
 def test_the_checker_refuses_a_banner_or_two_objects():
