@@ -84,7 +84,7 @@ def test_a_mixed_goal_from_the_gui_reaches_the_engine_and_its_arc_is_drawn(app, 
     gu, gv, kappa = engine.goal.gamma_d
     assert (gu, gv) == pytest.approx((mu, mv), abs=0.005)  # what the form shows (2 decimals)
     assert kappa == pytest.approx(KPX / 250.0) and engine.goal.weights == (1.0, 1.0, 4.0)
-    data, img = drawn_after(live, live.frames_encoded)
+    data, img = drawn_after(live, live.frames_encoded, until=lambda d: len(d.arcs) == 1)
     assert len(data.arcs) == 1 and data.target == (gu, gv)
     # The arc through the curvature points, and the tip target's cross, are in the pixels.
     assert share_coloured(img, data.arcs[0], ov.ARCS[0], live.scale) > 0.8
@@ -112,7 +112,8 @@ def test_a_drawn_path_is_sent_as_setpath_and_followed(app, ui, artifacts):
         bd.wait_for(lambda k=k: len(s.tool.path) == k + 1, 30, f"path point {k + 1}")
     drawn = np.asarray(s.tool.path.points)
     assert np.abs(drawn - np.asarray(clicks)).max() <= 0.5
-    data, img = drawn_after(live, live.frames_encoded)
+    data, img = drawn_after(live, live.frames_encoded,
+                            until=lambda d: d.draft_path and len(d.draft) == len(clicks))  # fmt: skip
     assert data.draft_path and share_coloured(img, data.draft, ov.DRAFT, live.scale) == 1.0
     bd.fill(page, "Speed (px/s)", "5")
     page.wait_for_timeout(300)
@@ -134,7 +135,8 @@ def test_a_drawn_path_is_sent_as_setpath_and_followed(app, ui, artifacts):
         bd.open_tab(page, "Run")
         page.get_by_role("button", name="Start", exact=True).click()
         bd.wait_for(lambda: engine.path_phase == "follow", 60, "the approach to the path's start")
-        data, _ = drawn_after(live, live.frames_encoded)
+        data, _ = drawn_after(live, live.frames_encoded,
+                              until=lambda d: d.path is not None and d.target is not None)  # fmt: skip
         assert data.path is not None and data.target is not None  # the moving goal on its route
         status = page.locator("[data-status='path']").first
         bd.wait_for(lambda: "RMS" in status.inner_text(), 30, "the tracking error in the status")

@@ -68,9 +68,7 @@ def test_enable_home_servo_round_trip(psm, bridge, arm_ns, wire, wait_until) -> 
     assert all(len(m["position"]) == 8 for m in msgs)  # always the full vector
     full = b.measured_js_full()
     np.testing.assert_allclose(full.position[:3], SNAKE.home[:3])  # yaw, pitch, insertion held
-    assert (
-        b.counters["sent"] + b.counters["held"] == 40
-    )  # held: feedback delayed past 50 ms by load
+    assert b.counters["sent"] == 40  # (held ones, feedback delayed past 50 ms by load, not)
 
 
 def test_a_step_beyond_the_clip_is_never_sent(psm, bridge, arm_ns, wire) -> None:
@@ -80,8 +78,7 @@ def test_a_step_beyond_the_clip_is_never_sent(psm, bridge, arm_ns, wire) -> None
     sent.wait_connected(b._pub["servo_jp"])
     start = b.setpoint_js_full().position
     stream(b, [5.0, -5.0, 2.0], 30, hz=15.0)  # far beyond one step, the wrist beyond its limits
-    held = b.counters["held"]  # a loaded machine may delay feedback past 50 ms: then it holds
-    assert b.counters["sent"] + held == 30 and b.counters["sent"] >= 20
+    assert b.counters["sent"] == 30  # stream() counts what went out, not what was held
     msgs = [np.array(m["position"]) for m in sent.wait_count(b.counters["sent"])]
     assert len(msgs) == b.counters["sent"]
     steps = np.abs(np.diff(np.vstack([start, *msgs]), axis=0))
