@@ -16,7 +16,7 @@ site). On top of the token, whether or not one is required (``--no-auth``):
   browser sends without asking, is refused before it reaches the engine.
 
 Programs that are not browsers (``curl``, scripts, the tests) send no ``Origin``: they
-need the token only. :class:`AccessPolicy` decides; :mod:`app.backend.api` (ASGI
+need the token only. :class:`AccessPolicy` decides; :mod:`app.backend.api.server` (ASGI
 middleware) and :mod:`app.ui.console` (viser's websocket server) enforce it.
 """
 

@@ -10,7 +10,7 @@ import sys
 
 #: benchmark -> (module, one-line help)
 BENCHES: dict[str, tuple[str, str]] = {
-    "step": ("app.bench.step", "one controller step per QP backend (issue: control core)"),
+    "step": ("app.bench.step", "one controller step per QP backend"),
     "sim": ("app.bench.sim", "physics RTF, render, tracking and closed-loop rates"),
     "record": ("app.bench.record", "logging cost on the control thread and recording size"),
     "gui": ("app.bench.gui", "click-to-command latency and image rate in a browser"),
@@ -18,7 +18,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "battery": ("app.bench.battery", "the paper's experiments x methods x seeds, with a report"),
     "soak": ("app.bench.soak", "long lockstep session: memory growth and loop-rate decay"),
     "perf": ("app.bench.perf", "one summary of every performance figure"),
-    "beyond": ("app.bench.beyond", "S-shape/mixed goals, EM/FBG sensors, moving targets"),
+    "beyond": ("app.bench.goal_variants", "S-shape/mixed goals, EM/FBG sensors, moving targets"),
 }
 
 

@@ -23,7 +23,6 @@ browser), counting spurious watchdog holds per hour beside injected faults
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import tempfile
 import time
@@ -32,6 +31,8 @@ from typing import Any
 
 import numpy as np
 import tyro
+
+from app.bench.output import finish, print_fields
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,8 +92,8 @@ def _rss_mb(pids: list[int]) -> float:
 
 def _engine(cfg: SoakConfig):
     from app.backend.engine import EngineConfig, SessionEngine
-    from app.backend.session_config import method_config
-    from app.backend.session_factory import SimOptions, sim_parts
+    from app.backend.session.factory import SimOptions, sim_parts
+    from app.backend.session.presets import method_config
 
     parts = sim_parts(cfg.robot, cfg.scene, cfg.seed, SimOptions(render=cfg.render))
     ctrl = method_config(cfg.method, cfg.robot, len(parts.arm.joint_names))
@@ -107,8 +108,8 @@ def _submit(engine, cmd) -> None:
 
 def run(cfg: SoakConfig) -> dict[str, Any]:
     """Run the soak session; returns the figures."""
-    from app.backend import commands as c
-    from app.backend.telemetry import EngineState
+    from app.backend.engine import commands as c
+    from app.backend.engine.telemetry import EngineState
 
     sim_s = 120.0 if cfg.quick else cfg.sim_s
     sample_s = 5.0 if cfg.quick else cfg.sample_s
@@ -128,7 +129,7 @@ def run(cfg: SoakConfig) -> dict[str, Any]:
             recorder = Recorder(RecorderConfig(root=Path(tmp.name), rrd=cfg.rrd))
             recorder.start()
             recorder.open(meta_from_engine(engine))
-            engine.sinks.append(recorder)
+            engine.add_sink(recorder)
             if recorder.logger_pid is not None:
                 pids.append(recorder.logger_pid)
         _submit(engine, c.Enable(home=True, source="soak"))
@@ -168,7 +169,7 @@ def run(cfg: SoakConfig) -> dict[str, Any]:
         health = recorder.health() if recorder is not None else None
         size_mb = None
         if recorder is not None:
-            engine.sinks.remove(recorder)
+            engine.remove_sink(recorder)
             recorder.close({"status": "soak", "steps": engine.step_index})
             directory = recorder.directory
             size_mb = sum(p.stat().st_size for p in directory.iterdir()) / 1e6
@@ -222,13 +223,5 @@ def main(argv: list[str]) -> int:
     if cfg.load > 0:
         from app.bench.soak_load import run_load
 
-        res = run_load(cfg)
-    else:
-        res = run(cfg)
-    if cfg.json:
-        print(json.dumps(res))
-    else:
-        for k, v in res.items():
-            if k != "samples":
-                print(f"{k:>16}: {v}")
-    return 0
+        return finish(run_load(cfg), cfg.json, lambda res: print_fields(res, 16))
+    return finish(run(cfg), cfg.json, lambda res: print_fields(res, 16, skip=("samples",)))

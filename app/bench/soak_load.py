@@ -47,7 +47,7 @@ class _InjectingSource:
             return s
         if self.kind == "camera lost":
             return None
-        from app.backend.arm import PointStatus
+        from app.interfaces.tracker import PointStatus
 
         pts, status = np.array(s.points, dtype=float), list(s.status)
         for i in self.tip:
@@ -89,8 +89,8 @@ def _open_browser(url: str) -> tuple[Any, Any] | None:
 
 def _keep_busy(engine: Any, pool: list, counts: dict) -> None:
     """A new target whenever the session is idle, converged or faulted (after an enable)."""
-    from app.backend import commands as c
-    from app.backend.telemetry import EngineState
+    from app.backend.engine import commands as c
+    from app.backend.engine.telemetry import EngineState
 
     state = engine.state
     if state is EngineState.RUNNING:
@@ -109,7 +109,7 @@ def _keep_busy(engine: Any, pool: list, counts: dict) -> None:
 
 def run_load(cfg: Any) -> dict[str, Any]:
     """Run the loaded real-time soak of ``cfg`` (a ``SoakConfig``); returns the figures."""
-    from app.backend import commands as c
+    from app.backend.engine import commands as c
     from app.bench.step import _machine
     from app.ui.config import ConsoleConfig
     from app.ui.launch import ConsoleApp
@@ -129,7 +129,7 @@ def run_load(cfg: Any) -> dict[str, Any]:
         source = _InjectingSource(engine.parts.source, engine.parts.roles)
         engine.parts.source = source
         sink = _Collect()
-        engine.sinks.append(sink)
+        engine.add_sink(sink)
         rng = np.random.default_rng([cfg.seed, 29])
         pool = [engine.parts.world.sample_target(rng) for _ in range(6)]
         counts = {"targets": 0}
@@ -153,7 +153,7 @@ def run_load(cfg: Any) -> dict[str, Any]:
             _keep_busy(engine, pool, counts)
             time.sleep(0.1)
         elapsed = time.monotonic() - t0
-        engine.sinks.remove(sink)
+        engine.remove_sink(sink)
         return _figures(cfg, sink, windows, counts, elapsed, browser is not None,
                         load_before, _machine())  # fmt: skip
     finally:

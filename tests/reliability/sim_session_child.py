@@ -8,13 +8,13 @@ from pathlib import Path
 
 import numpy as np
 
-from app.backend import commands as c
 from app.backend.engine import EngineConfig, SessionEngine
+from app.backend.engine import commands as c
 from app.backend.recording.config import RecorderConfig
 from app.backend.recording.engine_meta import meta_from_engine
 from app.backend.recording.recorder import Recorder
-from app.backend.session_config import method_config
-from app.backend.session_factory import SimOptions, sim_parts
+from app.backend.session.factory import SimOptions, sim_parts
+from app.backend.session.presets import method_config
 
 
 def main() -> int:
@@ -24,7 +24,7 @@ def main() -> int:
     rec = Recorder(RecorderConfig(directory=directory, flush_interval_s=0.2))
     rec.start()
     rec.open(meta_from_engine(engine))
-    engine.sinks.append(rec)
+    engine.add_sink(rec)
     rng = np.random.default_rng(1)
     targets = [parts.world.sample_target(rng) for _ in range(3)]
     engine.submit_wait(c.Enable(home=True, source="child"))

@@ -21,12 +21,12 @@ import time
 import numpy as np
 import pytest
 
-from app.backend import commands as c
 from app.backend.engine import EngineConfig, SessionEngine
-from app.backend.engine_guards import CameraWatch
-from app.backend.session_config import method_config
-from app.backend.session_factory import build_parts
-from app.backend.telemetry import EngineState
+from app.backend.engine import commands as c
+from app.backend.engine.telemetry import EngineState
+from app.backend.engine.watchdogs import CameraWatch
+from app.backend.session.factory import build_parts
+from app.backend.session.presets import method_config
 
 
 def test_camera_watch_tells_slow_from_lost_from_hung():
@@ -88,7 +88,7 @@ def realtime():
         engine = SessionEngine(parts, cfg, EngineConfig(method="paper", **engine_cfg),
                                factory=factory)  # fmt: skip
         records = []
-        engine.sinks.append(type("Keep", (), {"write": lambda self, r: records.append(r)})())
+        engine.add_sink(type("Keep", (), {"write": lambda self, r: records.append(r)})())
         made.append(engine)
         engine.start_loop()
         assert engine.submit_wait(c.Enable(home=True, source="t"), 60).ok

@@ -137,11 +137,11 @@ def test_escape_estop_halts_motion(app, ui, artifacts):
     after = Records()  # every control step from the E-stop on
     page.locator("body").press("Escape")
     bd.wait_for(lambda: engine.estopped, 30, "the E-stop")
-    engine.sinks.append(after)
+    engine.add_sink(after)
     try:  # 30 control periods, however long the machine takes for them
         bd.wait_for(lambda: len(after.recs) >= 30, 60, "control steps after the E-stop")
     finally:
-        engine.sinks.remove(after)
+        engine.remove_sink(after)
     recs = after.recs[2:]  # (the step running when the key was pressed may have sent one)
     assert all(not np.any(r.dtheta) for r in recs)  # nothing commanded: the setpoint is held
     assert all(np.array_equal(r.theta_cmd, recs[0].theta_cmd) for r in recs)

@@ -1,4 +1,4 @@
-"""Issue 10's goals from a real browser: a mixed goal with its fitted arc, a drawn path followed.
+"""Shape and path goals from a real browser: a mixed goal with its fitted arc, a drawn path followed.
 
 One console (real-time MuJoCo EndoWrist, no recorder) and one headless Chromium page serve
 the module; the tests run in order as an operator would: a mixed goal (tip clicked, radius
@@ -13,7 +13,7 @@ import pathlib
 import numpy as np
 import pytest
 
-from app.backend.paths import parse_path
+from app.backend.goals.paths import parse_path
 from app.control.shape_features import KPX
 from app.ui import browser_driver as bd
 from app.ui import overlay as ov
@@ -130,7 +130,7 @@ def test_a_drawn_path_is_sent_as_setpath_and_followed(app, ui, artifacts):
     along = [a + f * (b - a) for a, b in zip(p[:-1], p[1:], strict=True) for f in (0.3, 0.5, 0.7)]
     assert share_coloured(img, along, ov.PATH, live.scale) == 1.0
     trail = Trail(engine)  # (measured tip, moving goal) of every control step while following
-    engine.sinks.append(trail)
+    engine.add_sink(trail)
     try:
         bd.open_tab(page, "Run")
         page.get_by_role("button", name="Start", exact=True).click()
@@ -142,7 +142,7 @@ def test_a_drawn_path_is_sent_as_setpath_and_followed(app, ui, artifacts):
         bd.wait_for(lambda: "RMS" in status.inner_text(), 30, "the tracking error in the status")
         bd.wait_for(lambda: engine.path_phase == "done", 120, "the end of the path")
     finally:
-        engine.sinks.remove(trail)
+        engine.remove_sink(trail)
     # Followed: the goal ran the route from start to end and the tip went along with it. How
     # closely is a figure (the status line, `ddpmi bench`), not a threshold a load can break.
     assert engine.tracking_measured.as_dict()["n"] > 20

@@ -1,0 +1,172 @@
+"""Build the parts of a session: the MuJoCo simulator (default) or a CRTK arm.
+
+The engine never imports MuJoCo or ROS itself; it receives :class:`SessionParts` from
+here, and a factory (robot, scene, seed) -> parts for ``ChooseSession``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+from typing import Literal
+
+import numpy as np
+
+from app.backend.engine.parts import PartsFactory, SessionParts
+from app.backend.session.sources import TrackedSource, TruthSource
+
+
+@dataclasses.dataclass(frozen=True)
+class SimOptions:
+    """How the simulated session is run."""
+
+    render: bool = True
+    """Close the loop through the rendered camera and the marker tracker (False: ground truth)."""
+    realtime: bool = False
+    """Physics in its own thread at wall-clock speed (the console); False: lockstep."""
+    control_hz: float = 15.0
+    """Control rate, Hz (one lockstep advance is one control period)."""
+    resolution: tuple[int, int] = (320, 240)
+    """Camera image (width, height), px."""
+    feedback: Literal["camera", "em", "fbg"] = "camera"
+    """Feature source: the camera (rendered and tracked, or ground truth), or a simulated 3-D
+    sensor in its own frame, mm: ``em`` (EM tracker coils) or ``fbg`` (shape-sensing fibre);
+    see :mod:`sim.sensors`."""
+    sensor_noise_mm: float | None = None
+    """3-D sensor noise override, mm: the EM tracker's per-axis σ or the FBG's σ at the tip
+    (None: the defaults of :mod:`sim.sensors`)."""
+
+
+def builtin_scenes() -> tuple[str, ...]:
+    """The simulator's built-in scene names; empty where the simulator cannot be imported."""
+    try:
+        from sim.scene_parse import list_scenes
+
+        return tuple(list_scenes())
+    except Exception:  # noqa: BLE001 - a hardware-only install has no simulator
+        return ()
+
+
+def scene_text(scene: str) -> str | None:
+    """The text of the scene file (built-in name or path), or None when unreadable."""
+    try:
+        from sim.scene import scene_path
+
+        return pathlib.Path(scene_path(scene)).read_text()
+    except Exception:  # noqa: BLE001 - text is informational only
+        p = pathlib.Path(scene)
+        return p.read_text() if p.is_file() else None
+
+
+def sim_parts(robot: str, scene: str, seed: int, options: SimOptions | None = None) -> SessionParts:
+    """A simulated session: :class:`sim.SimWorld` with its camera and a marker tracker.
+
+    Raises:
+        sim.SceneError: for a malformed or unknown scene.
+        ValueError: for an unknown robot.
+    """
+    from app.backend.tracking import MarkerTracker
+    from sim import SimWorld, load_scene
+
+    opts = options or SimOptions()
+    spec = load_scene(scene)
+    world = SimWorld(
+        spec,
+        robot=robot,
+        seed=seed,
+        render=opts.render or opts.realtime,
+        realtime=opts.realtime,
+        control_period_s=1.0 / opts.control_hz,
+        resolution=opts.resolution,
+    )
+    names = tuple(m.name for m in world.markers)
+    if opts.feedback != "camera":
+        source, names, roles = _sensor_source(world, opts, seed)
+    elif opts.render:
+        source = TrackedSource(world.camera, MarkerTracker.from_specs(world.markers))
+    else:
+        source = TruthSource(world, np.random.default_rng([seed, 7]))
+    if opts.feedback == "camera":
+        roles = _camera_roles(world)
+    return SessionParts(
+        robot=robot,
+        scene=scene,
+        seed=seed,
+        arm=world.arm,
+        source=source,
+        marker_names=names,
+        roles=roles,
+        resolution=tuple(world.resolution),
+        arm_kind="sim",
+        world=world,
+        scene_text=scene_text(scene),
+        lockstep=not opts.realtime,
+    )
+
+
+def _camera_roles(world) -> dict[str, tuple[int, ...]]:
+    """Marker roles: tip, curvature, mixed (tip then curvature) and s_shape where it exists."""
+    roles = {role: tuple(world.feature_indices(role)) for role in ("tip", "curvature")}
+    roles["mixed"] = roles["tip"] + roles["curvature"]
+    if world.design.s_shape:
+        roles["s_shape"] = tuple(world.feature_indices("s_shape"))
+    return roles
+
+
+def _sensor_source(world, opts: SimOptions, seed: int):
+    """A 3-D sensor source, its point names, and roles (the tip is the last point)."""
+    from app.backend.session.sensor_source import SensorSource
+    from sim.sensors import EMConfig, FBGConfig, make_sensor
+
+    noise = opts.sensor_noise_mm
+    config = None
+    if noise is not None:
+        config = (
+            EMConfig(sigma_mm=noise) if opts.feedback == "em" else FBGConfig(sigma_tip_mm=noise)
+        )
+    sensor = make_sensor(world, opts.feedback, seed, config)
+    source = SensorSource(sensor, world, with_frames=opts.render)
+    m = len(source.names)
+    return source, source.names, {"tip": (m - 1,), "all": tuple(range(m))}
+
+
+def sim_factory(options: SimOptions | None = None) -> PartsFactory:
+    """A (robot, scene, seed) -> parts factory for the simulator."""
+
+    def build(robot: str, scene: str, seed: int) -> SessionParts:
+        return sim_parts(robot, scene, seed, options)
+
+    return build
+
+
+def build_parts(
+    arm: Literal["sim", "crtk"],
+    robot: str,
+    scene: str,
+    seed: int,
+    *,
+    render: bool = True,
+    realtime: bool = False,
+    control_hz: float = 15.0,
+    crtk_config: object | None = None,
+    feedback: Literal["camera", "em", "fbg"] = "camera",
+    sensor_noise_mm: float | None = None,
+) -> tuple[SessionParts, PartsFactory]:
+    """Parts and a rebuild factory for ``--arm sim`` or ``--arm crtk``.
+
+    Raises:
+        ValueError: an unknown arm, or 3-D sensor feedback with a CRTK arm (simulated only).
+    """
+    if arm == "sim":
+        opts = SimOptions(render=render, realtime=realtime, control_hz=control_hz,
+                          feedback=feedback, sensor_noise_mm=sensor_noise_mm)  # fmt: skip
+        factory = sim_factory(opts)
+        return factory(robot, scene, seed), factory
+    if arm == "crtk":
+        if feedback != "camera":
+            raise ValueError(f"--feedback {feedback} is simulated only (use --arm sim)")
+        from app.backend.crtk.session import crtk_factory
+
+        factory = crtk_factory(crtk_config, render=render, control_hz=control_hz)
+        return factory(robot, scene, seed), factory
+    raise ValueError(f"arm must be 'sim' or 'crtk', got {arm!r}")
