@@ -46,6 +46,8 @@ class SessionState:
     """Teleop increments not yet sent, per joint (rad or m)."""
     last_valid_t: float | None = None
     """Session time of the last usable features (None: not since autonomy began), s."""
+    last_valid_stamp: float | None = None
+    """Frame stamp of the last usable features (None: not since autonomy began), s."""
     last_sample_index: int = -1
     """Index of the last feature sample used."""
     prev_status: str = ""
@@ -97,6 +99,10 @@ class EngineContext(Protocol):
 
     def restart_estimate(self, goal: Goal) -> None:
         """A fresh controller for ``goal`` in the session (Ĵ from Ĵ(0)), phases from scratch."""
+        ...
+
+    def frame_age(self, sample: Any, arm_stamp_s: float) -> float:
+        """Age of ``sample``'s frame for the latency check, s."""
         ...
 
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 import concurrent.futures
 import dataclasses
 import logging
+import math
 import queue
 import threading
 import time
@@ -101,7 +102,9 @@ class SessionEngine:
         self.arm_lock = threading.RLock()
         self._phase_detector = PhaseDetector()
         self._sinks: list[StepSink] = []
-        self._queue: queue.Queue[tuple[c.Command, concurrent.futures.Future]] = queue.Queue()
+        # (command, its future, whether control ownership applies: not to the engine's own)
+        self._queue: queue.Queue[tuple[c.Command, concurrent.futures.Future, bool]] = queue.Queue()
+        self._sample_age: tuple[int, float] | None = None  # (index, age at acquisition s)
         self._estop = threading.Event()
         self._events = EventLog(self.config.event_history)
         self._latest: StepRecord | None = None
@@ -310,7 +313,7 @@ class SessionEngine:
     def _pause_for(self, reason: str) -> None:
         """Queue a Pause on behalf of the engine itself (any thread); refused unless running."""
         fut: concurrent.futures.Future[CommandResult] = concurrent.futures.Future()
-        self._queue.put((c.Pause(source=f"engine: {reason}"), fut))
+        self._queue.put((c.Pause(source=f"engine: {reason}"), fut, False))
 
     # ------------------------------------------------------------------ for the collaborators
     def fault(self, reason: str, **data: Any) -> None:
@@ -414,7 +417,7 @@ class SessionEngine:
             self.estop_now()
         elif isinstance(cmd, c.SourceGone):
             self.arbiter.forget(cmd.source)
-        self._queue.put((cmd, fut))
+        self._queue.put((cmd, fut, True))
         return fut
 
     def submit_wait(self, cmd: c.Command, timeout_s: float = 5.0) -> CommandResult:
@@ -434,10 +437,12 @@ class SessionEngine:
     def _drain_commands(self) -> None:
         while True:
             try:
-                cmd, fut = self._queue.get_nowait()
+                cmd, fut, owned = self._queue.get_nowait()
             except queue.Empty:
                 return
             try:
+                if owned:  # again: control may have changed hands since it was queued
+                    self.arbiter.check(cmd)
                 message = self.handlers.apply(cmd)
                 result = CommandResult(True, message)
             except ControlDenied as exc:
@@ -513,8 +518,36 @@ class SessionEngine:
         return self.loops.alive
 
     def _read_source(self) -> FeatureSample | None:
-        with self.samples.source_lock:
-            return self.parts.source.sample()
+        """One read of the camera loop, counted for :class:`CameraWatch`; the frame's age is
+        taken against the arm's clock just before the read (see :meth:`frame_age`)."""
+        asked_s = self._arm_clock()
+        try:
+            with self.samples.source_lock:
+                sample = self.parts.source.sample()
+        except Exception:
+            self.watchdogs.camera_watch.read(False, time.monotonic())
+            raise
+        self.watchdogs.camera_watch.read(sample is not None, time.monotonic())
+        if sample is not None:
+            self._sample_age = (sample.index, asked_s - sample.stamp_s)
+        return sample
+
+    def _arm_clock(self) -> float:
+        """The arm's clock now (its feedback stamp), s; NaN when it cannot be read."""
+        try:
+            return float(self.parts.arm.measured_js().stamp_s)
+        except Exception:  # noqa: BLE001 - the feedback watchdog reports a dead arm
+            return math.nan
+
+    def frame_age(self, sample: FeatureSample, arm_stamp_s: float) -> float:
+        """Age of ``sample``'s frame for the latency check, s: the arm's clock when the
+        camera loop asked for it minus its stamp (what the camera and its link added, not
+        our own rendering, tracking and scheduling); in lockstep, or for a sample of unknown
+        origin, ``arm_stamp_s`` minus its stamp."""
+        known = self._sample_age
+        if known is not None and known[0] == sample.index and math.isfinite(known[1]):
+            return known[1]
+        return arm_stamp_s - sample.stamp_s
 
     def _camera_sample(self, sample: FeatureSample) -> None:
         """A sample of the camera loop: publish it, wake the viewers, feed the frame sinks."""

@@ -164,10 +164,10 @@ class ControlStep:
         self._apply_nogo()
         out = s.controller.step(js.position, pts, valid=valid, theta_reference=sp.position)
         if out.status == "hold_invalid":
-            return np.zeros(n), dogs.tracking_hold(idx, valid, why), False
+            return np.zeros(n), dogs.tracking_hold(idx, valid, why, sample.stamp_s), False
         if s.prev_status == "hold_invalid":
             ctx.emit("tracking", "tracking back: control resumes")
-        s.last_valid_t = ctx.t_s
+        s.last_valid_t, s.last_valid_stamp = ctx.t_s, sample.stamp_s
         s.prev_status = out.status
         state = s.controller.state
         self._update_phase(prev, state)

@@ -9,6 +9,9 @@ are fit to act on, so that a bad frame or a stuck goal stops the arm instead of 
   constant clock offset or a steady pipeline delay does not count) is stale: hold.
 * :class:`GapWatch`: how long something has been missing (camera frames, fresh arm
   feedback): an episode starts, is reported once, and ends.
+* :class:`CameraWatch`: in real time, tells a camera that is lost (its reads come back
+  empty) or hung (no read completes) from one that is only slow (a loaded machine: reads
+  take longer but each brings a frame).
 * :class:`StallWatch`: no EDE progress over a window of active control steps means the goal
   is unreachable (a wall, a joint limit, a target outside the workspace): report and hold
   rather than push forever.
@@ -175,6 +178,52 @@ class GapWatch:
         return was
 
 
+class CameraWatch:
+    """Counts the camera loop's reads: the evidence that tells a lost camera from a slow one.
+
+    Wall time alone cannot: on a loaded machine the camera thread may wait a second for the
+    CPU while the camera is fine. A lost camera answers, quickly and empty (``read()`` is
+    None, or raises); a hung one never answers. So the camera is *lost* after
+    ``ceil(timeout_s · rate_hz)`` empty reads in a row (``timeout_s`` of reads at the
+    nominal rate) and *hung* when no read has completed for ``stall_s`` of wall time; slow
+    reads that each bring a frame are neither. Written by the camera thread, read by the
+    control thread (plain int/float stores: no lock needed).
+
+    Args:
+        timeout_s: camera time without a frame that counts as lost, s.
+        rate_hz: the camera loop's nominal read rate, Hz.
+        stall_s: wall time without any completed read that counts as hung, s.
+    """
+
+    def __init__(self, timeout_s: float, rate_hz: float, stall_s: float) -> None:
+        self.rate_hz = float(rate_hz)
+        self.max_empty = max(1, math.ceil(float(timeout_s) * self.rate_hz))
+        self.stall_s = float(stall_s)
+        self.reset()
+
+    def reset(self, now_s: float | None = None) -> None:
+        """Nothing missing (a new session, or autonomy restarts at ``now_s``)."""
+        self.empty_reads = 0
+        self.last_read_s = now_s
+
+    def read(self, got_frame: bool, now_s: float) -> None:
+        """The camera loop completed a read at ``now_s`` (monotonic s)."""
+        self.empty_reads = 0 if got_frame else self.empty_reads + 1
+        self.last_read_s = now_s
+
+    def missing_s(self) -> float:
+        """Camera time without a frame, s (empty reads at the nominal rate)."""
+        return self.empty_reads / self.rate_hz
+
+    def verdict(self, now_s: float) -> str | None:
+        """``"lost"``, ``"hung"`` or None (only slow, or fine) at ``now_s``."""
+        if self.empty_reads >= self.max_empty:
+            return "lost"
+        if self.last_read_s is not None and now_s - self.last_read_s > self.stall_s:
+            return "hung"
+        return None
+
+
 class StallVerdict(NamedTuple):
     """What :meth:`StallWatch.update` decided."""
 
@@ -255,6 +304,8 @@ class Watchdogs:
         self.latency_watch = LatencyWatch(cfg.max_frame_latency_s)
         self.frame_gap = GapWatch()
         self.feedback_gap = GapWatch()
+        self.camera_watch = CameraWatch(cfg.tracking_timeout_s, cfg.camera_hz,
+                                        cfg.camera_stall_fault_s)  # fmt: skip
         self._guard_key: tuple[int, int] | None = None
         self._stall_key: tuple[int, int] | None = None
 
@@ -296,7 +347,7 @@ class Watchdogs:
         for a new estimate or a new session."""
         s = self.ctx.session
         if restarted:
-            s.last_valid_t = None
+            s.last_valid_t = s.last_valid_stamp = None
             self.frame_gap.back()
         key = (id(self.ctx.parts), id(s.controller))
         if key != self._guard_key:
@@ -314,7 +365,7 @@ class Watchdogs:
     ) -> str:
         """Why features flagged valid are not fit to act on (late frame, implausible jump),
         or ``""``."""
-        late = self.latency_watch.check(js.stamp_s - sample.stamp_s)
+        late = self.latency_watch.check(self.ctx.frame_age(sample, js.stamp_s))
         if late is not None:
             return f"camera frame {late * 1e3:.0f} ms later than usual"
         pts = sample.points[idx]
@@ -328,18 +379,20 @@ class Watchdogs:
                               "accepted as the new position", "warning", jump_px=jump.jump_px)  # fmt: skip
         return ""
 
-    def tracking_hold(self, idx: list[int], valid: np.ndarray, why: str) -> str:
-        """Hold on unusable features: report once, FAULT after ``tracking_timeout_s``."""
+    def tracking_hold(self, idx: list[int], valid: np.ndarray, why: str, stamp_s: float) -> str:
+        """Hold on unusable features: report once, FAULT after ``tracking_timeout_s`` of the
+        frames' own time (``stamp_s`` is this frame's) without a usable one: frames that a
+        loaded machine delivers late still count at the time they show."""
         ctx, s = self.ctx, self.ctx.session
-        now, timeout = ctx.t_s, ctx.config.tracking_timeout_s
+        timeout = ctx.config.tracking_timeout_s
         lost = []
         if not why:
             names = ctx.parts.marker_names
             lost = [names[i] for i, ok in zip(idx, valid, strict=True) if not ok]
             why = f"markers: {', '.join(lost)}" if lost else "features not finite"
-        if s.last_valid_t is None:
-            s.last_valid_t = now
-        if timed_out(now, s.last_valid_t, timeout):
+        if s.last_valid_stamp is None or not np.isfinite(stamp_s):
+            s.last_valid_stamp = stamp_s
+        if timed_out(stamp_s, s.last_valid_stamp, timeout):
             ctx.fault(f"tracking lost for more than {timeout:g} s ({why})", markers=lost)
         elif s.prev_status != "hold_invalid":
             ctx.emit("tracking", f"tracking lost ({', '.join(lost) or why}): holding",
@@ -348,7 +401,28 @@ class Watchdogs:
         return "hold_invalid"
 
     def no_frame(self) -> str:
-        """Hold without a new frame: report from the second step on, FAULT after the timeout."""
+        """Hold without a new frame (no command goes out this period); report a gap that
+        lasts, FAULT on a lost or hung camera. Lockstep: one read per step, timed in sim
+        time. Real time: judged on the camera loop's reads (:class:`CameraWatch`), not on
+        wall time, so a camera thread waiting for the CPU is no fault."""
+        ctx, cfg = self.ctx, self.ctx.config
+        if ctx.parts.lockstep:
+            return self._no_frame_lockstep()
+        watch = self.camera_watch
+        duration = self.frame_gap.missing(ctx.t_s)
+        verdict = watch.verdict(time.monotonic())
+        if verdict == "lost":
+            ctx.fault(f"no camera frame for more than {cfg.tracking_timeout_s:g} s "
+                      f"({watch.empty_reads} reads in a row came back empty)")  # fmt: skip
+        elif verdict == "hung":
+            ctx.fault(f"the camera has not answered for more than {cfg.camera_stall_fault_s:g} s")
+        elif watch.missing_s() >= cfg.frame_gap_report_s and not self.frame_gap.reported:
+            self.frame_gap.reported = True
+            ctx.emit("tracking", f"no new camera frame for {max(duration, watch.missing_s()):.2f} s"
+                     ": holding", "warning")  # fmt: skip
+        return "no_frame"
+
+    def _no_frame_lockstep(self) -> str:
         ctx, s = self.ctx, self.ctx.session
         now, cfg = ctx.t_s, ctx.config
         duration = self.frame_gap.missing(now)

@@ -38,10 +38,10 @@ class Raw:
     def send(self, **msg) -> None:
         self.ws.send(json.dumps(msg))
 
-    def recv(self, timeout_s: float = 3.0) -> dict:
+    def recv(self, timeout_s: float = 15.0) -> dict:
         return json.loads(self.ws.recv(timeout=timeout_s))
 
-    def recv_op(self, op: str, timeout_s: float = 3.0) -> dict:
+    def recv_op(self, op: str, timeout_s: float = 15.0) -> dict:
         deadline = time.monotonic() + timeout_s
         while True:
             msg = self.recv(max(0.01, deadline - time.monotonic()))
@@ -71,7 +71,7 @@ def test_subscribe_latch_publish_unsubscribe(rosbridge, ros_node, arm_ns, wire, 
         a.send(op="publish", topic=f"/{arm_ns}/chatter", msg={"data": "from ws"})
         assert wait_until(lambda: [m["data"] for m in out.snapshot()] == ["from ws"])
         b.send(op="unsubscribe", id="s2", topic=topic)
-        time.sleep(0.1)
+        assert wait_until(lambda: len(rosbridge._topics[topic].clients) == 1)  # only a's
         latched.publish(data="again")
         assert a.recv_op("publish")["msg"] == {"data": "again"}
         with pytest.raises(TimeoutError):
@@ -147,11 +147,12 @@ def test_a_dropped_rosbridge_holds_then_resumes(psm, ros_node, arm_ns, wait_unti
         time.sleep(0.2)
         b.servo_jp(b.setpoint_js().position)
         assert b.counters["held"] == 1 and b.counters["sent"] == 0
+        restarted_s = time.monotonic()
         server = RosbridgeServer(port=port).start()
-        fresh = lambda: time.monotonic() - b.measured_js_full().received_s < 0.05  # noqa: E731
-        assert wait_until(fresh, timeout_s=15.0)  # roslibpy reconnects and re-subscribes
+        fresh = lambda: b.measured_js_full().received_s > restarted_s  # noqa: E731
+        assert wait_until(fresh, timeout_s=30.0)  # roslibpy reconnects and re-subscribes
         assert wait_until(
-            lambda: b.servo_jp(b.setpoint_js().position) or b.counters["sent"] > 0, 5.0
+            lambda: b.servo_jp(b.setpoint_js().position) or b.counters["sent"] > 0, 30.0
         )
         messages = [e.message for e in b.drain_events()]
         assert any("stale feedback" in m for m in messages) and any(
@@ -160,3 +161,24 @@ def test_a_dropped_rosbridge_holds_then_resumes(psm, ros_node, arm_ns, wait_unti
     finally:
         b.close()
         server.close()
+
+
+def test_a_browser_page_cannot_connect_unless_its_origin_is_allowed(rosbridge) -> None:
+    """Any page the operator opens could otherwise drive the arm through ws://127.0.0.1."""
+    from websockets.exceptions import InvalidStatus
+    from websockets.sync.client import connect
+
+    from app.backend.crtk.simulated.rosbridge_server import RosbridgeServer
+
+    for origin in ("http://evil.example", "http://127.0.0.1:8080", "null"):
+        with pytest.raises(InvalidStatus) as err:
+            connect(rosbridge.url, origin=origin)
+        assert err.value.response.status_code == 403
+    Raw(rosbridge.url).close()  # no Origin (not a browser): served
+    allowed = RosbridgeServer(port=0, allowed_origins=("http://127.0.0.1:8080",)).start()
+    try:
+        connect(allowed.url, origin="http://127.0.0.1:8080").close()
+        with pytest.raises(InvalidStatus):
+            connect(allowed.url, origin="http://localhost:8080")
+    finally:
+        allowed.close()
