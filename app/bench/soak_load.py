@@ -122,9 +122,11 @@ def run_load(cfg: Any) -> dict[str, Any]:
     browser = None
     try:
         app.start()
-        engine = app.engine
+        engine, urls = app.engine, app.urls
+        if engine is None or urls is None:
+            raise RuntimeError("the console did not start")
         if cfg.browser:
-            browser = _open_browser(app.urls.gui)
+            browser = _open_browser(urls.gui)
         assert engine.submit_wait(c.AcquireControl(force=True, source="soak"), 30).ok
         source = _InjectingSource(engine.parts.source, engine.parts.roles)
         engine.parts.source = source
