@@ -51,29 +51,36 @@ def run_local(
                 yield fn(spec)
                 bar.update(1)
             return
-        pending, tries = list(specs), {i: 0 for i in range(len(specs))}
-        todo = list(range(len(specs)))
-        while todo:
-            ctx = multiprocessing.get_context("spawn")
-            with cf.ProcessPoolExecutor(workers, mp_context=ctx) as pool:
-                futures = {pool.submit(fn, pending[i]): i for i in todo}
-                todo = []
-                for fut in cf.as_completed(futures):
-                    i = futures[fut]
-                    try:
-                        row = fut.result()
-                    except cf.process.BrokenProcessPool:
-                        tries[i] += 1
-                        if tries[i] < 2:
-                            todo.append(i)  # retry in a fresh pool
-                            continue
-                        row = crashed_row(pending[i], "worker process died twice")
-                    except Exception as exc:  # noqa: BLE001 - e.g. a result that cannot be pickled
-                        row = crashed_row(pending[i], f"{type(exc).__name__}: {exc}")
-                    yield row
-                    bar.update(1)
+        ctx = multiprocessing.get_context("spawn")
+        broken: list[RunSpec] = []
+        with cf.ProcessPoolExecutor(workers, mp_context=ctx) as pool:
+            futures = {pool.submit(fn, spec): spec for spec in specs}
+            for fut in cf.as_completed(futures):
+                row = _result(fut, futures[fut])
+                if row is None:
+                    broken.append(futures[fut])  # this run, or one beside it, killed the pool
+                    continue
+                yield row
+                bar.update(1)
+        # A dying worker breaks the whole pool: every run in it fails, not just the culprit.
+        # Each is retried alone, so a second death is its own.
+        for spec in broken:
+            with cf.ProcessPoolExecutor(1, mp_context=ctx) as pool:
+                row = _result(pool.submit(fn, spec), spec)
+            yield row if row is not None else crashed_row(spec, "worker process died twice")
+            bar.update(1)
     finally:
         bar.close()
+
+
+def _result(fut: cf.Future, spec: RunSpec) -> dict | None:
+    """The row of a finished run; None when its pool broke (a worker process died)."""
+    try:
+        return fut.result()
+    except cf.process.BrokenProcessPool:
+        return None
+    except Exception as exc:  # noqa: BLE001 - e.g. a result that cannot be pickled
+        return crashed_row(spec, f"{type(exc).__name__}: {exc}")
 
 
 def _init_ray(ray, workers: int, address: str | None, attempts: int = 3) -> None:
