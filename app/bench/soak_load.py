@@ -121,10 +121,11 @@ def run_load(cfg: Any) -> dict[str, Any]:
                                    seed=cfg.seed, port=0, api_port=0, record=False))  # fmt: skip
     browser = None
     try:
-        app.start()
+        urls = app.start()
         engine = app.engine
+        assert engine is not None  # started
         if cfg.browser:
-            browser = _open_browser(app.urls.gui)
+            browser = _open_browser(urls.gui)
         assert engine.submit_wait(c.AcquireControl(force=True, source="soak"), 30).ok
         source = _InjectingSource(engine.parts.source, engine.parts.roles)
         engine.parts.source = source
