@@ -121,10 +121,9 @@ def run_load(cfg: Any) -> dict[str, Any]:
                                    seed=cfg.seed, port=0, api_port=0, record=False))  # fmt: skip
     browser = None
     try:
-        app.start()
-        engine, urls = app.engine, app.urls
-        if engine is None or urls is None:
-            raise RuntimeError("the console did not start")
+        urls = app.start()
+        engine = app.engine
+        assert engine is not None  # started
         if cfg.browser:
             browser = _open_browser(urls.gui)
         assert engine.submit_wait(c.AcquireControl(force=True, source="soak"), 30).ok
