@@ -3,7 +3,10 @@
 Inputs ``q`` (what the arm protocol exposes):
 
 * ``cm3``: ``(tendon_a m, tendon_b m, roll rad)``: each tendon input is the cable pulled in
-  at the drive (positive = pull, negative = pay out); tendon A bends the tip towards ``-z``.
+  at the drive (positive = pull, negative = pay out) by its own actuation disc; tendon A
+  bends the tip towards ``-z``. The two discs are coupled by an actuator fact, the paper's
+  ``A θ <= b``: the antagonistic pair never both goes slack,
+  ``tendon_a + tendon_b >= 2 (s - p)`` (:func:`cable_pair_coupling`; sim/models/README.md).
 * ``endowrist5``: ``(wrist_pitch rad, wrist_yaw rad, roll rad)``: the dVRK wrist joints; the
   drive converts a wrist angle to an antagonistic cable pair, ``Δc = ±d θ`` (``d`` = tendon
   offset, the arc a cable travels per radian of bend).
@@ -115,14 +118,47 @@ class InputSpec:
     """``(n,)`` upper corner of that box (roll kept within +/-0.8 rad so bands do not overlap)."""
 
 
-def input_spec(robot: str, home: np.ndarray | None = None) -> InputSpec:
+def cable_pair_coupling(config: ActuationConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The cm3's actuator fact ``A q <= b``: its two cables never both go slack.
+
+    Cable ``i`` carries load once its pull exceeds its free length, ``q_i >= s - p + δ_i``,
+    where ``δ_i = ∓ d φ`` is the path change of the bent robot (the two cancel). Both cables
+    slack (a straight, dead robot: every bending column of the Jacobian 0) needs
+    ``q_a < s - p`` and ``q_b < s - p``; the half-plane ``q_a + q_b >= 2 (s - p)`` through
+    that square's corner excludes it and keeps the slack band where one cable is loose.
+
+    Returns:
+        ``A (1, 3)``, ``b (1,)`` in the inputs ``(tendon_a m, tendon_b m, roll rad)``.
+    """
+    free = config.slack_m - config.pretension_m
+    return np.array([[-1.0, -1.0, 0.0]]), np.array([-2.0 * free])
+
+
+def sample_inputs(spec: InputSpec, rng: np.random.Generator, tries: int = 1000) -> np.ndarray:
+    """A uniform random input ``(n,)`` of the sampling box that satisfies the coupling.
+
+    Rejection sampling (the cm3's coupling keeps ~45 % of its box); falls back to the
+    projection of the last draw (never reached with the built-in robots).
+    """
+    q = rng.uniform(spec.sample_lower, spec.sample_upper)
+    for _ in range(tries):
+        if (spec.limits.coupling_margin(q) >= 0.0).all():
+            return q
+        q = rng.uniform(spec.sample_lower, spec.sample_upper)
+    return spec.limits.clip(q)
+
+
+def input_spec(
+    robot: str, home: np.ndarray | None = None, actuation: ActuationConfig | None = None
+) -> InputSpec:
     """Controlled inputs of ``robot`` (limits keep every hinge inside its mechanical range).
 
     Args:
         robot: Robot name.
         home: Start pose override ``(n,)`` (clipped to the limits), or None for the default.
+        actuation: The drive (sets the cm3's cable coupling); None: the robot's default.
     """
-    spec = _input_spec(robot)
+    spec = _input_spec(robot, actuation or default_actuation(robot))
     if home is None:
         return spec
     home = np.asarray(home, float)
@@ -131,14 +167,19 @@ def input_spec(robot: str, home: np.ndarray | None = None) -> InputSpec:
     return dataclasses.replace(spec, home=spec.limits.clip(home))
 
 
-def _input_spec(robot: str) -> InputSpec:
+def _input_spec(robot: str, actuation: ActuationConfig) -> InputSpec:
     if get_design(robot).planes == 1:
+        A, b = cable_pair_coupling(actuation)
+        free = max(actuation.slack_m - actuation.pretension_m, 0.0)
         return InputSpec(
             names=("tendon_a", "tendon_b", "roll"),
             units=("m", "m", "rad"),
             # +/-3 mm of cable: ~80 deg of bend with the drive stretch, ~6 N of cable force
-            limits=JointLimits(np.array([-0.003, -0.003, -1.2]), np.array([0.003, 0.003, 1.2])),
-            home=np.array([0.0012, -0.0012, 0.35]),
+            limits=JointLimits(
+                np.array([-0.003, -0.003, -1.2]), np.array([0.003, 0.003, 1.2]), A, b
+            ),
+            # bent by 1.2 mm of loaded cable A, cable B paid out on the coupling's edge
+            home=np.array([0.0012 + free, -0.0012 + free, 0.35]),
             jump_threshold=np.array([0.0005, 0.0005, 0.3]),
             sample_lower=np.array([-0.0026, -0.0026, -0.8]),
             sample_upper=np.array([0.0026, 0.0026, 0.8]),
@@ -166,7 +207,7 @@ class Drive:
         self.design = design
         self.config = config
         self.rest = np.asarray(rest_lengths, dtype=float).copy()
-        spec = _input_spec(design.name)
+        spec = _input_spec(design.name, config)
         self.rates = np.array(
             [
                 config.cable_rate_m_per_s if u == "m" else config.angle_rate_rad_per_s

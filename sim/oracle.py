@@ -57,6 +57,7 @@ def jacobian(
     eps = np.broadcast_to(np.asarray(eps, float), (n,))
 
     limits = world.inputs.limits
+    box = lambda q: np.clip(q, limits.lower, limits.upper)  # noqa: E731 - the plant's own range
 
     def gamma(q: np.ndarray) -> np.ndarray:
         r = Rollout(world, data, motor)
@@ -69,9 +70,10 @@ def jacobian(
     for i in range(n):
         e = np.zeros(n)
         e[i] = eps[i]
-        # one-sided at a limit: divide by the step actually taken
-        hi = limits.clip(motor + e) if mode != "backward" else motor
-        lo = limits.clip(motor - e) if mode != "forward" else motor
+        # one-sided at a limit: divide by the step actually taken (the box only: a one-input
+        # difference may leave the arm's cable coupling, the plant's response is still defined)
+        hi = box(motor + e) if mode != "backward" else motor
+        lo = box(motor - e) if mode != "forward" else motor
         step = hi[i] - lo[i]
         if step <= 0:
             raise ValueError(

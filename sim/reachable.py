@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from sim.actuation import sample_inputs
 from sim.rollout import Rollout
 from sim.sensing import robot_contact
 from sim.targets import RAMP_SPEED_FRACTION, SETTLE_S, TargetError, circle_radius
@@ -44,7 +45,7 @@ def sample_pose(world: SimWorld, rng: np.random.Generator) -> ReachedPose:
     tip = world.feature_indices("tip")[0]
     start = world.true_points()[tip]
     for _ in range(spec.tries):
-        q = rng.uniform(world.inputs.sample_lower, world.inputs.sample_upper)
+        q = sample_inputs(world.inputs, rng)
         r = Rollout(world)
         r.move(q, speed_fraction=RAMP_SPEED_FRACTION)
         r.settle(SETTLE_S)

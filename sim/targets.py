@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from sim.actuation import sample_inputs
 from sim.rollout import Rollout
 
 if TYPE_CHECKING:
@@ -53,7 +54,7 @@ def _in_view(world: SimWorld, r: Rollout, margin: float) -> bool:
 
 def _candidate(world: SimWorld, rng: np.random.Generator) -> tuple[Rollout, bool, np.ndarray]:
     """Simulate a move to a random pose: the rollout, whether contact occurred, the pose."""
-    q = rng.uniform(world.inputs.sample_lower, world.inputs.sample_upper)
+    q = sample_inputs(world.inputs, rng)
     r = Rollout(world)
     touched = [False]
 

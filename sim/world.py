@@ -76,7 +76,7 @@ class SimWorld:
         self.realtime = bool(realtime)
         self.actuation = actuation or resolve_actuation(self.robot, self.config.actuation)
         self._apply_actuation()
-        self.inputs = input_spec(self.robot, self.config.home)
+        self.inputs = input_spec(self.robot, self.config.home, self.actuation)
         mujoco.mj_forward(self.model, self.data)
         rest = self.data.ten_length[: self.design.n_tendons].copy()
         self.drive = Drive(self.design, self.actuation, rest)

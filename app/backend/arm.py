@@ -66,16 +66,59 @@ class JointState:
 
 @dataclasses.dataclass(frozen=True)
 class JointLimits:
-    """Absolute position limits of the controlled inputs."""
+    """Absolute position limits of the controlled inputs, and the actuator's coupling rows.
+
+    The coupling ``A q <= b`` states an actuator fact the box cannot (e.g. an antagonistic
+    cable pair on two discs never both goes slack: ``-(q_a + q_b) <= -2 slack``); it is the
+    paper's joint-space inequality, in absolute inputs. Every command passes :meth:`clip`.
+    """
 
     lower: np.ndarray
     """Shape ``(n,)``; rad or m."""
     upper: np.ndarray
     """Shape ``(n,)``; rad or m."""
+    A: np.ndarray | None = None
+    """Coupling rows ``(m, n)`` of ``A q <= b`` (None: the box only)."""
+    b: np.ndarray | None = None
+    """Coupling bounds ``(m,)``, in the rows' units (None: the box only)."""
+
+    def __post_init__(self) -> None:
+        if (self.A is None) != (self.b is None):
+            raise ValueError("JointLimits: A and b must be given together")
+        if self.A is not None:
+            A, b = (
+                np.atleast_2d(np.asarray(self.A, float)),
+                np.atleast_1d(np.asarray(self.b, float)),
+            )
+            n = np.shape(self.lower)[0]
+            if A.shape != (b.shape[0], n) or not (np.isfinite(A).all() and np.isfinite(b).all()):
+                raise ValueError(f"JointLimits: A must be finite (m, {n}), b (m,): {A}, {b}")
+            if (np.linalg.norm(A, axis=1) == 0).any():
+                raise ValueError("JointLimits: a coupling row of A is zero")
+            object.__setattr__(self, "A", A)
+            object.__setattr__(self, "b", b)
 
     def clip(self, q: np.ndarray) -> np.ndarray:
-        """Clip ``q`` into ``[lower, upper]`` element-wise."""
-        return np.clip(q, self.lower, self.upper)
+        """Clip ``q`` into ``[lower, upper]``, then into ``A q <= b`` (alternating projections
+        onto each half-space and the box; exact for one row away from the box's corners)."""
+        q = np.clip(q, self.lower, self.upper)
+        if self.A is None:
+            return q
+        for _ in range(20):
+            excess = self.A @ q - self.b
+            if (excess <= 1e-12).all():
+                break
+            for a, x in zip(self.A, excess, strict=True):
+                if x > 0.0:
+                    q = q - x / np.dot(a, a) * a
+            q = np.clip(q, self.lower, self.upper)
+        return q
+
+    def coupling_margin(self, q: np.ndarray) -> np.ndarray:
+        """``b - A q`` ``(m,)`` (>= 0 when ``q`` satisfies the coupling; empty without rows)."""
+        if self.A is None:
+            return np.zeros(0)
+        return self.b - self.A @ np.asarray(q, float)
 
 
 @dataclasses.dataclass(frozen=True)

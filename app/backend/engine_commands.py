@@ -193,6 +193,7 @@ class CommandHandlers(BeyondGoals):
     def _new_controller(self, goal: Goal):
         if self.controller_factory is not None:
             return self.controller_factory(self, goal)
+        from app.backend.session_config import limits_coupling
         from app.control.dynamic import DynamicDDPMIController
 
         # the static DD-PMI controller exactly, until a path sets a moving goal
@@ -203,6 +204,7 @@ class CommandHandlers(BeyondGoals):
             len(self.parts.arm.joint_names),
             limits=(np.asarray(limits.lower, float), np.asarray(limits.upper, float)),
             weights=None if goal.weights is None else np.asarray(goal.weights),
+            coupling=limits_coupling(limits),
         )
         ctrl.set_goal(goal.gamma_d_array)
         return ctrl

@@ -53,10 +53,10 @@ def method_config(
         ValueError: for an unknown method.
     """
     step_max = step_max_for(robot, n_joints)
-    if method == "paper" or method in BASELINES:  # baselines: the paper's ε, filter, step box
+    if method == "paper" or method in ("yip2014", "pmd"):  # the paper's ε, filter, step box
         cfg = paper_config(n_joints, step_max)
         return dataclasses.replace(cfg, period_s=period_s)
-    if method == "ddpmi":
+    if method in ("ddpmi", "oracle"):  # the oracle: ddpmi's loop with the true Jacobian
         # Probing Ĵ(0) + stall re-probe, no informativeness gate: the best candidate of
         # `ddpmi bench battery` (docs/report/report.md, "Candidates"); the gate stalled cm3
         # in its tendon dead band, J0 x100 without probing deadlocked at joint limits.
@@ -70,6 +70,7 @@ def method_config(
             min_update_step=min(step_max) * 1e-3,
             gate_fraction=0.0,
             stall_reprobe=True,
+            lag_compensation=True,
         )
     raise ValueError(f"unknown method {method!r}; one of {', '.join(METHODS)}")
 
@@ -91,9 +92,12 @@ def controller_factory(method: str) -> Callable[[Any, Any], Any] | None:
         n = len(parts.arm.joint_names)
         lim = parts.arm.joint_limits
         limits = (np.asarray(lim.lower, float), np.asarray(lim.upper, float))
+        coupling = limits_coupling(lim)
         idx = list(parts.roles[goal.role])
         if method == "yip2014":
-            ctrl = bl.YipCamarilloController(bl.yip_config_from(cfg), feature, n, limits)
+            ctrl = bl.YipCamarilloController(
+                bl.yip_config_from(cfg), feature, n, limits, coupling=coupling
+            )
         elif parts.world is None:
             raise ValueError(f"method {method!r} needs the simulator (--arm sim)")
         elif method == "oracle":
@@ -103,16 +107,22 @@ def controller_factory(method: str) -> Callable[[Any, Any], Any] | None:
                 fn = lambda pts: feature(pts[idx]).gamma  # noqa: E731
                 return world.oracle_jacobian(fn, settle_s=ORACLE_SETTLE_S)
 
-            ctrl = bl.oracle_controller(cfg, feature, n, true_jacobian, limits)
+            ctrl = bl.oracle_controller(cfg, feature, n, true_jacobian, limits, coupling)
         else:
             from sim.nominal import nominal_model
 
             points = nominal_model(parts.world).points_fn(idx)
-            ctrl = bl.pmd_controller(cfg, feature, n, points, limits)
+            ctrl = bl.pmd_controller(cfg, feature, n, points, limits, coupling=coupling)
         ctrl.set_goal(goal.gamma_d_array)
         return ctrl
 
     return build
+
+
+def limits_coupling(limits: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    """The arm's input coupling ``(A, b)`` of ``A θ <= b`` from its JointLimits, or None."""
+    A = getattr(limits, "A", None)
+    return None if A is None else (np.asarray(A, float), np.asarray(limits.b, float))
 
 
 def config_to_dict(cfg: ControllerConfig) -> dict[str, Any]:

@@ -102,6 +102,12 @@ class ControllerConfig:
     """Relative EDE improvement required over K steps (0.01 = 1 %)."""
     max_consecutive_solver_failures: int = 5
     """After this many failed solves in a row the status becomes ``fault_solver``."""
+    lag_compensation: bool = False
+    """Step on (and converge by) the error predicted at the commanded reference,
+    e_f + Ĵ(θ_ref − θ_f), instead of the filtered error e_f (the paper). Γ_f lags the robot
+    by ~1/Λ (0.5 s, 7 steps at the paper's Λ = 2 1/s and 15 Hz); a bounded step keeps
+    moving until Γ_f arrives and overshoots by that lag. θ_f lags the same way, so Ĵ(θ_ref − θ_f)
+    is the motion the filter has not shown yet (and the motors have not made yet)."""
 
     def __post_init__(self) -> None:
         _validate(self)

@@ -3,6 +3,8 @@ r"""Constraints of the DD-PMI step, all turned into ``lb <= Δθ <= ub`` and ``G
 * Joint limits: ``lower <= θ_ref + Δθ <= upper`` intersected with the step box
   ``Δθmin <= Δθ <= Δθmax`` (:func:`step_bounds`).
 * General joint-space inequalities ``A Δθ <= b`` (the paper's): passed through as ``G, h``.
+* The arm's input coupling ``A θ <= b`` in absolute inputs (an actuator fact, e.g. the
+  cm3's cable pair never both slack): ``G = A, h = b − A θ_ref`` (:func:`coupling_rows`).
 * Feature-space inequalities on the predicted features ``Γ + Ĵ Δθ``:
 
   .. math:: C(Γ + Ĵ Δθ) \le d \ \Longrightarrow\ G = C Ĵ,\quad h = d - C Γ
@@ -67,6 +69,34 @@ def step_bounds(
     lb = np.maximum(step_lb, np.minimum(lower - theta_ref, 0.0))
     ub = np.minimum(step_ub, np.maximum(upper - theta_ref, 0.0))
     return Bounds(lb, ub)
+
+
+def coupling_rows(A: np.ndarray, b: np.ndarray, theta_ref: np.ndarray) -> LinearInequality:
+    """The absolute input coupling ``A (θ_ref + Δθ) <= b`` as rows on Δθ.
+
+    ``G = A``, ``h = max(b − A θ_ref, 0)``: a reference already outside (the measured θ
+    may lag the setpoint across the edge) may not get worse, and Δθ = 0 stays feasible.
+    """
+    return LinearInequality(A, np.maximum(b - A @ theta_ref, 0.0))
+
+
+def check_coupling(coupling, n: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """Validated ``(A (m, n), b (m,))`` copies, or None for no coupling (or zero rows).
+
+    Raises:
+        ValueError: on shapes that do not match ``n`` or non-finite entries.
+    """
+    if coupling is None or coupling[0] is None or np.shape(coupling[0])[0] == 0:
+        return None
+    A, b = (
+        np.atleast_2d(np.asarray(coupling[0], float)),
+        np.atleast_1d(np.asarray(coupling[1], float)),
+    )
+    if A.shape[1] != n or b.shape != (A.shape[0],):
+        raise ValueError(f"coupling A must be (m, {n}) and b (m,), got {A.shape}, {b.shape}")
+    if not (np.isfinite(A).all() and np.isfinite(b).all()):
+        raise ValueError("coupling A and b must be finite")
+    return A.copy(), b.copy()
 
 
 def stack(parts: Sequence[LinearInequality]) -> LinearInequality | None:

@@ -33,6 +33,8 @@ from app.control.constraints import (
     Bounds,
     FeatureConstraint,
     LinearInequality,
+    check_coupling,
+    coupling_rows,
     stack,
     step_bounds,
 )
@@ -48,7 +50,7 @@ from app.control.metrics import ede as ede_of
 from app.control.metrics import ymm
 from app.control.probing import Prober, StallMonitor
 from app.control.protocol import STATUSES, Controller, ControllerState, StepOutput
-from app.control.step import solve_validated
+from app.control.step import StepResult, solve_validated
 
 __all__ = ["STATUSES", "Controller", "ControllerState", "DDPMIController", "StepOutput"]
 
@@ -76,6 +78,7 @@ class DDPMIController:
         limits: tuple[np.ndarray, np.ndarray] | None = None,
         *,
         weights: np.ndarray | None = None,
+        coupling: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         """Args:
         config: the parameters (see :class:`ControllerConfig`).
@@ -84,6 +87,8 @@ class DDPMIController:
         limits: absolute joint limits ``(lower, upper)``, each ``(n,)`` joint units, or None.
         weights: per-component weights w ``(N,)`` (finite, > 0) of the weighted step and
             EDE ‖diag(w) e‖; None: unweighted (the paper).
+        coupling: the arm's absolute input coupling ``(A (m, n), b (m,))``, ``A θ <= b``
+            (an actuator fact, :class:`app.backend.arm.JointLimits`), or None.
 
         Raises:
             ValueError: on inconsistent sizes or limits.
@@ -101,6 +106,8 @@ class DDPMIController:
             if not (lo <= hi).all() or np.isnan(lo).any() or np.isnan(hi).any():
                 raise ValueError(f"joint limits need lower <= upper, got {lo} and {hi}")
             self._limits = (lo, hi)
+        self._coupling = check_coupling(coupling, self._n)
+        self._ref = np.zeros(self._n)
         self._joint_ineq: LinearInequality | None = None
         self._feature_constraints: tuple[FeatureConstraint, ...] = ()
         self._gamma_d: np.ndarray | None = None
@@ -231,7 +238,7 @@ class DDPMIController:
         self._theta_f: np.ndarray | None = None
         self._gamma_f: np.ndarray | None = None
         self._error: np.ndarray | None = None
-        self._ede = math.nan
+        self._ede = self._ede_ahead = math.nan
         self._update: JacobianUpdate | None = None
         self._bounds: Bounds | None = None
         self._degenerate = False
@@ -270,8 +277,9 @@ class DDPMIController:
         )
 
     def _converged_now(self) -> bool:
-        """EDE <= ε (a subclass hook: a moving goal is never reached for good)."""
-        return self._ede <= self._cfg.eps
+        """EDE <= ε, and so is the lag-compensated EDE when that is on (a subclass hook: a
+        moving goal is never reached for good)."""
+        return max(self._ede, self._ede_ahead) <= self._cfg.eps
 
     def _step_error(self, e: np.ndarray, points: np.ndarray) -> np.ndarray:
         """The error the step minimises (a subclass hook): the filtered e."""
@@ -339,7 +347,7 @@ class DDPMIController:
         self._theta_f, self._gamma_f, self._degenerate = theta_f, gamma_f, fv.degenerate
         self._learn(theta_f, gamma_f)
         bounds = step_bounds(ref, self._step_lb, self._step_ub, self._limits)
-        self._bounds = bounds
+        self._bounds, self._ref = bounds, ref
         if self._prober is not None and (out := self._probe(theta, points, bounds)) is not None:
             return out
         if self._gamma_d is None:
@@ -347,6 +355,10 @@ class DDPMIController:
             return self._emit(np.zeros(n), "no_goal", "no goal set")
         e = feature_error(gamma_f, self._gamma_d)
         self._error, self._ede = e, ede_of(e if self._w is None else self._w * e)
+        self._ede_ahead = self._ede
+        if self._cfg.lag_compensation:  # the error where the reference is taking the robot
+            e = e + self._J @ (ref - theta_f)
+            self._ede_ahead = ede_of(e if self._w is None else self._w * e)
         if self._converged_now():
             self._rebase = True
             self._stall.reset()
@@ -356,21 +368,32 @@ class DDPMIController:
                 return out
         return self._solve(self._step_error(e, points), bounds, points)
 
-    def _solve(self, e: np.ndarray, bounds: Bounds, points: np.ndarray) -> StepOutput:
+    def _inequalities(self, points: np.ndarray) -> LinearInequality | None:
+        """The rows ``G Δθ <= h`` of this step: the paper's A Δθ <= b, the arm's coupling,
+        and the feature constraints."""
         parts = [] if self._joint_ineq is None else [self._joint_ineq]
+        if self._coupling is not None:
+            parts.append(coupling_rows(*self._coupling, self._ref))
         if self._feature_constraints:
             # linearise at the latest raw features, not the filtered ones: Γ_f lags by
             # ~1/Λ (0.5 s in the paper), and a keep-out region must hold for the real robot
             gamma_now = self._feature(points).gamma
             parts += [c.inequality(gamma_now, self._J) for c in self._feature_constraints]
-        ineq = stack(parts)
-        G, h = (None, None) if ineq is None else ineq
+        return stack(parts)
+
+    def _solve_step(self, e: np.ndarray, bounds: Bounds, G, h) -> StepResult:
+        """The step law (a subclass hook): DD-PMI's constrained least squares."""
         cfg = self._cfg
         J = self._J
         if self._w is not None:  # weighted LS: min ‖W(ĴΔθ + e)‖²
             J, e = self._w[:, None] * J, self._w * e
         # the inputs are well formed here (finite Ĵ, e, G; lb <= 0 <= ub): skip re-validation
-        res = solve_validated(J, e, bounds.lb, bounds.ub, G, h, cfg.qp_backend, cfg.damping)
+        return solve_validated(J, e, bounds.lb, bounds.ub, G, h, cfg.qp_backend, cfg.damping)
+
+    def _solve(self, e: np.ndarray, bounds: Bounds, points: np.ndarray) -> StepOutput:
+        ineq = self._inequalities(points)
+        G, h = (None, None) if ineq is None else ineq
+        res = self._solve_step(e, bounds, G, h)
         self._solve_time = res.solve_time_s
         if res.status == "optimal":
             self._failures = 0
@@ -378,7 +401,7 @@ class DDPMIController:
         self._failures += 1
         status = (
             "fault_solver"
-            if self._failures >= cfg.max_consecutive_solver_failures
+            if self._failures >= self._cfg.max_consecutive_solver_failures
             else "solver_failed"
         )
         return self._emit(res.dtheta, status, f"{res.status}: {res.reason}")

@@ -97,12 +97,13 @@ class DynamicDDPMIController(DDPMIController):
         *,
         weights: np.ndarray | None = None,
         dynamic: DynamicConfig | None = None,
+        coupling: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         """Args: as :class:`DDPMIController`, plus ``dynamic`` (None: the defaults)."""
         self.dynamic = dynamic or DynamicConfig()
         self._rate: np.ndarray | None = None
         self._goal_at_anchor: np.ndarray | None = None
-        super().__init__(config, feature, n_joints, limits, weights=weights)
+        super().__init__(config, feature, n_joints, limits, weights=weights, coupling=coupling)
 
     # --- the moving goal ----------------------------------------------------------------
     def set_goal_motion(self, gamma_d: np.ndarray, gamma_d_rate: np.ndarray | None) -> None:

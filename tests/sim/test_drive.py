@@ -1,4 +1,9 @@
-"""The cm3 drive: the hysteresis loop has the configured width; slack is a dead band."""
+"""The cm3 drive: the hysteresis loop has the configured width; slack is a dead band.
+
+The sweeps drive the plant itself (a private rollout of the physics, no arm): the arm
+keeps the cable pair out of its both-slack square (tests/sim/test_cable_pair.py), and
+these tests measure the drive's slack and friction as they are.
+"""
 
 from __future__ import annotations
 
@@ -6,13 +11,15 @@ import numpy as np
 import pytest
 
 from sim import ActuationConfig
+from sim.rollout import Rollout
 
 from .conftest import ready_world
 
 
-def tip_angle_deg(world) -> float:
+def tip_angle_deg(world, data=None) -> float:
     """Bend of the tip in the x-z plane (roll 0), deg; positive towards -z."""
-    x = world.data.site_xmat[world.model.site("tip").id].reshape(3, 3)[:, 0]
+    data = world.data if data is None else data
+    x = data.site_xmat[world.model.site("tip").id].reshape(3, 3)[:, 0]
     return float(np.degrees(np.arctan2(-x[2], x[0])))
 
 
@@ -21,19 +28,20 @@ def sweep(world, amplitude: float, n: int) -> np.ndarray:
 
     Returns ``(k, 2)`` rows (u, tip angle) of the down and the up branch.
     """
-    arm = world.arm
-    arm.move_jp(np.array([0.0, 0.0, 0.0])).wait(10.0)
+    r = Rollout(world)
+    r.move(np.zeros(3), speed_fraction=0.3)
+    r.settle(0.5)
     legs = [
         np.linspace(0, amplitude, n // 2),
         np.linspace(amplitude, -amplitude, n),
         np.linspace(-amplitude, amplitude, n),
     ]
+    period = int(round(world.control_period_s / world.model.opt.timestep))
     rows = []
     for leg in legs:
         for u in leg:
-            arm.servo_jp(np.array([u, -u, 0.0]))
-            arm.advance(world.control_period_s)
-            rows.append((u, tip_angle_deg(world)))
+            r.steps(period, np.array([u, -u, 0.0]))
+            rows.append((u, tip_angle_deg(world, r.data)))
     rows = np.array(rows)
     return rows[n // 2 : n // 2 + n], rows[n // 2 + n :]
 

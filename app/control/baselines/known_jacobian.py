@@ -60,6 +60,7 @@ class KnownJacobianController:
         limits: tuple[np.ndarray, np.ndarray] | None = None,
         *,
         name: str = "known",
+        coupling: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         """Args:
         config: filter, ε, step box and solver (its learning fields are ignored).
@@ -68,11 +69,14 @@ class KnownJacobianController:
         jacobian_fn: θ -> J, called once per valid step with the measured (raw) θ.
         limits: absolute joint limits ``(lower, upper)``, each ``(n,)``, or None.
         name: label used in reasons (``oracle``, ``pmd``).
+        coupling: the arm's absolute input coupling ``(A, b)``, ``A θ <= b``, or None.
 
         Raises:
             ValueError: on inconsistent sizes or limits (as DDPMIController).
         """
-        self._inner = DDPMIController(frozen_estimator(config), feature, n_joints, limits)
+        self._inner = DDPMIController(
+            frozen_estimator(config), feature, n_joints, limits, coupling=coupling
+        )
         self._fn = jacobian_fn
         self._n, self._N = int(n_joints), int(feature.dim)
         self._name = name

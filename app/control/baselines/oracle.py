@@ -21,6 +21,7 @@ def oracle_controller(
     n_joints: int,
     true_jacobian: JacobianFn,
     limits: tuple[np.ndarray, np.ndarray] | None = None,
+    coupling: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> KnownJacobianController:
     """A controller that asks ``true_jacobian(θ)`` for dΓ/dθ before every step.
 
@@ -30,5 +31,8 @@ def oracle_controller(
         n_joints: n.
         true_jacobian: θ ``(n,)`` -> dΓ/dθ ``(N, n)`` of the real plant at its current state.
         limits: absolute joint limits, or None.
+        coupling: the arm's absolute input coupling ``(A, b)``, or None.
     """
-    return KnownJacobianController(config, feature, n_joints, true_jacobian, limits, name="oracle")
+    return KnownJacobianController(
+        config, feature, n_joints, true_jacobian, limits, name="oracle", coupling=coupling
+    )

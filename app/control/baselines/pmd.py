@@ -71,6 +71,7 @@ def pmd_controller(
     limits: tuple[np.ndarray, np.ndarray] | None = None,
     *,
     fd_deltas: np.ndarray | None = None,
+    coupling: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> KnownJacobianController:
     """DD-PMI's step with the model Jacobian of ``points_model`` at the measured θ.
 
@@ -81,10 +82,13 @@ def pmd_controller(
         points_model: θ -> modelled marker pixels ``(M, 2)``, in the feature's point order.
         limits: absolute joint limits, or None.
         fd_deltas: finite-difference steps ``(n,)``; None: 10 % of the step bound Δθmax.
+        coupling: the arm's absolute input coupling ``(A, b)``, or None.
     """
     if fd_deltas is None:
         if config.step_max is None:
             raise ValueError("pmd needs fd_deltas or config.step_max")
         fd_deltas = 0.1 * np.asarray(config.step_max, dtype=float)
     fn = model_jacobian(points_model, feature, np.asarray(fd_deltas, dtype=float))
-    return KnownJacobianController(config, feature, n_joints, fn, limits, name="pmd")
+    return KnownJacobianController(
+        config, feature, n_joints, fn, limits, name="pmd", coupling=coupling
+    )

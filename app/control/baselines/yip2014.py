@@ -36,25 +36,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterable
 
 import numpy as np
 
 from app.control.baselines.yip_config import YipConfig
-from app.control.constraints import (
-    Bounds,
-    FeatureConstraint,
-    LinearInequality,
-    stack,
-    step_bounds,
-)
-from app.control.estimator import JacobianUpdate, broyden_update
-from app.control.features import FeatureFunction, feature_error
-from app.control.filters import LowPass
-from app.control.metrics import ede as ede_of
-from app.control.metrics import ymm
-from app.control.probing import Prober, StallMonitor
-from app.control.protocol import ControllerState, StepOutput
+from app.control.config import ControllerConfig, J0Config
+from app.control.constraints import Bounds
+from app.control.controller import DDPMIController
+from app.control.estimator import JacobianUpdate
+from app.control.features import FeatureFunction
 from app.control.step import StepResult, constrained_step
 
 
@@ -100,8 +90,27 @@ def min_effort_step(
     return res._replace(dtheta=res.dtheta * w)
 
 
-class YipCamarilloController:
-    """Model-less control after Yip & Camarillo 2014 (implements :class:`~app.control.Controller`)."""
+def ddpmi_form(config: YipConfig) -> ControllerConfig:
+    """The DD-PMI machinery's configuration for Yip's loop: α as β, the wiggle as probing,
+    the actuator gate, stall re-wiggle as re-probe (filter, ε, bounds and solver shared)."""
+    return ControllerConfig(
+        beta=config.alpha,
+        j0=J0Config(mode="probe", probe_settle_calls=config.probe_settle_calls,
+                    probe_min_motion=config.probe_min_motion),
+        eps=config.eps, filter_lambda=config.filter_lambda, period_s=config.period_s,
+        step_max=tuple(config.step_max), qp_backend=config.qp_backend,
+        gate_fraction=config.gate_fraction, stall_reprobe=config.stall_rewiggle,
+        stall_window=config.stall_window, stall_improvement=config.stall_improvement,
+        max_consecutive_solver_failures=config.max_consecutive_solver_failures,
+    )  # fmt: skip
+
+
+class YipCamarilloController(DDPMIController):
+    """Model-less control after Yip & Camarillo 2014 (implements :class:`~app.control.Controller`).
+
+    It shares DD-PMI's filters, probing (the wiggle), reset, setters and state, and replaces
+    two pieces: the update gate on the tip's motion and the minimum-effort step.
+    """
 
     def __init__(
         self,
@@ -109,231 +118,54 @@ class YipCamarilloController:
         feature: FeatureFunction,
         n_joints: int,
         limits: tuple[np.ndarray, np.ndarray] | None = None,
+        *,
+        coupling: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         """Args:
         config: the parameters (:class:`YipConfig`).
         feature: Γ(v).
         n_joints: n.
         limits: absolute joint limits ``(lower, upper)``, each ``(n,)``, or None.
+        coupling: the arm's absolute input coupling ``(A, b)``, ``A θ <= b``, or None.
 
         Raises:
             ValueError: on inconsistent sizes or limits.
         """
-        self._n, self._N, self._M = int(n_joints), int(feature.dim), int(feature.num_points)
-        if len(config.step_max) != self._n:
-            raise ValueError(f"step_max has {len(config.step_max)} entries for {self._n} joints")
-        self._feature = feature
-        self._limits = None
-        if limits is not None:
-            lo, hi = (np.asarray(x, dtype=float) for x in limits)
-            if lo.shape != (self._n,) or hi.shape != (self._n,) or not (lo <= hi).all():
-                raise ValueError(f"joint limits need shape ({self._n},) and lower <= upper")
-            self._limits = (lo, hi)
-        self._joint_ineq: LinearInequality | None = None
-        self._feature_constraints: tuple[FeatureConstraint, ...] = ()
-        self._gamma_d: np.ndarray | None = None
-        self._set(config)
-        self.reset()
+        if len(config.step_max) != n_joints:
+            raise ValueError(f"step_max has {len(config.step_max)} entries for {n_joints} joints")
+        self._yip = config
+        super().__init__(ddpmi_form(config), feature, n_joints, limits, coupling=coupling)
 
-    def _set(self, cfg: YipConfig) -> None:
-        self._cfg = cfg
-        self._w = np.array(cfg.step_max, dtype=float)
-        self._stall = StallMonitor(cfg.stall_window, cfg.stall_improvement)
-
-    # --- configuration -------------------------------------------------------------------
     @property
-    def config(self) -> YipConfig:
+    def config(self) -> YipConfig:  # type: ignore[override]
         """The current parameters."""
-        return self._cfg
+        return self._yip
 
     def set_config(self, config) -> None:
         """Take a :class:`YipConfig`, or the shared fields (ε, Λ, dt, Δθmax, solver) of a
         DD-PMI ``ControllerConfig`` (what the console's parameter panel sends)."""
         if not isinstance(config, YipConfig):
-            step_max = config.step_max if config.step_max is not None else self._cfg.step_max
+            step_max = config.step_max if config.step_max is not None else self._yip.step_max
             config = dataclasses.replace(
-                self._cfg, eps=config.eps, filter_lambda=config.filter_lambda,
+                self._yip, eps=config.eps, filter_lambda=config.filter_lambda,
                 period_s=config.period_s, step_max=tuple(step_max),
                 qp_backend=config.qp_backend,
             )  # fmt: skip
         if len(config.step_max) != self._n:
             raise ValueError(f"step_max has {len(config.step_max)} entries for {self._n} joints")
-        self._set(config)
-        for f in (self._theta_filter, self._points_filter):
-            f.set_gain(config.filter_lambda, config.period_s)
+        self._yip = config
+        super().set_config(ddpmi_form(config))
 
-    def set_goal(self, gamma_d: np.ndarray) -> None:
-        """Set Γd, ``(N,)`` (finite)."""
-        g = np.asarray(gamma_d, dtype=float)
-        if g.shape != (self._N,) or not np.isfinite(g).all():
-            raise ValueError(f"gamma_d must be finite with shape ({self._N},), got {g}")
-        self._gamma_d = g.copy()
-        self._stall.reset()
+    def _update_jacobian(self, dtheta: np.ndarray, dgamma: np.ndarray) -> JacobianUpdate:
+        """Update only once the tip moved too (‖ΔΓ‖ >= min motion); smaller motions accumulate."""
+        if float(np.linalg.norm(dgamma)) < self._yip.min_feature_motion:
+            return JacobianUpdate(self._J, False, "not_informative")
+        return super()._update_jacobian(dtheta, dgamma)
 
-    def clear_goal(self) -> None:
-        """Remove the goal."""
-        self._gamma_d = None
-
-    def set_joint_constraints(self, A: np.ndarray | None, b: np.ndarray | None) -> None:
-        """A Δθ <= b (``(m, n)``, ``(m,)``); None clears."""
-        if A is None or np.shape(A)[0] == 0:
-            self._joint_ineq = None
-            return
-        A, b = np.atleast_2d(np.asarray(A, float)), np.atleast_1d(np.asarray(b, float))
-        if A.shape[1] != self._n or b.shape != (A.shape[0],):
-            raise ValueError(f"A must be (m, {self._n}) and b (m,), got {A.shape}, {b.shape}")
-        self._joint_ineq = LinearInequality(A.copy(), b.copy())
-
-    def set_feature_constraints(self, constraints: Iterable[FeatureConstraint]) -> None:
-        """Feature-space constraints, linearised with Ĵ."""
-        self._feature_constraints = tuple(constraints)
-
-    def reset(self) -> None:
-        """Forget Ĵ, the filters and counters; wiggle again at the next call with a goal."""
-        cfg = self._cfg
-        self._J = np.ones((self._N, self._n))
-        self._theta_filter = LowPass(cfg.filter_lambda, cfg.period_s)
-        self._points_filter = LowPass(cfg.filter_lambda, cfg.period_s)
-        self._anchor: tuple[np.ndarray, np.ndarray] | None = None
-        self._prober: Prober | None = None
-        self._probe_pending = True
-        self._stall.reset()
-        self._k = self._failures = 0
-        self._theta_f = self._gamma_f = self._error = None
-        self._ede = math.nan
-        self._update: JacobianUpdate | None = None
-        self._bounds: Bounds | None = None
-        self._degenerate = False
-        self._solve_time = 0.0
-        self._out = StepOutput(np.zeros(self._n), "no_goal", "not started")
-
-    # --- the step --------------------------------------------------------------------------
-    def _emit(self, dtheta: np.ndarray, status: str, reason: str) -> StepOutput:
-        self._out = StepOutput(dtheta, status, reason)
-        return self._out
-
-    def _learn(self, theta_f: np.ndarray, gamma_f: np.ndarray) -> None:
-        """Gated Broyden update from the anchor; small motions keep accumulating."""
-        self._update = None
-        if self._anchor is None:
-            self._anchor = (theta_f, gamma_f)
-            return
-        dth, dga = theta_f - self._anchor[0], gamma_f - self._anchor[1]
-        if float(np.linalg.norm(dga)) < self._cfg.min_feature_motion:
-            self._update = JacobianUpdate(self._J, False, "not_informative")
-            return
-        upd = broyden_update(
-            self._J, dth, dga, self._cfg.alpha, gate=self._cfg.gate_fraction, step_scale=self._w
-        )
-        self._update = upd
-        self._J = upd.J
-        if upd.reason not in ("tiny_step", "not_informative"):
-            self._anchor = (theta_f, gamma_f)
-
-    def _probe(self, theta, points, bounds: Bounds) -> StepOutput | None:
-        if self._prober is None:
-            cfg = self._cfg
-            self._prober = Prober(np.ones((self._N, self._n)), self._w,
-                                  cfg.probe_settle_calls, cfg.probe_min_motion)  # fmt: skip
-            self._probe_pending = False
-            self._stall.reset()
-        act = self._prober.step(theta, self._feature(points).gamma, bounds.lb, bounds.ub)
-        self._anchor = None  # no Broyden update across wiggle moves
-        if not act.done:
-            return self._emit(np.clip(act.dtheta, bounds.lb, bounds.ub), "probing", act.reason)
-        self._J = self._prober.jacobian
-        self._prober = None
-        return None
-
-    def step(
-        self,
-        theta: np.ndarray,
-        points: np.ndarray,
-        *,
-        valid: np.ndarray | None = None,
-        theta_reference: np.ndarray | None = None,
-    ) -> StepOutput:
-        """One control period (same contract as :meth:`DDPMIController.step`)."""
-        self._k += 1
-        n = self._n
-        theta = np.asarray(theta, dtype=float)
-        points = np.asarray(points, dtype=float)
-        if theta.shape != (n,) or points.shape != (self._M, 2):
-            raise ValueError(f"theta must be ({n},) and points ({self._M}, 2)")
-        ref = theta if theta_reference is None else np.asarray(theta_reference, dtype=float)
-        self._update, self._solve_time = None, 0.0
-        if valid is not None and not np.all(valid):
-            self._anchor = None
-            return self._emit(np.zeros(n), "hold_invalid", "tracker lost a feature")
-        if not (np.isfinite(theta).all() and np.isfinite(ref).all() and np.isfinite(points).all()):
-            self._anchor = None
-            return self._emit(np.zeros(n), "hold_invalid", "non-finite joints or features")
-        theta_f = self._theta_filter(theta)
-        fv = self._feature(self._points_filter(points))
-        self._theta_f, self._gamma_f, self._degenerate = theta_f, fv.gamma, fv.degenerate
-        self._learn(theta_f, fv.gamma)
-        bounds = step_bounds(ref, -self._w, self._w, self._limits)
-        self._bounds = bounds
-        if self._prober is not None and (out := self._probe(theta, points, bounds)) is not None:
-            return out
-        if self._gamma_d is None:
-            self._error, self._ede, self._anchor = None, math.nan, None
-            return self._emit(np.zeros(n), "no_goal", "no goal set")
-        e = feature_error(fv.gamma, self._gamma_d)
-        self._error, self._ede = e, ede_of(e)
-        if self._ede <= self._cfg.eps:
-            self._anchor = None
-            self._stall.reset()
-            return self._emit(np.zeros(n), "converged", f"EDE {self._ede:.3g} <= ε")
-        stalled = self._cfg.stall_rewiggle and self._stall.update(self._ede)
-        if self._probe_pending or stalled:
-            if (out := self._probe(theta, points, bounds)) is not None:
-                return out
-        return self._solve(e, bounds)
-
-    def _solve(self, e: np.ndarray, bounds: Bounds) -> StepOutput:
-        cfg = self._cfg
-        parts = [] if self._joint_ineq is None else [self._joint_ineq]
-        parts += [c.inequality(self._gamma_f, self._J) for c in self._feature_constraints]
-        ineq = stack(parts)
-        G, h = (None, None) if ineq is None else ineq
+    def _solve_step(self, e: np.ndarray, bounds: Bounds, G, h) -> StepResult:
+        """The minimum-effort step towards the proportional task step Δx_d."""
+        cfg = self._yip
         dx_d = task_step(e, cfg.kp, cfg.max_task_step)
-        res = min_effort_step(self._J, dx_d, self._w, cfg.rho, bounds.lb, bounds.ub, G, h,
-                              backend=cfg.qp_backend)  # fmt: skip
-        self._solve_time = res.solve_time_s
-        if res.status == "optimal":
-            self._failures = 0
-            return self._emit(res.dtheta, "ok", "")
-        self._failures += 1
-        fault = self._failures >= cfg.max_consecutive_solver_failures
-        return self._emit(res.dtheta, "fault_solver" if fault else "solver_failed",
-                          f"{res.status}: {res.reason}")  # fmt: skip
-
-    # --- inspection ------------------------------------------------------------------------
-    @property
-    def jacobian(self) -> np.ndarray:
-        """Ĵ, ``(N, n)`` (a copy)."""
-        return self._J.copy()
-
-    @property
-    def state(self) -> ControllerState:
-        """Snapshot after the last call (copies)."""
-
-        def cp(x):
-            return None if x is None else x.copy()
-
-        upd = self._update
-        return ControllerState(
-            J=self._J.copy(), theta_f=cp(self._theta_f), gamma_f=cp(self._gamma_f),
-            gamma_d=cp(self._gamma_d), error=cp(self._error), ede=self._ede, ymm=ymm(self._J),
-            last_dtheta=self._out.dtheta.copy(),
-            last_update=None if upd is None else upd._replace(J=upd.J.copy()),
-            converged=self._out.status == "converged",
-            probing=self._prober is not None or self._probe_pending, step_index=self._k,
-            consecutive_solver_failures=self._failures,
-            residual=math.nan if upd is None else upd.residual, status=self._out.status,
-            reason=self._out.reason, feature_degenerate=self._degenerate,
-            solve_time_s=self._solve_time,
-            lb=None if self._bounds is None else self._bounds.lb.copy(),
-            ub=None if self._bounds is None else self._bounds.ub.copy(),
-        )  # fmt: skip
+        w = np.asarray(cfg.step_max, dtype=float)
+        return min_effort_step(self._J, dx_d, w, cfg.rho, bounds.lb, bounds.ub, G, h,
+                               backend=cfg.qp_backend)  # fmt: skip
