@@ -17,6 +17,10 @@ A joint map is a TOML file (built-ins in ``jointmaps/``; see the README, "The jo
     joints = ["wrist_pitch1", "wrist_pitch2"]   # paired joints are always sent equal
     scale = [1.0, 1.0]        # q_joint = scale * input   (default 1)
 
+    [[coupling]]              # optional actuator fact on the inputs: sum(c_i u_i) <= bound
+    coefficients = { tendon_a = -1.0, tendon_b = -1.0 }
+    bound = -0.0003           # e.g. a cable pair never both slack
+
 Mapping (``S`` the joints of input ``i``, ``s_j`` their scales):
 
 .. math::  u_i = \\frac{1}{|S|} \\sum_{j \\in S} q_j / s_j, \\qquad q_j = s_j\\, u_i .
@@ -99,6 +103,8 @@ class JointMap:
     """Every joint of ``measured_js``, in order."""
     inputs: tuple[InputSpec, ...]
     """The controller's inputs, in order."""
+    couplings: tuple[tuple[tuple[float, ...], float], ...] = ()
+    """Rows ``(coefficients per input, bound)`` of the inputs' coupling ``A u <= b``."""
     source: str = "<memory>"
     """File the map was read from."""
 
@@ -184,7 +190,11 @@ class JointMap:
             ends = np.stack([self.lower[rows] / a[rows, i], self.upper[rows] / a[rows, i]])
             lo.append(float(np.max(np.min(ends, axis=0))))
             hi.append(float(np.min(np.max(ends, axis=0))))
-        return JointLimits(lower=np.array(lo), upper=np.array(hi))
+        if not self.couplings:
+            return JointLimits(lower=np.array(lo), upper=np.array(hi))
+        A = np.array([row for row, _ in self.couplings])
+        b = np.array([bound for _, bound in self.couplings])
+        return JointLimits(lower=np.array(lo), upper=np.array(hi), A=A, b=b)
 
     @property
     def input_max_step(self) -> np.ndarray:
@@ -251,6 +261,21 @@ def _input(table: dict[str, Any], where: str, known: set[str]) -> InputSpec:
     return InputSpec(name=name, joints=tuple(joints), scale=tuple(float(s) for s in scale))
 
 
+def _coupling(
+    table: dict[str, Any], where: str, inputs: list[str]
+) -> tuple[tuple[float, ...], float]:
+    coeffs = _need(table, "coefficients", dict, where)
+    unknown = [k for k in coeffs if k not in inputs]
+    if unknown or not coeffs:
+        raise JointMapError(f"{where}: 'coefficients' must name inputs of {inputs}, got {coeffs}")
+    if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in coeffs.values()):
+        raise JointMapError(f"{where}: 'coefficients' must be numbers, got {coeffs}")
+    if not any(v != 0 for v in coeffs.values()):
+        raise JointMapError(f"{where}: 'coefficients' are all zero")
+    bound = float(_need(table, "bound", (int, float), where))
+    return tuple(float(coeffs.get(name, 0.0)) for name in inputs), bound
+
+
 def parse_joint_map(data: dict[str, Any], source: str = "<memory>") -> JointMap:
     """Validate a parsed TOML document into a :class:`JointMap`.
 
@@ -278,7 +303,15 @@ def parse_joint_map(data: dict[str, Any], source: str = "<memory>") -> JointMap:
     description = data.get("description", "")
     if not isinstance(description, str):
         raise JointMapError(f"{source}: 'description' must be a string")
-    jm = JointMap(description=description, joints=joints, inputs=inputs, source=source)
+    couplings_raw = data.get("coupling", [])
+    if not isinstance(couplings_raw, list):
+        raise JointMapError(f"{source}: 'coupling' must be [[coupling]] tables")
+    couplings = tuple(
+        _coupling(t, f"{source}: [[coupling]] #{k + 1}", [i.name for i in inputs])
+        for k, t in enumerate(couplings_raw)
+    )
+    jm = JointMap(description=description, joints=joints, inputs=inputs, couplings=couplings,
+                  source=source)  # fmt: skip
     limits = jm.input_limits
     for spec, lo, hi in zip(inputs, limits.lower, limits.upper, strict=True):
         if not lo < hi:

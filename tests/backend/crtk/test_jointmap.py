@@ -42,6 +42,14 @@ def test_input_limits_and_steps_follow_the_scales() -> None:
     np.testing.assert_allclose(cm3.input_max_step[:2], [1e-4, 1e-4])
 
 
+def test_cm3_cable_pair_coupling_is_in_the_input_limits() -> None:
+    limits = load_joint_map("cm3_discs").input_limits
+    np.testing.assert_allclose(limits.A, [[-1.0, -1.0, 0.0]])
+    q = limits.clip(np.array([0.0, 0.0, 0.5]))  # both cables paid out: raised onto the edge
+    assert q[0] + q[1] == pytest.approx(0.0003) and q[2] == 0.5
+    assert load_joint_map("snake5mm").input_limits.A is None
+
+
 def _write(tmp_path, text: str):
     p = tmp_path / "map.toml"
     p.write_text(text)
@@ -72,6 +80,12 @@ JOINT = 'name = "{n}"\nlower = -1.0\nupper = 1.0\nmax_step = {s}\ntolerance = 0.
         (
             "[[joint]]\nname = 'a'\nlower = 1.0\nupper = 0.0\nmax_step = 0.01\ntolerance = 0.4\n",
             "'lower' must be below 'upper'",
+        ),
+        (
+            "[[joint]]\n"
+            + JOINT.format(n="a", s=0.01)
+            + '[[input]]\nname="x"\njoints=["a"]\n[[coupling]]\ncoefficients={y=1.0}\nbound=0\n',
+            "'coefficients' must name inputs of ['x']",
         ),
         ("[[joint]]\nname = 'a'\nupper = 1.0\n", "missing key 'lower'"),
         ("[[joint]\n", "not valid TOML"),
