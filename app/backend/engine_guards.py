@@ -9,9 +9,14 @@ are fit to act on, so that a bad frame or a stuck goal stops the arm instead of 
   constant clock offset or a steady pipeline delay does not count) is stale: hold.
 * :class:`GapWatch`: how long something has been missing (camera frames, fresh arm
   feedback): an episode starts, is reported once, and ends.
-* :class:`StallWatch`: no EDE progress over a window of active control steps means the goal
-  is unreachable (a wall, a joint limit, a target outside the workspace): report and hold
-  rather than push forever.
+* :class:`StallWatch`: no EDE progress over a window of active control steps spent with an
+  input at its limit means the goal is unreachable
+  (the closest reachable point of a goal beyond the workspace is on its boundary): report
+  and hold rather than push forever. A stall inside the limits is a hard, slow phase
+  (contact, slack, friction: the paper's singularity phases last over 400 steps) and
+  control goes on; when the controller's own model predicts no way forward either, the
+  controller (not the goal) is stuck and that is reported (:func:`at_boundary`,
+  :func:`predicted_decrease`).
 
 They hold no reference to the engine and do no I/O; ``engine_loop`` applies their verdicts.
 """
@@ -174,6 +179,41 @@ class StallVerdict(NamedTuple):
     """Best EDE since the last progress (or reset)."""
     steps: int
     """Active steps since the last progress."""
+    predicted: float = 0.0
+    """Sum of the controller's predicted EDE decreases since the last progress (Γ units)."""
+    boundary_steps: int = 0
+    """Of those steps, how many had an input at its limit."""
+
+    @property
+    def at_boundary(self) -> bool:
+        """At least half of the steps since the last progress were spent at a limit (a
+        controller re-probing at the boundary steps off it and back)."""
+        return self.steps > 0 and self.boundary_steps >= 0.5 * self.steps
+
+    @property
+    def no_way_forward(self) -> bool:
+        """The controller's own model predicts less than 5 % of the best EDE, summed over the
+        steps since the last progress (the progress the window asked for)."""
+        return self.predicted < self.best_ede * 0.05
+
+
+def predicted_decrease(J: np.ndarray | None, e: np.ndarray | None, dtheta: np.ndarray) -> float:
+    """EDE decrease the controller's model predicts for its step, ``‖e‖ − ‖e + Ĵ Δθ‖`` (0
+    when there is no model or error; negative when it expects to get worse)."""
+    if J is None or e is None or J.shape[1] != dtheta.shape[0] or not np.isfinite(J).all():
+        return 0.0
+    e = np.asarray(e, float)
+    return float(np.linalg.norm(e) - np.linalg.norm(e + J @ dtheta))
+
+
+def at_boundary(step_max: np.ndarray | None, lb: np.ndarray | None, ub: np.ndarray | None) -> bool:
+    """An input within one step of its limit: the limits cut the step box (the bounds
+    ``lb, ub`` on Δθ are narrower than ``±step_max``). The arm's coupling (the cm3's cable
+    pair) is no such boundary: along its edge the tip reaches the same places."""
+    if lb is None or ub is None or step_max is None:
+        return False
+    step = np.asarray(step_max, float)
+    return bool((ub < step * (1.0 - 1e-9)).any() or (lb > -step * (1.0 - 1e-9)).any())
 
 
 class StallWatch:
@@ -192,15 +232,23 @@ class StallWatch:
     def reset(self) -> None:
         """Start a new window (new goal, Start, Resume, a return from teleop or a hold)."""
         self._best = math.inf
-        self._steps = 0
+        self._steps = self._boundary = 0
+        self._predicted = 0.0
 
-    def update(self, ede: float) -> StallVerdict:
-        """One active step with error ``ede`` (NaN steps do not count)."""
+    def _verdict(self) -> StallVerdict:
+        stalled = self.window_steps > 0 and self._steps >= self.window_steps
+        return StallVerdict(stalled, self._best, self._steps, self._predicted, self._boundary)
+
+    def update(self, ede: float, predicted: float = 0.0, boundary: bool = False) -> StallVerdict:
+        """One active step with error ``ede`` (NaN steps do not count), the controller's
+        predicted decrease for its step (:func:`predicted_decrease`) and whether an input is
+        at the boundary (:func:`at_boundary`)."""
         if self.window_steps <= 0 or not math.isfinite(ede):
-            return StallVerdict(False, self._best, self._steps)
+            return self._verdict()
         if ede < self._best * (1.0 - self.progress):
-            self._best, self._steps = ede, 0
+            self._best, self._steps, self._predicted, self._boundary = ede, 0, 0.0, 0
         else:
             self._steps += 1
-        stalled = self._steps >= self.window_steps
-        return StallVerdict(stalled, self._best, self._steps)
+            self._predicted += max(predicted, 0.0) if math.isfinite(predicted) else 0.0
+            self._boundary += bool(boundary)
+        return self._verdict()

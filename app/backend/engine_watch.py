@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from app.backend.arm import JointState
+from app.backend.engine_guards import at_boundary, predicted_decrease
 from app.backend.telemetry import EngineState
 
 log = logging.getLogger(__name__)
@@ -87,7 +88,9 @@ class Watchdogs:
         return "no_frame"
 
     def _stalled(self, status: str, state: Any) -> bool:
-        """Unreachable-goal check: no EDE progress over the window -> report, hold, PAUSED."""
+        """Unreachable-goal check: no EDE progress over a window spent mostly at an input's
+        limit -> report, hold, PAUSED; a stall inside the limits with no predicted way
+        forward is reported as a stuck controller (no hold)."""
         key = (id(self.goal), id(self.controller))
         if key != self._stall_key or self.state is not EngineState.RUNNING:
             self._stall_key = key
@@ -95,10 +98,24 @@ class Watchdogs:
             return False
         if status not in ("ok", "probing", "solver_failed", "settling"):
             return False
-        verdict = self.stall_watch.update(float(state.ede))
+        predicted = predicted_decrease(state.J, state.error, np.asarray(state.last_dtheta))
+        step_max = self.controller_config.step_max
+        boundary = at_boundary(step_max, state.lb, state.ub)
+        verdict = self.stall_watch.update(float(state.ede), predicted, boundary)
         if not verdict.stalled:
             return False
         window = self.config.unreachable_window_s
+        if not verdict.at_boundary:
+            if not verdict.no_way_forward:
+                return False  # a slow phase inside the workspace (contact, slack): go on
+            # inside the limits the goal may well be reachable: the estimate is what is stuck
+            self.emit("stalled",
+                      f"no EDE progress for {window:g} s (EDE {state.ede:.2f}) and the estimate"
+                      " predicts none, inside the joint limits: the controller is stuck, not the"
+                      " goal (re-probe, or set another goal)",
+                      "warning", ede=float(state.ede), best_ede=verdict.best_ede, window_s=window)  # fmt: skip
+            self.stall_watch.reset()
+            return False
         self.emit("unreachable",
                   f"no EDE progress for {window:g} s (EDE {state.ede:.2f}, best {verdict.best_ede:.2f}):"
                   " the goal looks unreachable; holding (Resume to try again, or set another goal)",

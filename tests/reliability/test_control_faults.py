@@ -35,17 +35,18 @@ def test_qp_failures_hold_are_reported_and_fault_after_five(make, backend):
     assert all(np.isfinite(r.theta_cmd).all() for r in recs)
 
 
-def test_a_zero_jacobian_stalls_and_is_reported_instead_of_pushing(make):
-    """The paper's controller cannot leave Ĵ = 0 (no step, no learning): reported, held."""
+def test_a_zero_jacobian_stalls_and_is_reported_as_stuck_not_unreachable(make):
+    """The paper's controller cannot leave Ĵ = 0 (no step, no learning): the goal is inside
+    the workspace, so the report says the controller is stuck; nothing moves."""
     engine = make("endowrist5", "free", seed=2, config=FAST)
     start(engine)  # Ĵ = 0 before the first step: no step, so no motion to learn from
     engine.controller.set_jacobian(np.zeros(engine.controller.jacobian.shape))
-    recs = run(engine, 80, lambda r: r.state is EngineState.PAUSED)
+    recs = run(engine, 80, lambda r: bool(events([r], "stalled")))
     assert held(recs)
-    assert engine.state is EngineState.PAUSED
-    (ev,) = events(recs, "unreachable")
+    (ev,) = events(recs, "stalled")
     assert ev.level == "warning" and "no EDE progress for 3 s" in ev.message
-    assert held(run(engine, 10))
+    assert "stuck, not the goal" in ev.message and not events(recs, "unreachable")
+    assert held(run(engine, 10)) and engine.state is EngineState.RUNNING
     assert np.linalg.matrix_rank(engine.controller.jacobian) == 0
 
 
