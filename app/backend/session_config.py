@@ -138,7 +138,7 @@ def config_from_dict(d: dict[str, Any]) -> ControllerConfig:
         j0["matrix"] = tuple(tuple(float(x) for x in row) for row in j0["matrix"])
     if j0.get("probe_delta") is not None:
         j0["probe_delta"] = tuple(float(x) for x in j0["probe_delta"])
-    for key in ("step_max", "step_min"):
+    for key in ("step_max", "step_min", "backlash"):
         if d.get(key) is not None:
             d[key] = tuple(float(x) for x in d[key])
     known = {f.name for f in dataclasses.fields(ControllerConfig)}

@@ -109,6 +109,12 @@ class ControllerConfig:
     moving until Γ_f arrives and overshoots by that lag. θ_f lags the same way, so Ĵ(θ_ref − θ_f)
     is the motion the filter has not shown yet (and the motors have not made yet)."""
 
+    backlash: tuple[float, ...] | None = None
+    """Dead band of each input's drive at a reversal, joint units (an actuator fact: gear
+    backlash, or a cable's friction loop). Ĵ learns from, and the lag compensation
+    predicts with, the input after this play (the motion that reaches the robot),
+    y ← clip(y, θ − w/2, θ + w/2), low-pass filtered as θ is. None: none (the paper)."""
+
     def __post_init__(self) -> None:
         _validate(self)
 
@@ -150,6 +156,8 @@ def _validate(c: ControllerConfig) -> None:
         raise ValueError(f"stall_window must be >= 2 steps, got {c.stall_window}")
     if not 0.0 < c.stall_improvement < 1.0:
         raise ValueError(f"stall_improvement must be in (0, 1), got {c.stall_improvement}")
+    if c.backlash is not None and not all(math.isfinite(w) and w >= 0.0 for w in c.backlash):
+        raise ValueError(f"backlash entries must be finite and >= 0, got {c.backlash}")
     if c.max_consecutive_solver_failures < 1:
         raise ValueError("max_consecutive_solver_failures must be >= 1")
     if (c.j0.mode == "probe" or c.stall_reprobe) and c.j0.probe_delta is None and not c.step_max:

@@ -135,6 +135,9 @@ class DDPMIController:
         d = cfg.j0.probe_delta if cfg.j0.probe_delta is not None else cfg.step_max
         self._probe_deltas = None if d is None else np.array(d, dtype=float)
         self._gate_scale = None if cfg.step_max is None else np.array(cfg.step_max, dtype=float)
+        if cfg.backlash is not None and len(cfg.backlash) != n:
+            raise ValueError(f"backlash has {len(cfg.backlash)} entries for {n} joints")
+        self._backlash = None if not cfg.backlash else np.array(cfg.backlash, dtype=float)
         self._stall = StallMonitor(cfg.stall_window, cfg.stall_improvement)
         self._cfg = cfg
 
@@ -145,6 +148,7 @@ class DDPMIController:
         self._apply_config(config)
         self._theta_filter.set_gain(config.filter_lambda, config.period_s)
         self._points_filter.set_gain(config.filter_lambda, config.period_s)
+        self._play_filter.set_gain(config.filter_lambda, config.period_s)
         if config.j0 != old.j0:
             self._J = initial_jacobian(config.j0, self._N, self._n)
             self._probe_pending = config.j0.mode == "probe"
@@ -229,6 +233,8 @@ class DDPMIController:
         self._theta_filter = LowPass(cfg.filter_lambda, cfg.period_s)
         self._points_filter = LowPass(cfg.filter_lambda, cfg.period_s)
         self._anchor: tuple[np.ndarray, np.ndarray] | None = None
+        self._play: np.ndarray | None = None
+        self._play_filter = LowPass(cfg.filter_lambda, cfg.period_s)
         self._rebase = True
         self._prober: Prober | None = None
         self._probe_pending = cfg.j0.mode == "probe"
@@ -275,6 +281,18 @@ class DDPMIController:
             step_scale=self._gate_scale,
             reject_ratio=cfg.reject_ratio,
         )
+
+    def _through_play(self, theta: np.ndarray, keep: bool = True) -> np.ndarray:
+        """The input after the drive's play (``backlash``): y = clip(y, θ − w/2, θ + w/2);
+        ``keep=False`` evaluates it for a reference without moving the play state."""
+        w = self._backlash
+        if w is None:
+            return theta
+        y = theta.copy() if self._play is None else self._play
+        y = np.clip(y, theta - w / 2, theta + w / 2)
+        if keep:
+            self._play = y
+        return y
 
     def _converged_now(self) -> bool:
         """EDE <= ε, and so is the lag-compensated EDE when that is on (a subclass hook: a
@@ -345,7 +363,11 @@ class DDPMIController:
         fv = self._feature(self._points_filter(points))
         gamma_f = fv.gamma
         self._theta_f, self._gamma_f, self._degenerate = theta_f, gamma_f, fv.degenerate
-        self._learn(theta_f, gamma_f)
+        # the input after the drive's play, filtered alike (θ_f itself without play)
+        theta_e = (
+            theta_f if self._backlash is None else self._play_filter(self._through_play(theta))
+        )
+        self._learn(theta_e, gamma_f)
         bounds = step_bounds(ref, self._step_lb, self._step_ub, self._limits)
         self._bounds, self._ref = bounds, ref
         if self._prober is not None and (out := self._probe(theta, points, bounds)) is not None:
@@ -357,7 +379,7 @@ class DDPMIController:
         self._error, self._ede = e, ede_of(e if self._w is None else self._w * e)
         self._ede_ahead = self._ede
         if self._cfg.lag_compensation:  # the error where the reference is taking the robot
-            e = e + self._J @ (ref - theta_f)
+            e = e + self._J @ (self._through_play(ref, keep=False) - theta_e)
             self._ede_ahead = ede_of(e if self._w is None else self._w * e)
         if self._converged_now():
             self._rebase = True
