@@ -1,7 +1,7 @@
 """``ddpmi bench battery``: the paper's experiments x methods x seeds, the parameter studies,
 and a report (``report.md``, PNG figures, ``results.json``) in ``--out``.
 
-Runs are headless lockstep sessions (:func:`app.backend.headless.run_session`) with the
+Runs are headless lockstep sessions (:func:`app.backend.session.headless.run_session`) with the
 simulator's ground-truth feature points plus the scene's pixel noise (``--no-render``)
 for the bulk, and a small rendered subset through the camera and the marker tracker.
 Each seed draws its own camera perturbation and a reachable target. Runs go to parallel
@@ -29,6 +29,8 @@ import tyro
 from app.bench import battery_specs as bs
 from app.bench.battery_exec import known_goals, stream_specs, with_shared_goals
 from app.bench.battery_store import RowStore, spec_key
+from app.bench.output import finish_report
+from app.interfaces.robots import ROBOTS
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,7 +57,7 @@ class BatteryConfig:
     """Directory for report.md, the PNG figures and results.json."""
     methods: tuple[str, ...] = ("paper", "ddpmi", "yip2014", "oracle", "pmd")
     """Methods of the main experiments."""
-    robots: tuple[str, ...] = bs.ROBOTS
+    robots: tuple[str, ...] = ROBOTS
     """Robots of the main experiments."""
     scenes: tuple[str, ...] | None = None
     """Scenes of the main experiments; None: all eight (free and rigid_flat with ``--quick``)."""
@@ -188,9 +190,4 @@ def main(argv: list[str]) -> int:
         )
         return 2
     report, rows = run(cfg, argv)
-    if cfg.json:
-        errors = sum(1 for r in rows if r.get("error"))
-        print(json.dumps({"report": str(report), "runs": len(rows), "errors": errors}))
-    else:
-        print(report)
-    return 0
+    return finish_report(report, rows, cfg.json)

@@ -88,7 +88,7 @@ class DDPMIController:
         weights: per-component weights w ``(N,)`` (finite, > 0) of the weighted step and
             EDE ‖diag(w) e‖; None: unweighted (the paper).
         coupling: the arm's absolute input coupling ``(A (m, n), b (m,))``, ``A θ <= b``
-            (an actuator fact, :class:`app.backend.arm.JointLimits`), or None.
+            (an actuator fact, :class:`app.interfaces.arm.JointLimits`), or None.
 
         Raises:
             ValueError: on inconsistent sizes or limits.

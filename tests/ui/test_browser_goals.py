@@ -1,4 +1,4 @@
-"""Issue 10's goals from a real browser: a mixed goal with its fitted arc, a drawn path followed.
+"""Shape and path goals from a real browser: a mixed goal with its fitted arc, a drawn path followed.
 
 One console (real-time MuJoCo EndoWrist, no recorder) and one headless Chromium page serve
 the module; the tests run in order as an operator would: a mixed goal (tip clicked, radius
@@ -13,7 +13,7 @@ import pathlib
 import numpy as np
 import pytest
 
-from app.backend.paths import parse_path
+from app.backend.goals.paths import parse_path
 from app.control.shape_features import KPX
 from app.ui import browser_driver as bd
 from app.ui import overlay as ov

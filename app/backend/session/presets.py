@@ -1,0 +1,153 @@
+"""Method presets: which controller configuration each ``--method`` means on each robot.
+
+``paper`` is the paper-faithful configuration (Ĵ(0) all ones, β = 0.7, Λ = 2 1/s,
+ε = 1 px, 15 Hz). ``ddpmi`` is our default: whatever ``ddpmi bench battery`` shows best
+(see docs/benchmarks.md). Step bounds are per robot, in the arm's joint units, chosen well
+below the dVRK's tracking-error tolerance (0.5 rad / 0.6 rad on the discs).
+
+The baselines ``yip2014``, ``oracle`` and ``pmd`` (:mod:`app.control.baselines`) share the
+paper's ε, filter and step box; :func:`controller_factory` builds them for the engine.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from app.control.config import ControllerConfig, J0Config, paper_config
+
+#: Baselines of the benchmark: Yip & Camarillo 2014, the true Jacobian, a nominal model.
+BASELINES = ("yip2014", "oracle", "pmd")
+#: Baselines that need the simulator (ground truth or its true camera).
+SIM_ONLY = ("oracle", "pmd")
+#: Settle time of the oracle's finite differences, s: 0.25 s matches 0.8 s to 1e-3 on
+#: endowrist5 at a third of the cost (cm3 creeps under tendon friction at any setting).
+ORACLE_SETTLE_S = 0.25
+METHODS = ("paper", "ddpmi", *BASELINES)
+
+#: Per-robot |Δθ| bound of one control step, in the order of the arm's controlled inputs.
+#: endowrist5: (wrist pitch rad, wrist yaw rad, roll rad); cm3: (tendon A m, tendon B m, roll rad).
+ROBOT_STEP_MAX: dict[str, tuple[float, ...]] = {
+    "endowrist5": (0.01, 0.01, 0.02),
+    "cm3": (5e-5, 5e-5, 0.02),
+}
+
+
+def step_max_for(robot: str, n_joints: int) -> tuple[float, ...]:
+    """The robot's per-step bound; a robot we do not know gets 0.01 per joint."""
+    bound = ROBOT_STEP_MAX.get(robot)
+    if bound is None or len(bound) != n_joints:
+        return (0.01,) * n_joints
+    return bound
+
+
+def method_config(
+    method: str, robot: str, n_joints: int, *, period_s: float = 1.0 / 15.0
+) -> ControllerConfig:
+    """The controller configuration of ``method`` on ``robot``.
+
+    Raises:
+        ValueError: for an unknown method.
+    """
+    step_max = step_max_for(robot, n_joints)
+    if method == "paper" or method in ("yip2014", "pmd"):  # the paper's ε, filter, step box
+        cfg = paper_config(n_joints, step_max)
+        return dataclasses.replace(cfg, period_s=period_s)
+    if method in ("ddpmi", "oracle"):  # the oracle: ddpmi's loop with the true Jacobian
+        # Probing Ĵ(0) + stall re-probe, no informativeness gate: the best candidate of
+        # `ddpmi bench battery` (docs/report/report.md, "Candidates"); the gate stalled cm3
+        # in its tendon dead band, J0 x100 without probing deadlocked at joint limits.
+        return ControllerConfig(
+            beta=0.7,
+            j0=J0Config(mode="probe", probe_settle_calls=2),
+            eps=1.0,
+            filter_lambda=2.0,
+            period_s=period_s,
+            step_max=step_max,
+            min_update_step=min(step_max) * 1e-3,
+            gate_fraction=0.0,
+            stall_reprobe=True,
+            lag_compensation=True,
+        )
+    raise ValueError(f"unknown method {method!r}; one of {', '.join(METHODS)}")
+
+
+def controller_factory(method: str) -> Callable[[Any, Any], Any] | None:
+    """``fn(engine, goal) -> Controller`` for a baseline; None for the DD-PMI methods.
+
+    ``oracle`` asks the simulator for the true Jacobian of the goal's feature every step;
+    ``pmd`` uses :mod:`sim.nominal` with the simulator's true camera. Both raise ValueError
+    without a simulator.
+    """
+    if method not in BASELINES:
+        return None
+
+    def build(engine: Any, goal: Any) -> Any:
+        from app.control import baselines as bl
+
+        parts, cfg, feature = engine.parts, engine.controller_config, goal.feature()
+        n = len(parts.arm.joint_names)
+        lim = parts.arm.joint_limits
+        limits = (np.asarray(lim.lower, float), np.asarray(lim.upper, float))
+        coupling = limits_coupling(lim)
+        idx = list(parts.roles[goal.role])
+        if method == "yip2014":
+            ctrl = bl.YipCamarilloController(
+                bl.yip_config_from(cfg), feature, n, limits, coupling=coupling
+            )
+        elif parts.world is None:
+            raise ValueError(f"method {method!r} needs the simulator (--arm sim)")
+        elif method == "oracle":
+            world = parts.world
+
+            def true_jacobian(_theta: np.ndarray) -> np.ndarray:
+                fn = lambda pts: feature(pts[idx]).gamma  # noqa: E731
+                return world.oracle_jacobian(fn, settle_s=ORACLE_SETTLE_S)
+
+            ctrl = bl.oracle_controller(cfg, feature, n, true_jacobian, limits, coupling)
+        else:
+            from sim.nominal import nominal_model
+
+            points = nominal_model(parts.world).points_fn(idx)
+            ctrl = bl.pmd_controller(cfg, feature, n, points, limits, coupling=coupling)
+        ctrl.set_goal(goal.gamma_d_array)
+        return ctrl
+
+    return build
+
+
+def limits_coupling(limits: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    """The arm's input coupling ``(A, b)`` of ``A θ <= b`` from its JointLimits, or None."""
+    A = getattr(limits, "A", None)
+    return None if A is None else (np.asarray(A, float), np.asarray(limits.b, float))
+
+
+def config_to_dict(cfg: ControllerConfig) -> dict[str, Any]:
+    """JSON-serialisable form of a controller configuration (stored with every recording)."""
+    return dataclasses.asdict(cfg)
+
+
+def config_from_dict(d: dict[str, Any]) -> ControllerConfig:
+    """Inverse of :func:`config_to_dict` (tuples restored, so the result equals the original)."""
+    d = dict(d)
+    j0 = dict(d.pop("j0", {}))
+    if j0.get("matrix") is not None:
+        j0["matrix"] = tuple(tuple(float(x) for x in row) for row in j0["matrix"])
+    if j0.get("probe_delta") is not None:
+        j0["probe_delta"] = tuple(float(x) for x in j0["probe_delta"])
+    for key in ("step_max", "step_min", "backlash"):
+        if d.get(key) is not None:
+            d[key] = tuple(float(x) for x in d[key])
+    known = {f.name for f in dataclasses.fields(ControllerConfig)}
+    unknown = set(d) - known
+    if unknown:
+        raise ValueError(f"unknown controller config keys: {sorted(unknown)}")
+    return ControllerConfig(j0=J0Config(**j0), **d)
+
+
+def tuple_of_floats(xs: Sequence[float]) -> tuple[float, ...]:
+    """Plain floats (JSON-friendly) from any sequence of numbers."""
+    return tuple(float(x) for x in xs)
