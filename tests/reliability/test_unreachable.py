@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.backend.telemetry import EngineState
+from app.backend.engine.telemetry import EngineState
 
 from .conftest import converged, events, run, start
 
