@@ -66,8 +66,8 @@ class BatteryConfig:
     rendered_seeds: int = 2
     """Seeds of the rendered subset (0: none)."""
     candidates: bool = True
-    """Also run the candidate defaults for ``ddpmi`` (probe, re-probe, gate, damping, J0 x100
-    with and without re-probe)."""
+    """Also run the candidate defaults for ``ddpmi`` (without lag compensation, without the
+    declared backlash, one probe settle call, a 30-step stall window, damping, J0 x100)."""
     resume: bool = False
     """Keep the runs already logged in ``--out`` (rows.jsonl) and run only the rest."""
     report_only: bool = False

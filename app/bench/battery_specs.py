@@ -139,16 +139,18 @@ def radius_specs(seeds: int, *, max_steps: int = 1500) -> list[RunSpec]:
 #: Candidate defaults for ``ddpmi``: name -> ControllerConfig fields set on top of the
 #: ``ddpmi`` preset (each names every field it depends on, so it does not drift with the preset).
 CANDIDATES: dict[str, tuple[tuple[str, Any], ...]] = {
-    "probe": (("j0.mode", "probe"), ("stall_reprobe", False), ("gate_fraction", 0.0)),
-    "probe+reprobe": (("j0.mode", "probe"), ("stall_reprobe", True), ("gate_fraction", 0.0)),
-    "probe+reprobe+gate": (("j0.mode", "probe"), ("stall_reprobe", True),
-                           ("gate_fraction", 0.05)),
-    "probe+reprobe+damping": (("j0.mode", "probe"), ("stall_reprobe", True),
-                              ("gate_fraction", 0.0), ("damping", 1.0)),
-    "J0 x100": (("j0.mode", "scaled"), ("j0.scale", 100.0), ("stall_reprobe", False),
-                ("gate_fraction", 0.0)),
+    "no lag compensation": (("j0.mode", "probe"), ("stall_reprobe", True),
+                            ("lag_compensation", False)),
+    "no backlash": (("j0.mode", "probe"), ("stall_reprobe", True), ("lag_compensation", True),
+                    ("backlash", None)),
+    "probe settle 1": (("j0.mode", "probe"), ("stall_reprobe", True), ("lag_compensation", True),
+                       ("j0.probe_settle_calls", 1)),
+    "stall window 30": (("j0.mode", "probe"), ("stall_reprobe", True),
+                        ("lag_compensation", True), ("stall_window", 30)),
+    "damping 1": (("j0.mode", "probe"), ("stall_reprobe", True), ("lag_compensation", True),
+                  ("damping", 1.0)),
     "J0 x100+reprobe": (("j0.mode", "scaled"), ("j0.scale", 100.0), ("stall_reprobe", True),
-                        ("gate_fraction", 0.0)),
+                        ("lag_compensation", True)),
 }  # fmt: skip
 
 

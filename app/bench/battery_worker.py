@@ -3,7 +3,7 @@
 :func:`execute` never raises: a run that fails (bad scene, no reachable target, a bug) is
 returned as a row with ``error`` set, so the battery goes on. The row is the ``ddpmi run``
 JSON plus the battery's keys (``group``, ``experiment``, ``label``, ``variant``, ``render``,
-``max_steps``, ``error``); traced runs also carry ``trace`` (per-step EDE, YMM, phase, the
+``max_steps``, ``error``, ``start_px``: the tip where a target run started); traced runs also carry ``trace`` (per-step EDE, YMM, phase, the
 tip or curvature points, the true contact flag) and ``frame`` (the first camera image).
 """
 
@@ -150,10 +150,17 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         cfg = RunConfig(robot=spec.robot, scene=spec.scene, method=spec.method, seed=spec.seed,
                         max_steps=spec.max_steps, render=spec.render, **goal)  # type: ignore[arg-type]  # fmt: skip
         n = 3  # both robots have three controlled inputs (sim.actuation.input_spec)
-        result, records = run_session(
-            cfg, keep_records=spec.trace, controller_config=controller_config(spec, n)
-        )
+        first: list = []  # the first record: where the tip started (Γ of a tip target)
+
+        def keep_first(rec) -> None:
+            if not first:
+                first.append(rec)
+
+        result, records = run_session(cfg, keep_records=spec.trace, on_step=keep_first,
+                                      controller_config=controller_config(spec, n))  # fmt: skip
         row.update(result)
+        if spec.goal == "target" and first and len(first[0].gamma) == 2:
+            row["start_px"] = [float(x) for x in first[0].gamma]
         row["radius_px"] = goal.get("radius")
         row["target_px"] = list(spec.target_px) if spec.target_px else None
         if spec.trace and records:

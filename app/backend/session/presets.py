@@ -36,6 +36,12 @@ ROBOT_STEP_MAX: dict[str, tuple[float, ...]] = {
 }
 
 
+#: Per-robot dead band of each input's drive at a reversal (an actuator fact, like the step
+#: bound): the cm3's cables carry a 0.3 mm friction loop (sim/models/README.md); the
+#: EndoWrist's pretensioned pairs have none.
+ROBOT_BACKLASH: dict[str, tuple[float, ...]] = {"cm3": (3e-4, 3e-4, 0.0)}
+
+
 def step_max_for(robot: str, n_joints: int) -> tuple[float, ...]:
     """The robot's per-step bound; a robot we do not know gets 0.01 per joint."""
     bound = ROBOT_STEP_MAX.get(robot)
@@ -56,10 +62,14 @@ def method_config(
     if method == "paper" or method in ("yip2014", "pmd"):  # the paper's ε, filter, step box
         cfg = paper_config(n_joints, step_max)
         return dataclasses.replace(cfg, period_s=period_s)
-    if method in ("ddpmi", "oracle"):  # the oracle: ddpmi's loop with the true Jacobian
-        # Probing Ĵ(0) + stall re-probe, no informativeness gate: the best candidate of
-        # `ddpmi bench battery` (docs/report/report.md, "Candidates"); the gate stalled cm3
-        # in its tendon dead band, J0 x100 without probing deadlocked at joint limits.
+    if method in ("ddpmi", "oracle"):
+        # Probing Ĵ(0) + stall re-probe, no informativeness gate (the gate stalled cm3 in its
+        # tendon dead band, J0 x100 without probing deadlocked at joint limits); the step on
+        # the lag-compensated error (the paper's Λ = 2 1/s lags 7 steps: with a bounded step
+        # even the true Jacobian overshot and limit-cycled on the cm3); Ĵ learns through the
+        # drive's declared backlash. The oracle runs this loop with the true Jacobian (its
+        # finite differences already see the drive as it is: no backlash declared).
+        backlash = ROBOT_BACKLASH.get(robot) if method == "ddpmi" else None
         return ControllerConfig(
             beta=0.7,
             j0=J0Config(mode="probe", probe_settle_calls=2),
@@ -71,6 +81,7 @@ def method_config(
             gate_fraction=0.0,
             stall_reprobe=True,
             lag_compensation=True,
+            backlash=backlash if backlash and len(backlash) == n_joints else None,
         )
     raise ValueError(f"unknown method {method!r}; one of {', '.join(METHODS)}")
 

@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from app.bench.report import figures
+from app.bench.report.reproduction import goals_section, reproduction_section
 from app.bench.report.stats import MERGE_GAP, MethodStats, summarize
 from app.bench.report.targets import targets_section
 
@@ -147,6 +148,8 @@ def write_report(rows: Sequence[dict], out: pathlib.Path, meta: dict[str, Any],
         *_notes(rows),
         "## Main table (success rate / median steps to ε)", "", *main_table(main), "",
         *targets_section(main), "",
+        *reproduction_section(rows, main),
+        *goals_section(rows, main, out),
     ]  # fmt: skip
     by_exp: dict[str, list[MethodStats]] = defaultdict(list)
     for s in main:

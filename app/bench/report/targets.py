@@ -10,15 +10,17 @@ import numpy as np
 from app.bench.report.stats import MethodStats
 from app.control.phase_scoring import pool
 
-#: (description, threshold) of every target.
+#: (description, threshold) of every target (issue 16).
 TARGETS = {
-    "success": "100 % success in every experiment",
-    "oracle": "median steps <= 1.5 x oracle",
-    "paper": "median steps <= 0.5 x paper",
+    "success": "success >= 98 % in every experiment",
+    "steps": "median steps <= max(0.6 x paper, 1.2 x oracle) in every experiment",
+    "oracle": "median steps <= 1.5 x oracle in every experiment",
     "recall": "contact recall >= 90 %",
-    "delay": "median detection delay <= 3 steps",
-    "fa": "<= 0.5 false alarms per 1000 contact-free steps",
+    "delay": "median detection delay <= 5 steps",
+    "fa": "<= 1 false alarm per 1000 contact-free steps",
 }
+SUCCESS_MIN = 0.98
+ORACLE_MAX = 1.5
 
 
 def _mark(ok: bool) -> str:
@@ -31,39 +33,41 @@ def targets_section(stats: Sequence[MethodStats], method: str = "ddpmi") -> list
     if not mine:
         return []
     by = {(s.experiment, s.label): s for s in stats}
-    short_success = [f"{s.experiment} {100 * s.success:.0f} %" for s in mine if s.success < 1]
-    ratios_o, ratios_p = [], []
-    short_o, short_p = [], []
+    short_success = [f"{s.experiment} {100 * s.success:.0f} %" for s in mine
+                     if s.success < SUCCESS_MIN]  # fmt: skip
+    ratios_o, short_o, short_s, met_s = [], [], [], 0
     for s in mine:
         o, p = by.get((s.experiment, "oracle")), by.get((s.experiment, "paper"))
         if o and o.median_steps > 0:
             ratios_o.append(s.median_steps / o.median_steps)
-            if ratios_o[-1] > 1.5:
+            if ratios_o[-1] > ORACLE_MAX:
                 short_o.append(f"{s.experiment} {ratios_o[-1]:.2f}")
-        if p and p.median_steps > 0:
-            ratios_p.append(s.median_steps / p.median_steps)
-            if ratios_p[-1] > 0.5:
-                short_p.append(f"{s.experiment} {ratios_p[-1]:.2f}")
+        if o and p and o.median_steps > 0:
+            bound = max(0.6 * p.median_steps, 1.2 * o.median_steps)
+            if s.median_steps <= bound:
+                met_s += 1
+            else:
+                short_s.append(f"{s.experiment} {s.median_steps:.0f} > {bound:.0f}")
     det = pool(s.detection for s in mine)
     armed = pool(s.detection_armed for s in mine)
     delay = float(np.median(det.delays)) if det.delays else math.nan
     rows = [
-        ("success", f"{sum(s.success == 1 for s in mine)}/{len(mine)} experiments at 100 %",
-         not short_success, short_success),
-        ("oracle", f"median ratio {np.median(ratios_o):.2f}" if ratios_o else "no oracle runs",
-         bool(ratios_o) and not short_o, short_o),
-        ("paper", f"median ratio {np.median(ratios_p):.2f}" if ratios_p else "no paper runs",
-         bool(ratios_p) and not short_p, short_p),
+        ("success", f"{sum(s.success >= SUCCESS_MIN for s in mine)}/{len(mine)} experiments "
+         f"at >= {100 * SUCCESS_MIN:.0f} %", not short_success, short_success),
+        ("steps", f"{met_s}/{met_s + len(short_s)} experiments", bool(met_s) and not short_s,
+         short_s),
+        ("oracle", f"median ratio {np.median(ratios_o):.2f}, worst {max(ratios_o):.2f}"
+         if ratios_o else "no oracle runs", bool(ratios_o) and not short_o, short_o),
         ("recall", f"{100 * det.recall:.0f} % of {det.true_contacts} contacts "
          f"({100 * armed.recall:.0f} % of the {armed.true_contacts} made after arming)",
          det.true_contacts > 0 and det.recall >= 0.9, []),
-        ("delay", f"{delay:g} steps", math.isfinite(delay) and delay <= 3, []),
+        ("delay", f"{delay:g} steps", math.isfinite(delay) and delay <= 5, []),
         ("fa", f"{det.false_alarms_per_1000:.2f} (precision {100 * det.precision:.0f} %)",
-         det.false_alarms_per_1000 <= 0.5, []),
+         det.false_alarms_per_1000 <= 1.0, []),
     ]  # fmt: skip
     out = [f"## Targets for `{method}` (reported, not asserted)", "",
            "| target | measured | | short in |", "|---|---|---|---|"]  # fmt: skip
     for key, measured, ok, short in rows:
-        where = "; ".join(short[:8]) + (" …" if len(short) > 8 else "")
+        where = "; ".join(short[:17]) + (" …" if len(short) > 17 else "")
         out.append(f"| {TARGETS[key]} | {measured} | {_mark(ok)} | {where} |")
     return out
