@@ -165,7 +165,7 @@ class ControlStep(Watchdogs):
         self._last_valid_t = self.t_s
         self._prev_status = out.status
         state = self.controller.state
-        self._update_phase(prev, state)
+        self._update_phase(prev, state, js.position, sample)
         if self._stalled(out.status, state):
             return np.zeros(n), "unreachable", False
         if out.status == "fault_solver":
@@ -213,7 +213,7 @@ class ControlStep(Watchdogs):
 
         self.controller.set_feature_constraints([NoGoRect(rect=r) for r in self.nogo])
 
-    def _update_phase(self, prev: Any, state: Any) -> None:
+    def _update_phase(self, prev: Any, state: Any, theta: np.ndarray, sample: FeatureSample) -> None:
         if prev.theta_f is None or state.theta_f is None or prev.gamma_f is None:
             return
         if prev.gamma_f.shape != state.gamma_f.shape:
@@ -224,11 +224,11 @@ class ControlStep(Watchdogs):
         # the engine holds CONVERGED until EDE passes its resume threshold: so does the label
         converged = bool(state.converged) or self.state is EngineState.CONVERGED
         upd = self.phase_detector.update(
-            dgamma=dgamma_f, prediction=pred, ymm=state.ymm, converged=converged
-        )
+            dgamma=dgamma_f, prediction=pred, ymm=state.ymm, converged=converged,
+            probing=bool(state.probing), theta=theta, points=sample.points,
+            points_valid=np.array([s.value == "ok" for s in sample.status], dtype=bool),
+        )  # fmt: skip
         phase = _PHASES[upd.phase]
-        if state.probing:
-            phase = Phase.LEARNING
         if phase is not self.phase:
             self.emit("phase", f"phase: {phase.value}", phase=phase.value)
             self.phase = phase

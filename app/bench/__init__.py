@@ -19,6 +19,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "soak": ("app.bench.soak", "long lockstep session: memory growth and loop-rate decay"),
     "perf": ("app.bench.perf", "one summary of every performance figure"),
     "beyond": ("app.bench.beyond", "S-shape/mixed goals, EM/FBG sensors, moving targets"),
+    "phases": ("app.bench.phases", "contact detection: log the detector inputs, replay offline"),
 }
 
 

@@ -92,6 +92,7 @@ class PhaseDetector:
     def reset(self) -> None:
         """Back to LEARNING with empty statistics."""
         self.phase = LEARNING
+        self._label = LEARNING
         self._good = 0
         self._cusum = 0.0
         self._w_ref: float | None = None
@@ -112,6 +113,10 @@ class PhaseDetector:
         prediction: np.ndarray,
         ymm: float,
         converged: bool,
+        probing: bool = False,
+        theta: np.ndarray | None = None,
+        points: np.ndarray | None = None,
+        points_valid: np.ndarray | None = None,
     ) -> PhaseUpdate:
         """Advance one step.
 
@@ -125,7 +130,6 @@ class PhaseDetector:
             The label after this step and the signals behind it.
         """
         cfg = self.config
-        before = self.phase
         r_par, nu = _signals(dgamma, prediction, cfg.p_min)
         informative = np.isfinite(r_par)
 
@@ -149,7 +153,10 @@ class PhaseDetector:
                 self._update_free(r_par, ymm, informative)
             else:
                 self._update_contact(r_par, ymm, informative)
-        return PhaseUpdate(self.phase, self.phase != before, r_par, nu)
+        label = LEARNING if probing else self.phase
+        changed = label != self._label
+        self._label = label
+        return PhaseUpdate(label, changed, r_par, nu)
 
     def _update_free(self, r_par: float, ymm: float, informative: bool) -> None:
         cfg = self.config
