@@ -1,84 +1,142 @@
-"""Phase detector and contact-detection scoring on synthetic signal sequences."""
+"""Phase detector on synthetic bodies (blocked tip, slack after reversals, noise) and scoring."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from app.control.body_motion import BodyMotion
 from app.control.phase_scoring import intervals_from_flags, merge_close, pool, score_detection
 from app.control.phases import CONTACT, CONVERGED, CONVERGING, LEARNING, PhaseDetector
 
 
-def _feed(det: PhaseDetector, ratio: float, steps: int, *, ymm: float = 100.0, noise: float = 0.0,
-          rng=None, converged: bool = False) -> list[str]:  # fmt: skip
+class Body:
+    """A linear body of ``M`` tracked points driven by 3 inputs, with pixel noise, a
+    backlash (slack) of ``slack`` input units per input and an optional blocked tip."""
+
+    def __init__(self, seed: int, *, slack: float = 0.0, noise: float = 0.3, M: int = 5):
+        self.rng = np.random.default_rng(seed)
+        along = np.linspace(0.2, 1.0, M)  # distal points move most, as on a bending robot
+        self.A = self.rng.normal(0.0, 1.0, (M, 2, 3)) * along[:, None, None] * 40.0
+        self.theta = np.zeros(3)
+        self.eff = np.zeros(3)  # what the body sees after the backlash
+        self.slack, self.noise, self.M = slack, noise, M
+        self.blocked_from = M  # points with index >= this are held where they are
+        self.held: np.ndarray | None = None
+
+    def true_points(self) -> np.ndarray:
+        return np.einsum("mdn,n->md", self.A, self.eff) + 100.0
+
+    def block_tip(self, points: int = 2) -> None:
+        self.blocked_from = self.M - points
+        self.held = self.true_points()[self.blocked_from :].copy()
+
+    def release(self) -> None:
+        self.blocked_from, self.held = self.M, None
+
+    def step(self, dtheta: np.ndarray) -> np.ndarray:
+        self.theta = self.theta + dtheta
+        self.eff = np.clip(self.eff, self.theta - self.slack, self.theta + self.slack)
+        x = self.true_points()
+        if self.held is not None:
+            x[self.blocked_from :] = self.held
+        return x + self.rng.normal(0.0, self.noise, x.shape)
+
+
+def _drive(det: PhaseDetector, body: Body, steps: int, *, period: int = 60, size=0.05,
+           probing: bool = False) -> list[str]:  # fmt: skip
+    """Move the inputs along a direction that turns every ``period`` steps (reversing some
+    inputs) and feed the detector; the labels."""
     out = []
     for _ in range(steps):
-        pred = np.array([3.0, -2.0])
-        dg = ratio * pred + (noise * rng.standard_normal(2) if noise else 0.0)
-        out.append(det.update(dgamma=dg, prediction=pred, ymm=ymm, converged=converged).phase)
+        k = getattr(body, "_k", 0)
+        body._k = k + 1
+        if k % period == 0:
+            body._dir = body.rng.choice([-1.0, 1.0], 3) * body.rng.uniform(0.5, 1.0, 3)
+        x = body.step(size * body._dir)
+        upd = det.update(dgamma=np.zeros(2), prediction=np.zeros(2), theta=body.theta.copy(),
+                         points=x, probing=probing)  # fmt: skip
+        out.append(upd.phase)
     return out
 
 
-def test_learning_ends_after_consistent_predictions():
+def test_free_motion_with_noise_and_reversals_raises_no_alarm():
     det = PhaseDetector()
-    assert _feed(det, 0.2, 10) == [LEARNING] * 10  # predictions wrong: still learning
-    phases = _feed(det, 1.0, 4)
-    assert phases[-1] == CONVERGING and det.armed
+    labels = _drive(det, Body(0), 1500)
+    assert det.armed and CONTACT not in labels
 
 
-def test_blocked_motion_is_contact_and_release_returns():
+def test_slack_after_every_reversal_is_not_contact():
+    """Backlash of 6 steps' travel on every input: after each reversal nothing moves for a
+    while, which looks like blocked motion but is slack."""
     det = PhaseDetector()
-    _feed(det, 1.0, 6)
-    blocked = _feed(det, 0.1, 5)
-    onset = blocked.index(CONTACT)
-    assert onset <= 2  # detected within three steps of the onset
-    released = _feed(det, 1.8, 6)
-    assert CONVERGING in released
+    labels = _drive(det, Body(1, slack=0.15), 1500)
+    assert det.armed and CONTACT not in labels
 
 
-def test_ymm_drop_alone_signals_contact():
+def test_blocked_tip_is_contact_within_five_steps_and_release_ends_it():
     det = PhaseDetector()
-    _feed(det, 1.0, 10, ymm=100.0)
-    assert _feed(det, 1.0, 1, ymm=10.0) == [CONTACT]
+    body = Body(2)
+    assert CONTACT not in _drive(det, body, 100)
+    body.block_tip()
+    blocked = _drive(det, body, 40)
+    assert CONTACT in blocked[:6]
+    body.release()
+    released = _drive(det, body, 60)
+    assert released[-1] == CONVERGING
 
 
-def test_free_motion_with_noise_raises_no_alarm():
-    rng = np.random.default_rng(0)
+def test_probing_shows_learning_and_learning_comes_first():
     det = PhaseDetector()
-    phases = _feed(det, 1.0, 1000, noise=0.3, rng=rng)
-    assert CONTACT not in phases[10:]
+    body = Body(3)
+    assert set(_drive(det, body, 30, probing=True)) == {LEARNING}
+    assert _drive(det, body, 30)[-1] == CONVERGING
 
 
-def test_uninformative_steps_hold_the_label():
+def test_lost_points_hold_the_label_and_restart_the_window():
     det = PhaseDetector()
-    _feed(det, 1.0, 6)
-    tiny = det.update(
-        dgamma=np.zeros(2), prediction=np.array([0.01, 0.0]), ymm=100.0, converged=False
-    )
-    assert tiny.phase == CONVERGING and np.isnan(tiny.r_parallel)
+    body = Body(4)
+    _drive(det, body, 100)
+    x = body.step(np.zeros(3))
+    x[0] = np.nan
+    u = det.update(dgamma=np.zeros(2), prediction=np.zeros(2), theta=body.theta, points=x)
+    assert u.phase == CONVERGING and np.isnan(u.r_parallel)
 
 
-def test_converged_flag_wins_and_leaving_it_resumes():
+def test_converged_flag_wins_and_noise_around_eps_does_not_flip_it():
     det = PhaseDetector()
-    _feed(det, 1.0, 6)
-    assert _feed(det, 1.0, 1, converged=True) == [CONVERGED]
-    assert _feed(det, 1.0, 3) == [CONVERGED, CONVERGED, CONVERGING]
+    body = Body(5)
+    _drive(det, body, 100)
+
+    def once(converged: bool) -> str:
+        x = body.step(np.zeros(3))
+        return det.update(dgamma=np.zeros(2), prediction=np.zeros(2), theta=body.theta,
+                          points=x, converged=converged).phase  # fmt: skip
+
+    assert once(True) == CONVERGED
+    assert [once(k % 2 == 1) for k in range(30)] == [CONVERGED] * 30
+    assert [once(False) for _ in range(3)] == [CONVERGED, CONVERGED, CONVERGING]
 
 
-def test_noise_around_eps_does_not_flip_the_converged_label():
+def test_without_points_the_controller_prediction_is_used():
     det = PhaseDetector()
-    _feed(det, 1.0, 6)
-    labels = []
-    for k in range(30):  # EDE dithering around ε: reported converged every other step
-        labels += _feed(det, 1.0, 1, converged=k % 2 == 0)
-    assert labels == [CONVERGED] * 30
+    pred = np.array([3.0, -2.0])
+    for _ in range(20):
+        det.update(dgamma=pred, prediction=pred)
+    assert det.armed
+    labels = [det.update(dgamma=0.1 * pred, prediction=pred).phase for _ in range(6)]
+    assert CONTACT in labels
 
 
-def test_nan_signals_are_not_informative():
-    det = PhaseDetector()
-    u = det.update(
-        dgamma=np.array([np.nan, 1.0]), prediction=np.array([3.0, 1.0]), ymm=1.0, converged=False
-    )
-    assert u.phase == LEARNING and np.isnan(u.innovation)
+def test_body_motion_learns_the_points_jacobian():
+    body = Body(6, noise=0.0)
+    model = BodyMotion()
+    for k in range(200):
+        d = 0.05 * np.sin(0.1 * k * (1.0 + 0.37 * np.arange(3)) + np.arange(3))  # 3 frequencies
+        x = body.step(d)
+        win = model.observe(body.theta, x)
+        if win is not None:
+            model.learn(win)
+    assert np.allclose(model.jacobian, body.A.reshape(-1, 3), atol=1e-6)
 
 
 def test_intervals_and_merging():
