@@ -40,7 +40,8 @@ class BodyMotionConfig:
     min_scaled_move: float = 0.2
     """Smallest ‖Δθ / scale‖ that is learned from (smaller moves carry mostly noise)."""
     max_covariance: float = 1e3
-    """Trace of the covariance is clamped to this (anti-windup under poor excitation)."""
+    """Trace of the covariance (scaled inputs) is clamped to this: anti-windup in the
+    directions a long straight move does not excite."""
 
 
 class Window(NamedTuple):
@@ -102,8 +103,9 @@ class BodyMotion:
         z = self._scaled(dth)
         return Window(x1 - x0, dth, self._J @ dth, float(z @ self._P @ z))
 
-    def learn(self, w: Window) -> bool:
-        """RLS update with window ``w`` (skipped for too small moves); True when applied."""
+    def learn(self, w: Window, weight: float = 1.0) -> bool:
+        """RLS update with window ``w`` weighted by ``weight`` in (0, 1] (skipped for too
+        small moves); True when applied."""
         cfg = self.config
         z = self._scaled(w.dtheta)
         if float(np.linalg.norm(z)) < cfg.min_scaled_move:
@@ -111,9 +113,10 @@ class BodyMotion:
         s = np.where(self._scale > 0, self._scale, 1.0)
         Jz = self._J * s  # the model in scaled inputs
         Pz = self._P @ z
-        g = Pz / (cfg.forgetting + z @ Pz)
+        lam = 1.0 - weight * (1.0 - cfg.forgetting)  # forget in proportion to what is learned
+        g = weight * Pz / (lam + weight * (z @ Pz))
         Jz = Jz + np.outer(w.dx - Jz @ z, g)
-        P = (self._P - np.outer(g, Pz)) / cfg.forgetting
+        P = (self._P - np.outer(g, Pz)) / lam
         tr = float(np.trace(P))
         if tr > cfg.max_covariance:
             P *= cfg.max_covariance / tr

@@ -3,46 +3,53 @@ r"""Online phase labels: learning, converging, contact (singularity), converged.
 The paper observes three phases in every run: *learning* (Ĵ is wrong, EDE may grow),
 *converging* (EDE falls), and in obstructed scenes a *singularity* phase in which the
 tendons pull but the tip barely moves because it pushes an obstacle. This module labels
-them online, model-free, from the inputs θ and **every point the camera tracks** (not only
-the goal's): a :class:`~app.control.body_motion.BodyMotion` model learns how the whole
-body moves in free motion and is frozen while contact is suspected, so that a contact
-stays visible for as long as it lasts (the controller's Ĵ absorbs it within a step).
+them online and model-free from the inputs θ and **every point the camera tracks** (not
+only the goal's): a :class:`~app.control.body_motion.BodyMotion` model learns how the whole
+body moves in free motion, and is not taught windows that look blocked, so a contact stays
+visible for as long as it lasts (the controller's Ĵ absorbs it within a step or two).
 
-Per control step, over the body model's window (ΔX all points, p = J_b Δθ its prediction):
+Per step, over the body model's window (ΔX all points, :math:`p = J_b \Delta\theta` its
+prediction without the inputs in slack, see below):
 
 .. math::
 
-    r = \frac{\Delta X^\top p}{\lVert p\rVert^2}
+    r = \frac{\Delta X^\top p}{\lVert p\rVert^2}, \qquad
+    \sigma_r^2 = \frac{2\sigma^2 (1 + q)}{\lVert p\rVert^2} + \kappa^2, \qquad
+    \ell = \frac{(1 - r_1)(1 + r_1 - 2r)}{2\sigma_r^2\, w}
 
-:math:`r \approx 1` in free motion, :math:`< 1` when the body is held back. A window is
-*informative* when :math:`\lVert p\rVert \ge p_{min}` and the model has seen such moves.
+:math:`r \approx 1` in free motion and :math:`< 1` when the body is held back; ℓ is the
+log-likelihood ratio of "blocked" (:math:`r = r_1`) against "free" (:math:`r = 1`) for a
+ratio measured with spread :math:`\sigma_r` (pixel noise σ, the model's own uncertainty q,
+its relative error κ), divided by the window w because successive windows overlap. Slow
+motion (small ‖p‖) thus weighs little, a clear shortfall of a large move a lot.
 
-Slack and backlash (the cm3's dead band) also hold the body back, but only right after an
-input reverses, and then *nothing* moves: a window counts towards contact only when no
-input that contributes to the prediction reversed in its last ``reversal_window`` steps, or
-when the body still moved (‖ΔX‖ above ``moved_fraction`` of ‖p‖).
+**Slack.** A tendon's slack or backlash also holds the body back, but only right after an
+input reverses. After a reversal, windows with :math:`r <` ``slack_resume`` carry no
+evidence and are not learned, until a window shows the body moving as predicted again (or
+``slack_max_steps`` have passed). A contact made right after a reversal is thus seen a few
+steps late, the price of never calling slack a contact.
 
 State machine:
 
-* LEARNING until the body model predicts ``learned_steps`` consecutive informative windows
-  with :math:`|r - 1| < ` ``learned_tolerance`` (and while the controller probes);
-* CONVERGING: one-sided CUSUM :math:`S \leftarrow \max(0, S + \min(1 - r, 1.5) - k)`,
-  CONTACT when :math:`S > h`; the body model learns only while :math:`S = 0`;
-* CONTACT (the body model frozen): back to CONVERGING after ``release_steps`` consecutive
-  informative windows with :math:`r > 1 - ` ``release_tolerance`` (the body moves freely
-  again), once CONTACT has lasted ``contact_min_steps``;
-* CONVERGED whenever the controller reports EDE ≤ ε; it is left only after
-  ``converged_exit_steps`` consecutive steps without, so that pixel noise around ε does not
-  flip the label every step.
+* LEARNING until the body model has learned ``arm_updates`` windows after probing, and
+  while the controller probes (CONTACT keeps its label through a probe);
+* CONVERGING: CUSUM :math:`S \leftarrow \max(0, S + \ell)`, CONTACT when
+  :math:`S > h` (``alarm_llr``);
+* CONTACT: :math:`R \leftarrow \max(0, R - \ell)`; back to CONVERGING when
+  :math:`R > h_{rel}` (the body moves freely again) or after ``release_idle`` steps
+  without a window that looks blocked, once CONTACT has lasted ``contact_min_steps``;
+* CONVERGED whenever the controller reports EDE ≤ ε; left only after
+  ``converged_exit_steps`` consecutive steps without, so that pixel noise around ε does
+  not flip the label every step.
 
-Priority of the label: CONVERGED, then CONTACT, then LEARNING (while the controller probes
-or before the model is learned), then CONVERGING. Without tracked points the detector falls
-back on the controller's own prediction (``dgamma``/``prediction``) with the same logic.
+Without tracked points (``theta``/``points`` None) the same test runs on the controller's
+own ΔΓ and Ĵ Δθ (no slack handling, no model of its own).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -61,37 +68,36 @@ class PhaseConfig:
 
     body: BodyMotionConfig = BodyMotionConfig()
     """The all-points motion model (window, forgetting)."""
-    noise_px: float = 0.5
-    """Initial guess of the pixel noise σ of one point coordinate, px (then estimated online
-    from the free-motion residuals)."""
-    noise_ema: float = 0.02
-    """EMA weight of the online noise estimate per learned window."""
+    noise_px: float = 0.3
+    """Pixel noise σ of one point coordinate, px."""
     model_error: float = 0.2
     """Relative error κ of the body model's prediction in free motion (linearisation,
-    forgetting): the ratio's spread is √(2σ²/‖p‖² + κ²)."""
+    forgetting, excitation)."""
     blocked_ratio: float = 0.5
     """The alternative hypothesis: in contact the body moves r₁ of what free motion would."""
-    alarm_llr: float = 6.0
+    alarm_llr: float = 4.0
     """CUSUM level h of the log-likelihood ratio (blocked against free) that raises CONTACT."""
-    release_llr: float = 6.0
-    """The same level, for free against blocked, that ends CONTACT."""
-    learn_below: float = 0.25
-    """The body model learns only while the CUSUM is below this fraction of ``alarm_llr``."""
-    p_min: float = 0.5
-    """Smallest predicted motion ‖J_b Δθ‖ of all points over the window that carries
-    information, px (the likelihood ratio weighs the rest by ‖p‖²)."""
+    release_llr: float = 4.0
+    """The same level, free against blocked, that ends CONTACT."""
+    release_idle: int = 30
+    """CONTACT also ends after this many steps without a window that looks blocked."""
     learn_gate: float = 2.0
-    """The body model learns a window only when its r is within this many spreads of 1
-    (a blocked window is not learned as free motion)."""
-    max_uncertainty: float = 1.0
-    """A window counts only when ΔθᵀPΔθ (scaled) is below this: the model has seen such moves."""
-    arm_updates: int = 8
-    """Learned windows (after probing) before contact detection is armed."""
-    slack_resume: float = 0.5
-    """An input that reversed is taken as slack (contributing nothing) until a window shows
-    at least this fraction of its predicted contribution (the cable took up its slack)."""
+    """A window whose r is more than this many spreads σ_r off 1 is an outlier (a blocked
+    window is not taught to the model of free motion as such; symmetric, to stay unbiased)..."""
+    outlier_weight: float = 0.1
+    """...and is learned with this weight only (a persistent change, e.g. a model that was
+    wrong, is still learned, over ~1/weight windows)."""
+    p_min: float = 0.3
+    """Smallest predicted motion ‖p‖ of all points over the window that is used, px."""
+    arm_updates: int = 3
+    """Windows learned after probing before contact detection is armed."""
+    slack_resume: float = 0.7
+    """After an input reverses, windows with r below this are slack (no evidence, nothing
+    learned) until one shows the body moving again with r at least this."""
+    slack_min_run: int = 3
+    """A reversal counts only after this many steps of motion in the previous direction."""
     slack_max_steps: int = 40
-    """Steps after a reversal after which an input counts as driving again in any case."""
+    """Steps after a reversal after which slack ends in any case."""
     contact_min_steps: int = 6
     """Steps CONTACT lasts at least before a release ends it."""
     converged_exit_steps: int = 3
@@ -106,9 +112,9 @@ class PhaseUpdate(NamedTuple):
     changed: bool
     """True when the label changed at this step."""
     r_parallel: float
-    """Blocked-motion ratio r this step (NaN when not informative)."""
+    """Blocked-motion ratio r this step (NaN when the window was not used)."""
     innovation: float
-    """Relative innovation ‖ΔX − p‖/‖p‖ this step (NaN when not informative)."""
+    """Relative innovation ‖ΔX − p‖/‖p‖ this step (NaN when the window was not used)."""
 
 
 class PhaseDetector:
@@ -124,17 +130,18 @@ class PhaseDetector:
         self.phase = LEARNING
         self._label = LEARNING
         self._body.reset()
-        self._var = 2.0 * self.config.noise_px**2
         self._cusum = 0.0
         self._release = 0.0
+        self._idle = 0
         self._armed = False
         self._learned = 0
         self._not_converged = 0
         self._contact_steps = 0
-        self._last_sign: np.ndarray | None = None
-        self._since_reversal: np.ndarray | None = None
-        self._slack: np.ndarray | None = None
         self._prev_theta: np.ndarray | None = None
+        self._last_sign: np.ndarray | None = None
+        self._slack = False
+        self._slack_steps = 0
+        self._run: np.ndarray | None = None
 
     @property
     def armed(self) -> bool:
@@ -146,7 +153,7 @@ class PhaseDetector:
         *,
         dgamma: np.ndarray,
         prediction: np.ndarray,
-        ymm: float = float("nan"),
+        ymm: float = math.nan,
         converged: bool = False,
         probing: bool = False,
         theta: np.ndarray | None = None,
@@ -170,10 +177,15 @@ class PhaseDetector:
         """
         del ymm
         cfg = self.config
-        win = self._window(dgamma, prediction, theta, points, points_valid)
-        self._track_reversals(theta)
-        r, nu, llr = self._evidence(win)
-        slack = self._slack is not None and bool(self._slack.any())
+        own = theta is not None and points is not None
+        win = (
+            self._body.observe(theta, points, points_valid)
+            if own
+            else Window(np.asarray(dgamma, float), np.zeros(0), np.asarray(prediction, float), 0.0)
+        )
+        if own:
+            self._track_reversals(np.asarray(theta, dtype=float))
+        r, nu, llr, spread = self._evidence(win)
 
         if converged:
             self.phase = CONVERGED
@@ -188,24 +200,14 @@ class PhaseDetector:
                 self.phase = CONVERGING if self._armed else LEARNING
             if self._armed:
                 self._update_free(llr)
-        learn = (
-            win is not None
-            and win.dtheta.size > 0
-            and self.phase != CONTACT
-            and not slack
-            and self._cusum < cfg.learn_below * cfg.alarm_llr
-            and not abs(r - 1.0) > cfg.learn_gate * self._spread
-        )
-        if learn and self._body.learn(win):
-            e = win.dx - win.prediction
-            self._var += cfg.noise_ema * (float(e @ e) / e.size - self._var)
-            if not probing:
-                self._learned += 1
+
+        self._learn(win, r, spread, probing, own)
+        if not own and math.isfinite(r) and not probing:
+            self._learned += 1  # no model of its own: the controller's Ĵ is taken as learned
         if not self._armed and not probing and self._learned >= cfg.arm_updates:
             self._armed = True
             if self.phase == LEARNING:
                 self.phase = CONVERGING
-
         label = self.phase
         if probing and label == CONVERGING:
             label = LEARNING
@@ -213,87 +215,77 @@ class PhaseDetector:
         self._label = label
         return PhaseUpdate(label, changed, r, nu)
 
-    def _evidence(self, win: Window | None) -> tuple[float, float, float]:
-        """``(r, innovation, llr)``: the blocked-motion ratio, ‖ΔX − p‖/‖p‖ and the
-        log-likelihood ratio of "blocked" (r = r₁) against "free" (r = 1) of this window
-        (0 when it carries no information or the shortfall is slack)."""
+    # ---------------------------------------------------------------- signals
+    def _evidence(self, win: Window | None) -> tuple[float, float, float, float]:
+        """``(r, innovation, llr, σ_r)`` of this window (NaN, NaN, 0, inf when unused)."""
         cfg = self.config
-        nan = float("nan")
-        self._spread = float("inf")
-        if win is None or win.uncertainty > cfg.max_uncertainty:
-            return nan, nan, 0.0
-        g = win.dx
-        p = self._active_prediction(win)
+        unused = (math.nan, math.nan, 0.0, math.inf)
+        if win is None:
+            return unused
+        g, p = win.dx, win.prediction
         pp = float(p @ p)
         if not (np.all(np.isfinite(p)) and np.all(np.isfinite(g))) or pp < cfg.p_min**2:
-            return nan, nan, 0.0
+            return unused
         r = float(g @ p) / pp
-        nu = float(np.linalg.norm(g - p)) / np.sqrt(pp)
-        var_r = self._var * (1.0 + win.uncertainty) / pp + cfg.model_error**2
-        self._spread = float(np.sqrt(var_r))
+        nu = float(np.linalg.norm(g - p)) / math.sqrt(pp)
+        if self._slack:
+            if r < cfg.slack_resume:
+                return r, nu, 0.0, math.inf  # the cable is still taking up its slack
+            self._slack = False
+        var_r = 2.0 * cfg.noise_px**2 * (1.0 + win.uncertainty) / pp + cfg.model_error**2
         r1 = cfg.blocked_ratio
         rc = min(max(r, -1.0), 2.0)
-        llr = (1.0 - r1) * (1.0 + r1 - 2.0 * rc) / (2.0 * var_r)
-        return r, nu, llr / self._body.config.window
+        llr = (1.0 - r1) * (1.0 + r1 - 2.0 * rc) / (2.0 * var_r) / cfg.body.window
+        return r, nu, llr, math.sqrt(var_r)
 
-    # ---------------------------------------------------------------- signals
-    def _window(self, dgamma, prediction, theta, points, valid) -> Window | None:
-        if theta is not None and points is not None:
-            return self._body.observe(theta, points, valid)
-        g = np.asarray(dgamma, dtype=float)
-        p = np.asarray(prediction, dtype=float)
-        return Window(g, np.zeros(0), p, 0.0)
-
-    def _track_reversals(self, theta: np.ndarray | None) -> None:
-        """Steps since each input last reversed its direction of motion."""
-        if theta is None:
-            return
-        th = np.asarray(theta, dtype=float)
+    def _track_reversals(self, th: np.ndarray) -> None:
+        """Enter slack when an input reverses after a sustained move (a dithering input,
+        reversing every step or two, stays inside its slack and changes nothing)."""
         if self._prev_theta is None or self._prev_theta.shape != th.shape:
-            self._prev_theta = th
-            self._last_sign = np.zeros(th.size)
-            self._since_reversal = np.full(th.size, 10**6)
-            self._slack = np.zeros(th.size, dtype=bool)
+            self._prev_theta, self._last_sign = th, np.zeros(th.size)
+            self._run = np.zeros(th.size, dtype=int)
             return
         sign = np.sign(th - self._prev_theta)
         self._prev_theta = th
         moving = sign != 0
-        reversed_ = moving & (self._last_sign != 0) & (sign != self._last_sign)
-        self._since_reversal = np.where(reversed_, 0, self._since_reversal + 1)
+        flipped = moving & (self._last_sign != 0) & (sign != self._last_sign)
+        if np.any(flipped & (self._run >= self.config.slack_min_run)):
+            self._slack, self._slack_steps = True, 0
+        elif self._slack:
+            self._slack_steps += 1
+            self._slack = self._slack_steps < self.config.slack_max_steps
+        self._run = np.where(flipped, 1, np.where(moving, self._run + 1, self._run))
         self._last_sign = np.where(moving, sign, self._last_sign)
-        self._slack = (self._slack | reversed_) & (self._since_reversal < self.config.slack_max_steps)
 
-    def _active_prediction(self, win: Window) -> np.ndarray:
-        """The prediction without the inputs in their slack after a reversal; an input
-        leaves its slack once the window shows ``slack_resume`` of its contribution."""
-        if self._slack is None or not self._slack.any() or win.dtheta.size == 0:
-            return win.prediction
-        J = self._body.jacobian
-        cols = J * win.dtheta  # contribution of each input, (2M, n)
-        active = cols[:, ~self._slack].sum(axis=1)
-        rest = win.dx - active
-        for j in np.flatnonzero(self._slack):
-            cc = float(cols[:, j] @ cols[:, j])
-            if cc >= self.config.p_min**2 and float(rest @ cols[:, j]) >= self.config.slack_resume * cc:
-                self._slack[j] = False
-        return cols[:, ~self._slack].sum(axis=1)
+    def _learn(self, win: Window | None, r: float, spread: float, probing: bool, own: bool):
+        """Teach the body model this window (outliers with a small weight; nothing in
+        CONTACT)."""
+        cfg = self.config
+        if not own or win is None or self.phase == CONTACT:
+            return
+        weight = 1.0
+        if self._armed and math.isfinite(r) and abs(r - 1.0) > cfg.learn_gate * spread:
+            weight = cfg.outlier_weight  # symmetric, so that what is learned stays unbiased
+        if self._body.learn(win, weight) and not probing:
+            self._learned += 1
 
     # ---------------------------------------------------------------- states
     def _update_free(self, llr: float) -> None:
-        cfg = self.config
         self._cusum = max(0.0, self._cusum + llr)
-        if self._cusum > cfg.alarm_llr:
+        if self._cusum > self.config.alarm_llr:
             self.phase = CONTACT
             self._cusum = 0.0
             self._release = 0.0
+            self._idle = 0
             self._contact_steps = 0
 
     def _update_contact(self, llr: float) -> None:
         cfg = self.config
         self._contact_steps += 1
         self._release = max(0.0, self._release - llr)
-        if self._contact_steps >= cfg.contact_min_steps and self._release > cfg.release_llr:
+        self._idle = 0 if llr > 0.0 else self._idle + 1
+        if self._contact_steps >= cfg.contact_min_steps and (
+            self._release > cfg.release_llr or self._idle >= cfg.release_idle
+        ):
             self.phase = CONVERGING
             self._release = 0.0
-
-

@@ -16,7 +16,8 @@ class Body:
     def __init__(self, seed: int, *, slack: float = 0.0, noise: float = 0.3, M: int = 5):
         self.rng = np.random.default_rng(seed)
         along = np.linspace(0.2, 1.0, M)  # distal points move most, as on a bending robot
-        self.A = self.rng.normal(0.0, 1.0, (M, 2, 3)) * along[:, None, None] * 40.0
+        shape = self.rng.normal(0.0, 1.0, (2, 3)) + 0.3 * self.rng.normal(0.0, 1.0, (M, 2, 3))
+        self.A = shape * along[:, None, None] * 40.0  # px per input unit
         self.theta = np.zeros(3)
         self.eff = np.zeros(3)  # what the body sees after the backlash
         self.slack, self.noise, self.M = slack, noise, M
