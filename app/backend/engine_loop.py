@@ -213,7 +213,9 @@ class ControlStep(Watchdogs):
 
         self.controller.set_feature_constraints([NoGoRect(rect=r) for r in self.nogo])
 
-    def _update_phase(self, prev: Any, state: Any, theta: np.ndarray, sample: FeatureSample) -> None:
+    def _update_phase(
+        self, prev: Any, state: Any, theta: np.ndarray, sample: FeatureSample
+    ) -> None:
         if prev.theta_f is None or state.theta_f is None or prev.gamma_f is None:
             return
         if prev.gamma_f.shape != state.gamma_f.shape:

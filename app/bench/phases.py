@@ -158,8 +158,11 @@ def row_of(run: dict[str, Any], labels: Sequence[str]) -> dict[str, Any]:
         "steps": m["steps"],
         "contacts_true": [list(x) for x in intervals_from_flags(run["contact"])],
         "contacts_detected": [list(x) for x in intervals_from_flags(x == CONTACT for x in labels)],
-        "phases": [{"phase": lab, "start": i} for i, lab in enumerate(labels)
-                   if i == 0 or labels[i - 1] != lab],  # fmt: skip
+        "phases": [
+            {"phase": lab, "start": i}
+            for i, lab in enumerate(labels)
+            if i == 0 or labels[i - 1] != lab
+        ],  # fmt: skip
     }
 
 

@@ -33,7 +33,7 @@ class BodyMotionConfig:
 
     window: int = 1
     """Steps between the two samples whose difference is one observation."""
-    forgetting: float = 0.97
+    forgetting: float = 0.99
     """RLS forgetting factor λ per learned window (memory ≈ 1/(1 − λ) windows)."""
     initial_covariance: float = 1e3
     """RLS covariance at reset, per scaled input (large: the first moves dominate)."""

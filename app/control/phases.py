@@ -24,9 +24,10 @@ its relative error κ), divided by the window w because successive windows overl
 motion (small ‖p‖) thus weighs little, a clear shortfall of a large move a lot.
 
 **Slack.** A tendon's slack or backlash also holds the body back, but only right after an
-input reverses. After a reversal, windows with :math:`r <` ``slack_resume`` carry no
-evidence and are not learned, until a window shows the body moving as predicted again (or
-``slack_max_steps`` have passed). A contact made right after a reversal is thus seen a few
+input reverses. After a reversal (of an input that had moved ``slack_min_run`` steps one way),
+windows carry no evidence until ``slack_resume_steps`` consecutive ones show the body
+moving as predicted again (:math:`r \ge` ``slack_resume``), or ``slack_max_steps`` have
+passed. A contact made right after a reversal is thus seen a few
 steps late, the price of never calling slack a contact.
 
 State machine:
@@ -73,6 +74,10 @@ class PhaseConfig:
     model_error: float = 0.2
     """Relative error κ of the body model's prediction in free motion (linearisation,
     forgetting, excitation)."""
+    model_error_ema: float = 0.0
+    """EMA weight of the online estimate of κ² from the free-motion ratios (0: fixed κ)."""
+    model_error_min: float = 0.1
+    """Floor of the online κ."""
     blocked_ratio: float = 0.5
     """The alternative hypothesis: in contact the body moves r₁ of what free motion would."""
     alarm_llr: float = 4.0
@@ -91,9 +96,13 @@ class PhaseConfig:
     """Smallest predicted motion ‖p‖ of all points over the window that is used, px."""
     arm_updates: int = 3
     """Windows learned after probing before contact detection is armed."""
+    arm_consistent: int = 0
+    """...and consecutive used windows predicted within ``learn_gate`` spreads (0: none)."""
     slack_resume: float = 0.7
     """After an input reverses, windows with r below this are slack (no evidence, nothing
     learned) until one shows the body moving again with r at least this."""
+    slack_resume_steps: int = 2
+    """Consecutive such windows that end slack."""
     slack_min_run: int = 3
     """A reversal counts only after this many steps of motion in the previous direction."""
     slack_max_steps: int = 40
@@ -131,16 +140,19 @@ class PhaseDetector:
         self._label = LEARNING
         self._body.reset()
         self._cusum = 0.0
+        self._kappa2 = self.config.model_error**2
         self._release = 0.0
         self._idle = 0
         self._armed = False
         self._learned = 0
+        self._good = 0
         self._not_converged = 0
         self._contact_steps = 0
         self._prev_theta: np.ndarray | None = None
         self._last_sign: np.ndarray | None = None
         self._slack = False
         self._slack_steps = 0
+        self._resumed = 0
         self._run: np.ndarray | None = None
 
     @property
@@ -204,7 +216,14 @@ class PhaseDetector:
         self._learn(win, r, spread, probing, own)
         if not own and math.isfinite(r) and not probing:
             self._learned += 1  # no model of its own: the controller's Ĵ is taken as learned
-        if not self._armed and not probing and self._learned >= cfg.arm_updates:
+        if not self._armed and not probing and math.isfinite(r):
+            self._good = self._good + 1 if abs(r - 1.0) <= cfg.learn_gate * spread else 0
+        if (
+            not self._armed
+            and not probing
+            and self._learned >= cfg.arm_updates
+            and self._good >= cfg.arm_consistent
+        ):
             self._armed = True
             if self.phase == LEARNING:
                 self.phase = CONVERGING
@@ -229,10 +248,16 @@ class PhaseDetector:
         r = float(g @ p) / pp
         nu = float(np.linalg.norm(g - p)) / math.sqrt(pp)
         if self._slack:
-            if r < cfg.slack_resume:
-                return r, nu, 0.0, math.inf  # the cable is still taking up its slack
+            self._resumed = self._resumed + 1 if r >= cfg.slack_resume else 0
+            if self._resumed < cfg.slack_resume_steps:
+                return r, nu, 0.0, math.inf  # the cable may still be taking up its slack
             self._slack = False
-        var_r = 2.0 * cfg.noise_px**2 * (1.0 + win.uncertainty) / pp + cfg.model_error**2
+        noise_r = 2.0 * cfg.noise_px**2 * (1.0 + win.uncertainty) / pp
+        var_r = noise_r + self._kappa2
+        if cfg.model_error_ema > 0 and self.phase != CONTACT and self._cusum == 0.0:
+            dev2 = min((r - 1.0) ** 2, 9.0 * var_r) - noise_r  # robust: clipped at 3σ
+            k2 = self._kappa2 + cfg.model_error_ema * (dev2 - self._kappa2)
+            self._kappa2 = max(k2, cfg.model_error_min**2)
         r1 = cfg.blocked_ratio
         rc = min(max(r, -1.0), 2.0)
         llr = (1.0 - r1) * (1.0 + r1 - 2.0 * rc) / (2.0 * var_r) / cfg.body.window
@@ -250,7 +275,7 @@ class PhaseDetector:
         moving = sign != 0
         flipped = moving & (self._last_sign != 0) & (sign != self._last_sign)
         if np.any(flipped & (self._run >= self.config.slack_min_run)):
-            self._slack, self._slack_steps = True, 0
+            self._slack, self._slack_steps, self._resumed = True, 0, 0
         elif self._slack:
             self._slack_steps += 1
             self._slack = self._slack_steps < self.config.slack_max_steps

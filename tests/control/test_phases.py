@@ -44,15 +44,16 @@ class Body:
 
 
 def _drive(det: PhaseDetector, body: Body, steps: int, *, period: int = 60, size=0.05,
-           probing: bool = False) -> list[str]:  # fmt: skip
+           probing: bool = False, reverse: bool = False) -> list[str]:  # fmt: skip
     """Move the inputs along a direction that turns every ``period`` steps (reversing some
-    inputs) and feed the detector; the labels."""
+    inputs; ``reverse``: all of them, back and forth) and feed the detector; the labels."""
     out = []
     for _ in range(steps):
         k = getattr(body, "_k", 0)
         body._k = k + 1
         if k % period == 0:
-            body._dir = body.rng.choice([-1.0, 1.0], 3) * body.rng.uniform(0.5, 1.0, 3)
+            fresh = body.rng.choice([-1.0, 1.0], 3) * body.rng.uniform(0.5, 1.0, 3)
+            body._dir = -body._dir if reverse and k else fresh
         x = body.step(size * body._dir)
         upd = det.update(dgamma=np.zeros(2), prediction=np.zeros(2), theta=body.theta.copy(),
                          points=x, probing=probing)  # fmt: skip
@@ -67,10 +68,10 @@ def test_free_motion_with_noise_and_reversals_raises_no_alarm():
 
 
 def test_slack_after_every_reversal_is_not_contact():
-    """Backlash of 6 steps' travel on every input: after each reversal nothing moves for a
-    while, which looks like blocked motion but is slack."""
+    """Backlash of 6 to 12 steps' travel on every input, the inputs moving back and forth:
+    after each reversal nothing moves for a while, which looks blocked but is slack."""
     det = PhaseDetector()
-    labels = _drive(det, Body(1, slack=0.15), 1500)
+    labels = _drive(det, Body(1, slack=0.15), 1500, reverse=True)
     assert det.armed and CONTACT not in labels
 
 
@@ -131,13 +132,14 @@ def test_without_points_the_controller_prediction_is_used():
 def test_body_motion_learns_the_points_jacobian():
     body = Body(6, noise=0.0)
     model = BodyMotion()
-    for k in range(200):
+    for k in range(400):
         d = 0.05 * np.sin(0.1 * k * (1.0 + 0.37 * np.arange(3)) + np.arange(3))  # 3 frequencies
         x = body.step(d)
         win = model.observe(body.theta, x)
         if win is not None:
             model.learn(win)
-    assert np.allclose(model.jacobian, body.A.reshape(-1, 3), atol=1e-6)
+    err = np.abs(model.jacobian - body.A.reshape(-1, 3)).max()
+    assert err < 0.01 * np.abs(body.A).max()
 
 
 def test_intervals_and_merging():
