@@ -56,8 +56,8 @@ class PhasesConfig:
 def _log_runs(specs: Sequence[Any], out: pathlib.Path) -> None:
     """Run each battery spec and save the detector inputs per step (patches the engine's
     detector class for the duration, as ``benchmark_engine_config`` wraps its config)."""
-    from app.backend import engine as engine_mod
-    from app.backend.headless import RunConfig, run_session
+    from app.backend.engine import core as engine_mod
+    from app.backend.session.headless import RunConfig, run_session
     from app.bench.battery_worker import _radius, benchmark_engine_config
 
     benchmark_engine_config()

@@ -16,7 +16,6 @@ process's own CPU time, all its threads, between open and close), the time ``ope
 from __future__ import annotations
 
 import dataclasses
-import json
 import sys
 import tempfile
 import time
@@ -26,9 +25,10 @@ from typing import Literal
 import numpy as np
 import tyro
 
+from app.backend.engine.telemetry import StepRecord
 from app.backend.recording.config import RecorderConfig
 from app.backend.recording.meta import SessionMeta
-from app.backend.telemetry import StepRecord
+from app.bench.output import finish, print_fields
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,11 +69,11 @@ def _source(cfg: RecordBenchConfig) -> tuple[list[StepRecord], SessionMeta, str]
 
 
 def _sim_source(seed: int) -> tuple[list[StepRecord], SessionMeta]:
-    from app.backend import commands as c
     from app.backend.engine import EngineConfig, SessionEngine
+    from app.backend.engine import commands as c
     from app.backend.recording.engine_meta import meta_from_engine
-    from app.backend.session_config import method_config
-    from app.backend.session_factory import build_parts
+    from app.backend.session.factory import build_parts
+    from app.backend.session.presets import method_config
 
     parts, factory = build_parts("sim", "endowrist5", "free", seed)
     ctrl = method_config("paper", "endowrist5", len(parts.arm.joint_names))
@@ -91,7 +91,7 @@ def _sim_source(seed: int) -> tuple[list[StepRecord], SessionMeta]:
 
 def _paced_steps(source: list[StepRecord], n: int, hz: float, noise: float, seed: int):
     """``n`` records cycled from ``source``, re-stamped as a live session at ``hz``."""
-    from app.backend.arm import Frame
+    from app.interfaces.camera import Frame
 
     rng = np.random.default_rng(seed)
     t0 = time.time()
@@ -198,10 +198,4 @@ def run(cfg: RecordBenchConfig) -> dict:
 def main(argv: list[str]) -> int:
     """``ddpmi bench record [--json] ...``."""
     cfg = tyro.cli(RecordBenchConfig, args=argv, prog="ddpmi bench record", description=__doc__)
-    res = run(cfg)
-    if cfg.json:
-        print(json.dumps(res))
-    else:
-        for k, v in res.items():
-            print(f"{k:>24}: {v}")
-    return 0
+    return finish(run(cfg), cfg.json, lambda res: print_fields(res, 24))

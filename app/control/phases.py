@@ -30,7 +30,7 @@ moving as predicted again (:math:`r \ge` ``slack_resume``), or ``slack_max_steps
 passed. A contact made right after a reversal is thus seen a few
 steps late, the price of never calling slack a contact.
 
-State machine:
+State machine (docs/design/control.md):
 
 * LEARNING until the body model has learned ``arm_updates`` windows after probing, and
   while the controller probes (CONTACT keeps its label through a probe);

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import viser
 
-from app.backend import commands as c
+from app.backend.engine import commands as c
 from app.ui.client import ClientSession
 from app.ui.panels.goal import build_goal_tab
 from app.ui.panels.params import build_params_tab
@@ -106,4 +106,4 @@ def build_client_gui(s: ClientSession) -> None:
                          ("Replay", build_recordings_tab)):  # fmt: skip
         with tabs.add_tab(label):
             build(gui, s)
-    s.set_operator(s.console.engine.arbiter.holder in (None, s.source))
+    s.set_operator(s.console.engine.snapshot(events=0).holder in (None, s.source))

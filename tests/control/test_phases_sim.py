@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from app.backend.engine_config import EngineConfig
-from app.backend.headless import RunConfig, run_session
+from app.backend.engine.config import EngineConfig
+from app.backend.session.headless import RunConfig, run_session
 
 
 def _run(robot: str, scene: str, seed: int) -> dict:

@@ -2,7 +2,7 @@
 offline and check that it reproduces the recorded Δθ bit for bit.
 
 The engine's controller lifecycle is rebuilt from the recorded events (their kinds and
-data are the engine's, :mod:`app.backend.engine_commands`): a controller is created on
+data are the engine's, :mod:`app.backend.engine.handlers`): a controller is created on
 Start from HOMED (or when none exists), on a goal of another kind and on a parameter change
 of Ĵ(0); dropped on Stop, Enable and Disable; re-based on Resume and on the switch back to
 autonomy; a goal of the same kind, a waypoint reached and other parameter changes are
@@ -20,10 +20,10 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from app.backend.engine.telemetry import EngineState, SessionEvent, StepRecord
 from app.backend.recording.errors import RecordingError
 from app.backend.recording.reader import Recording
 from app.backend.recording.replay_records import step_records
-from app.backend.telemetry import EngineState, SessionEvent, StepRecord
 
 #: Recorded statuses for which the engine called ``controller.step``.
 STEPPED = (
@@ -66,7 +66,7 @@ class RecomputeResult(NamedTuple):
 
 def controller_config(rec: Recording) -> Any:
     """The controller configuration recorded with the session."""
-    from app.backend import session_config as sc
+    from app.backend.session import presets as sc
 
     from_meta = getattr(sc, "controller_from_meta", None)  # the lead's helper, when present
     if from_meta is not None:
@@ -109,7 +109,7 @@ class _Replica:
             fn()
 
     def goal_event(self, ev: SessionEvent) -> None:
-        from app.backend.goals import Goal
+        from app.backend.goals.goal import Goal
 
         kind = ev.data["goal"]
         if kind not in PAPER_GOALS:
@@ -158,7 +158,7 @@ class _Replica:
         elif ev.kind == "arm" and msg.startswith("arm feedback is fresh again"):
             self.rebase()  # θ moved unseen during the gap: no Broyden update across it
         elif ev.kind == "params" and "config" in ev.data:
-            from app.backend.session_config import config_from_dict
+            from app.backend.session.presets import config_from_dict
 
             cfg = config_from_dict(ev.data["config"])
             j0_changed = cfg.j0 != self.cfg.j0
