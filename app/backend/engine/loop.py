@@ -170,7 +170,7 @@ class ControlStep:
         s.last_valid_t = ctx.t_s
         s.prev_status = out.status
         state = s.controller.state
-        self._update_phase(prev, state)
+        self._update_phase(prev, state, js.position, sample)
         if dogs.stalled(out.status, state):
             return np.zeros(n), "unreachable", False
         if out.status == "fault_solver":
@@ -222,7 +222,9 @@ class ControlStep:
             return
         s.controller.set_feature_constraints([NoGoRect(rect=r) for r in s.nogo])
 
-    def _update_phase(self, prev: Any, state: Any) -> None:
+    def _update_phase(
+        self, prev: Any, state: Any, theta: np.ndarray, sample: FeatureSample
+    ) -> None:
         s = self.ctx.session
         if prev.theta_f is None or state.theta_f is None or prev.gamma_f is None:
             return
@@ -234,11 +236,11 @@ class ControlStep:
         # the engine holds CONVERGED until EDE passes its resume threshold: so does the label
         converged = bool(state.converged) or self.ctx.machine.state is EngineState.CONVERGED
         upd = self.phase_detector.update(
-            dgamma=dgamma_f, prediction=pred, ymm=state.ymm, converged=converged
-        )
+            dgamma=dgamma_f, prediction=pred, ymm=state.ymm, converged=converged,
+            probing=bool(state.probing), theta=theta, points=sample.points,
+            points_valid=np.array([st.value == "ok" for st in sample.status], dtype=bool),
+        )  # fmt: skip
         phase = _PHASES[upd.phase]
-        if state.probing:
-            phase = Phase.LEARNING
         if phase is not s.phase:
             self.ctx.emit("phase", f"phase: {phase.value}", phase=phase.value)
             s.phase = phase
