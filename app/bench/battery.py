@@ -156,6 +156,7 @@ def run(cfg: BatteryConfig, argv: list[str]) -> tuple[pathlib.Path, list[dict]]:
         "workers": cfg.workers,
         "max_steps": min(cfg.max_steps, bs.QUICK_MAX_STEPS) if cfg.quick else cfg.max_steps,
         "best_j0_scale": best,
+        "planned_runs": len(planned) + len(beta),
         "render_note": "Main experiments, studies and candidates ran with `--no-render` "
         "(ground-truth marker pixels + the scene's Gaussian pixel noise); the rendered subset "
         "closes the loop through the MuJoCo camera and the HSV marker tracker. Runs use the "

@@ -108,6 +108,18 @@ def _notes(rows: Sequence[dict]) -> list[str]:
     )
 
 
+def _partial(rows: Sequence[dict], meta: dict[str, Any]) -> list[str]:
+    """A warning line when fewer runs were logged than planned (an interrupted battery)."""
+    planned = int(meta.get("planned_runs") or 0)
+    if not planned or len(rows) >= planned:
+        return []
+    seeds = sorted({r["seed"] for r in rows if r.get("group") == "main"})
+    return [f"**Partial battery: {len(rows)} of {planned} planned runs** (interrupted; "
+            "`--resume` runs the rest). Runs go in seed order, so every table has fewer "
+            f"seeds than asked: main-table seeds logged {seeds[:1] + seeds[-1:] if seeds else []}"
+            " (the last one partly).", ""]  # fmt: skip
+
+
 def _errors(rows: Sequence[dict]) -> list[str]:
     errs = Counter(
         (r["experiment"], r["label"], (r.get("error") or "")[:160]) for r in rows if r.get("error")
@@ -136,6 +148,7 @@ def write_report(rows: Sequence[dict], out: pathlib.Path, meta: dict[str, Any],
         f"`{meta.get('command', 'ddpmi bench battery')}` on {meta.get('machine', '?')}, "
         f"{meta.get('date', '')}: {len(rows)} runs in {meta.get('wall_s', 0) / 60:.1f} min "
         f"({meta.get('executor', 'local')}, {meta.get('workers', 2)} workers).", "",
+        *_partial(rows, meta),
         "Conventions: success = EDE <= ε (1 px) within the step budget "
         f"({meta.get('max_steps', 1500)} steps); failed or crashed runs count the full budget "
         "in medians and p90; final EDE is the last step's filtered EDE; contact detection is "
