@@ -98,8 +98,8 @@ class JointLimits:
     def clip(self, q: np.ndarray) -> np.ndarray:
         """Clip ``q`` into ``[lower, upper]``, then into ``A q <= b`` (alternating projections
         onto each half-space and the box; exact for one row away from the box's corners)."""
-        q = np.clip(q, self.lower, self.upper)
-        if self.A is None:
+        q = np.asarray(np.clip(q, self.lower, self.upper), dtype=float)
+        if self.A is None or self.b is None:
             return q
         for _ in range(20):
             excess = self.A @ q - self.b
@@ -113,9 +113,10 @@ class JointLimits:
 
     def coupling_margin(self, q: np.ndarray) -> np.ndarray:
         """``b - A q`` ``(m,)`` (>= 0 when ``q`` satisfies the coupling; empty without rows)."""
-        if self.A is None:
+        if self.A is None or self.b is None:
             return np.zeros(0)
-        return self.b - self.A @ np.asarray(q, float)
+        margin: np.ndarray = self.b - self.A @ np.asarray(q, float)
+        return margin
 
 
 @dataclasses.dataclass(frozen=True)

@@ -160,7 +160,7 @@ def write_report(rows: Sequence[dict], out: pathlib.Path, meta: dict[str, Any],
         f"{meta.get('render_note', '')}", "",
         *_notes(rows),
         "## Main table (success rate / median steps to ε)", "", *main_table(main), "",
-        *targets_section(main), "",
+        *targets_section(main, rows=rows), "",
         *reproduction_section(rows, main),
         *goals_section(rows, main, out),
     ]  # fmt: skip

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -18,6 +19,7 @@ TARGETS = {
     "recall": "contact recall >= 90 %",
     "delay": "median detection delay <= 5 steps",
     "fa": "<= 1 false alarm per 1000 contact-free steps",
+    "free": "free-space runs without a CONTACT label after learning >= 95 %",
 }
 SUCCESS_MIN = 0.98
 ORACLE_MAX = 1.5
@@ -27,7 +29,16 @@ def _mark(ok: bool) -> str:
     return "met" if ok else "**not met**"
 
 
-def targets_section(stats: Sequence[MethodStats], method: str = "ddpmi") -> list[str]:
+def clean_after_learning(row: dict[str, Any]) -> bool:
+    """No ``contact`` phase after the run's first learning phase ended."""
+    phases = row.get("phases") or []
+    learned = next((p["end"] for p in phases if p.get("phase") == "learning"), -1)
+    return not any(p.get("phase") == "contact" and p["start"] > learned for p in phases)
+
+
+def targets_section(
+    stats: Sequence[MethodStats], method: str = "ddpmi", rows: Sequence[dict] = ()
+) -> list[str]:
     """Markdown lines: each target, the measured value, met or not, and where it falls short."""
     mine = [s for s in stats if s.label == method]
     if not mine:
@@ -48,6 +59,9 @@ def targets_section(stats: Sequence[MethodStats], method: str = "ddpmi") -> list
                 met_s += 1
             else:
                 short_s.append(f"{s.experiment} {s.median_steps:.0f} > {bound:.0f}")
+    free = [r for r in rows if r.get("group") == "main" and r.get("label") == method
+            and r.get("scene") == "free"]  # fmt: skip
+    clean = sum(clean_after_learning(r) for r in free)
     det = pool(s.detection for s in mine)
     armed = pool(s.detection_armed for s in mine)
     delay = float(np.median(det.delays)) if det.delays else math.nan
@@ -64,6 +78,8 @@ def targets_section(stats: Sequence[MethodStats], method: str = "ddpmi") -> list
         ("delay", f"{delay:g} steps", math.isfinite(delay) and delay <= 5, []),
         ("fa", f"{det.false_alarms_per_1000:.2f} (precision {100 * det.precision:.0f} %)",
          det.false_alarms_per_1000 <= 1.0, []),
+        ("free", f"{clean}/{len(free)} runs" if free else "no free-space runs",
+         bool(free) and clean >= 0.95 * len(free), []),
     ]  # fmt: skip
     out = [f"## Targets for `{method}` (reported, not asserted)", "",
            "| target | measured | | short in |", "|---|---|---|---|"]  # fmt: skip

@@ -141,7 +141,7 @@ class YipCamarilloController(DDPMIController):
         """The current parameters."""
         return self._yip
 
-    def set_config(self, config) -> None:
+    def set_config(self, config: YipConfig | ControllerConfig) -> None:
         """Take a :class:`YipConfig`, or the shared fields (ε, Λ, dt, Δθmax, solver) of a
         DD-PMI ``ControllerConfig`` (what the console's parameter panel sends)."""
         if not isinstance(config, YipConfig):
