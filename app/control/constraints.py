@@ -80,7 +80,9 @@ def coupling_rows(A: np.ndarray, b: np.ndarray, theta_ref: np.ndarray) -> Linear
     return LinearInequality(A, np.maximum(b - A @ theta_ref, 0.0))
 
 
-def check_coupling(coupling, n: int) -> tuple[np.ndarray, np.ndarray] | None:
+def check_coupling(
+    coupling: tuple[np.ndarray | None, np.ndarray | None] | None, n: int
+) -> tuple[np.ndarray, np.ndarray] | None:
     """Validated ``(A (m, n), b (m,))`` copies, or None for no coupling (or zero rows).
 
     Raises:

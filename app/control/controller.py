@@ -290,7 +290,7 @@ class DDPMIController:
         if w is None:
             return theta
         y = theta.copy() if self._play is None else self._play
-        y = np.clip(y, theta - w / 2, theta + w / 2)
+        y = np.asarray(np.clip(y, theta - w / 2, theta + w / 2), dtype=float)
         if keep:
             self._play = y
         return y
@@ -405,7 +405,9 @@ class DDPMIController:
             parts += [c.inequality(gamma_now, self._J) for c in self._feature_constraints]
         return stack(parts)
 
-    def _solve_step(self, e: np.ndarray, bounds: Bounds, G, h) -> StepResult:
+    def _solve_step(
+        self, e: np.ndarray, bounds: Bounds, G: np.ndarray | None, h: np.ndarray | None
+    ) -> StepResult:
         """The step law (a subclass hook): DD-PMI's constrained least squares."""
         cfg = self._cfg
         J = self._J

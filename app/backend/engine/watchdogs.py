@@ -28,6 +28,7 @@ import collections
 import logging
 import math
 import time
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -216,7 +217,9 @@ def predicted_decrease(J: np.ndarray | None, e: np.ndarray | None, dtheta: np.nd
     return float(np.linalg.norm(e) - np.linalg.norm(e + J @ dtheta))
 
 
-def at_boundary(step_max: np.ndarray | None, lb: np.ndarray | None, ub: np.ndarray | None) -> bool:
+def at_boundary(
+    step_max: Sequence[float] | np.ndarray | None, lb: np.ndarray | None, ub: np.ndarray | None
+) -> bool:
     """An input within one step of its limit: the limits cut the step box (the bounds
     ``lb, ub`` on Δθ are narrower than ``±step_max``). The arm's coupling (the cm3's cable
     pair) is no such boundary: along its edge the tip reaches the same places."""

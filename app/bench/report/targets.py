@@ -65,7 +65,7 @@ def targets_section(
     det = pool(s.detection for s in mine)
     armed = pool(s.detection_armed for s in mine)
     delay = float(np.median(det.delays)) if det.delays else math.nan
-    rows = [
+    table = [
         ("success", f"{sum(s.success >= SUCCESS_MIN for s in mine)}/{len(mine)} experiments "
          f"at >= {100 * SUCCESS_MIN:.0f} %", not short_success, short_success),
         ("steps", f"{met_s}/{met_s + len(short_s)} experiments", bool(met_s) and not short_s,
@@ -83,7 +83,7 @@ def targets_section(
     ]  # fmt: skip
     out = [f"## Targets for `{method}` (reported, not asserted)", "",
            "| target | measured | | short in |", "|---|---|---|---|"]  # fmt: skip
-    for key, measured, ok, short in rows:
+    for key, measured, ok, short in table:
         where = "; ".join(short[:17]) + (" …" if len(short) > 17 else "")
         out.append(f"| {TARGETS[key]} | {measured} | {_mark(ok)} | {where} |")
     return out

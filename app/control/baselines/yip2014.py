@@ -162,7 +162,9 @@ class YipCamarilloController(DDPMIController):
             return JacobianUpdate(self._J, False, "not_informative")
         return super()._update_jacobian(dtheta, dgamma)
 
-    def _solve_step(self, e: np.ndarray, bounds: Bounds, G, h) -> StepResult:
+    def _solve_step(
+        self, e: np.ndarray, bounds: Bounds, G: np.ndarray | None, h: np.ndarray | None
+    ) -> StepResult:
         """The minimum-effort step towards the proportional task step Δx_d."""
         cfg = self._yip
         dx_d = task_step(e, cfg.kp, cfg.max_task_step)
