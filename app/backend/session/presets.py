@@ -70,6 +70,10 @@ def method_config(
         # drive's declared backlash. The oracle runs this loop with the true Jacobian (its
         # finite differences already see the drive as it is: no backlash declared).
         backlash = ROBOT_BACKLASH.get(robot) if method == "ddpmi" else None
+        # ddpmi compensates the lag where the drive has a dead band (the cm3): on the
+        # EndoWrist the compensation with a Ĵ probed in contact drove it into two joint
+        # limits (tests/backend/test_engine.py waypoints, endowrist5/rigid_flat seeds 0, 3)
+        lag = method == "oracle" or robot in ROBOT_BACKLASH
         return ControllerConfig(
             beta=0.7,
             j0=J0Config(mode="probe", probe_settle_calls=2),
@@ -80,7 +84,7 @@ def method_config(
             min_update_step=min(step_max) * 1e-3,
             gate_fraction=0.0,
             stall_reprobe=True,
-            lag_compensation=True,
+            lag_compensation=lag,
             backlash=backlash if backlash and len(backlash) == n_joints else None,
         )
     raise ValueError(f"unknown method {method!r}; one of {', '.join(METHODS)}")
