@@ -197,9 +197,9 @@ class StallVerdict(NamedTuple):
 
     @property
     def at_boundary(self) -> bool:
-        """At least half of the steps since the last progress were spent at a limit (a
-        controller re-probing at the boundary steps off it and back)."""
-        return self.steps > 0 and self.boundary_steps >= 0.5 * self.steps
+        """At least a third of the steps since the last progress were spent at a limit (a
+        controller re-probing at the boundary steps off it and back for each probe)."""
+        return self.steps > 0 and 3 * self.boundary_steps >= self.steps
 
     @property
     def no_way_forward(self) -> bool:
