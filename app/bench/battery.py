@@ -66,8 +66,8 @@ class BatteryConfig:
     rendered_seeds: int = 2
     """Seeds of the rendered subset (0: none)."""
     candidates: bool = True
-    """Also run the candidate defaults for ``ddpmi`` (probe, re-probe, gate, damping, J0 x100
-    with and without re-probe)."""
+    """Also run the candidate defaults for ``ddpmi`` (without lag compensation, without the
+    declared backlash, one probe settle call, a 30-step stall window, damping, J0 x100)."""
     resume: bool = False
     """Keep the runs already logged in ``--out`` (rows.jsonl) and run only the rest."""
     report_only: bool = False
@@ -156,6 +156,7 @@ def run(cfg: BatteryConfig, argv: list[str]) -> tuple[pathlib.Path, list[dict]]:
         "workers": cfg.workers,
         "max_steps": min(cfg.max_steps, bs.QUICK_MAX_STEPS) if cfg.quick else cfg.max_steps,
         "best_j0_scale": best,
+        "planned_runs": len(planned) + len(beta),
         "render_note": "Main experiments, studies and candidates ran with `--no-render` "
         "(ground-truth marker pixels + the scene's Gaussian pixel noise); the rendered subset "
         "closes the loop through the MuJoCo camera and the HSV marker tracker. Runs use the "

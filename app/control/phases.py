@@ -2,41 +2,60 @@ r"""Online phase labels: learning, converging, contact (singularity), converged.
 
 The paper observes three phases in every run: *learning* (Ĵ is wrong, EDE may grow),
 *converging* (EDE falls), and in obstructed scenes a *singularity* phase in which the
-tendons pull but the tip barely moves because it pushes an obstacle. This module
-labels them online from signals the controller already has.
+tendons pull but the tip barely moves because it pushes an obstacle. This module labels
+them online and model-free from the inputs θ and **every point the camera tracks** (not
+only the goal's): a :class:`~app.control.body_motion.BodyMotion` model learns how the whole
+body moves in free motion, and is not taught windows that look blocked, so a contact stays
+visible for as long as it lasts (the controller's Ĵ absorbs it within a step or two).
 
-Signals (Δθ and ΔΓ filtered alike, :math:`p_k = \hat J_{k-1} \Delta\theta_k` the
-prediction of the pre-update estimate):
+Per step, over the body model's window (ΔX all points, :math:`p = J_b \Delta\theta` its
+prediction without the inputs in slack, see below):
 
 .. math::
 
-    r_\parallel = \frac{\Delta\Gamma^\top p}{\lVert p\rVert^2}, \qquad
-    \nu = \frac{\lVert \Delta\Gamma - p\rVert}{\lVert p\rVert}
+    r = \frac{\Delta X^\top p}{\lVert p\rVert^2}, \qquad
+    \sigma_r^2 = \frac{2\sigma^2 (1 + q)}{\lVert p\rVert^2} + \kappa^2, \qquad
+    \ell = \frac{(1 - r_1)(1 + r_1 - 2r)}{2\sigma_r^2\, w}
 
-:math:`r_\parallel \approx 1` in free motion, :math:`< 1` when motion is blocked and
-:math:`> 1` on release. A step is *informative* only when :math:`\lVert p\rVert \ge p_{min}`.
+:math:`r \approx 1` in free motion and :math:`< 1` when the body is held back; ℓ is the
+log-likelihood ratio of "blocked" (:math:`r = r_1`) against "free" (:math:`r = 1`) for a
+ratio measured with spread :math:`\sigma_r` (pixel noise σ, the model's own uncertainty q,
+its relative error κ), divided by the window w because successive windows overlap. Slow
+motion (small ‖p‖) thus weighs little, a clear shortfall of a large move a lot.
+
+**Slack.** A tendon's slack or backlash also holds the body back, but only right after an
+input reverses. After a reversal (of an input that had moved ``slack_min_run`` steps one way),
+windows carry no evidence until ``slack_resume_steps`` consecutive ones show the body
+moving as predicted again (:math:`r \ge` ``slack_resume``), or ``slack_max_steps`` have
+passed. A contact made right after a reversal is thus seen a few
+steps late, the price of never calling slack a contact.
 
 State machine (docs/design/control.md):
 
-* LEARNING until :math:`\nu < \nu_{learned}` on ``learned_steps`` consecutive
-  informative steps (the detector is armed only after learning);
-* CONVERGING: one-sided CUSUM :math:`S \leftarrow \max(0, S + \max(0, 1 - r_\parallel) - k)`;
-  CONTACT when :math:`S > h` or when YMM drops below ``w_ref / ymm_drop``
-  (``w_ref`` an EMA of YMM while converging);
-* CONTACT: CUSUM on release :math:`S \leftarrow \max(0, S + \max(0, r_\parallel - 1) - k)`;
-  back to CONVERGING when :math:`S > h` or YMM recovers above ``ymm_drop`` times its
-  contact value, once CONTACT has lasted ``contact_min_steps``;
-* CONVERGED whenever the controller reports EDE ≤ ε; it is left (for CONVERGING) only after
-  ``converged_exit_steps`` consecutive steps without, so that pixel noise around ε does not
-  flip the label every step.
+* LEARNING until the body model has learned ``arm_updates`` windows after probing, and
+  while the controller probes (CONTACT keeps its label through a probe);
+* CONVERGING: CUSUM :math:`S \leftarrow \max(0, S + \ell)`, CONTACT when
+  :math:`S > h` (``alarm_llr``);
+* CONTACT: :math:`R \leftarrow \max(0, R - \ell)`; back to CONVERGING when
+  :math:`R > h_{rel}` (the body moves freely again) or after ``release_idle`` steps
+  without a window that looks blocked, once CONTACT has lasted ``contact_min_steps``;
+* CONVERGED whenever the controller reports EDE ≤ ε; left only after
+  ``converged_exit_steps`` consecutive steps without, so that pixel noise around ε does
+  not flip the label every step.
+
+Without tracked points (``theta``/``points`` None) the same test runs on the controller's
+own ΔΓ and Ĵ Δθ (no slack handling, no model of its own).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import NamedTuple
 
 import numpy as np
+
+from app.control.body_motion import BodyMotion, BodyMotionConfig, Window
 
 LEARNING = "learning"
 CONVERGING = "converging"
@@ -48,25 +67,50 @@ CONVERGED = "converged"
 class PhaseConfig:
     """Thresholds of the phase detector."""
 
-    p_min: float = 0.5
-    """Smallest predicted feature motion ‖Ĵ Δθ‖ that counts as informative, feature units (px)."""
-    nu_learned: float = 0.35
-    """Relative innovation below which a step counts as well predicted."""
-    learned_steps: int = 4
-    """Consecutive well-predicted informative steps that end the learning phase."""
-    cusum_drift: float = 0.15
-    """CUSUM allowance k subtracted each step."""
-    cusum_threshold: float = 0.6
-    """CUSUM alarm level h."""
-    ymm_drop: float = 3.0
-    """Contact when YMM falls below the free-motion reference divided by this (0 disables)."""
-    ymm_ema: float = 0.1
-    """EMA weight of the free-motion YMM reference."""
+    body: BodyMotionConfig = BodyMotionConfig()
+    """The all-points motion model (window, forgetting)."""
+    noise_px: float = 0.3
+    """Pixel noise σ of one point coordinate, px."""
+    model_error: float = 0.2
+    """Relative error κ of the body model's prediction in free motion (linearisation,
+    forgetting, excitation)."""
+    model_error_ema: float = 0.0
+    """EMA weight of the online estimate of κ² from the free-motion ratios (0: fixed κ)."""
+    model_error_min: float = 0.1
+    """Floor of the online κ."""
+    blocked_ratio: float = 0.5
+    """The alternative hypothesis: in contact the body moves r₁ of what free motion would."""
+    alarm_llr: float = 4.0
+    """CUSUM level h of the log-likelihood ratio (blocked against free) that raises CONTACT."""
+    release_llr: float = 4.0
+    """The same level, free against blocked, that ends CONTACT."""
+    release_idle: int = 30
+    """CONTACT also ends after this many steps without a window that looks blocked."""
+    learn_gate: float = 2.0
+    """A window whose r is more than this many spreads σ_r off 1 is an outlier (a blocked
+    window is not taught to the model of free motion as such; symmetric, to stay unbiased)..."""
+    outlier_weight: float = 0.1
+    """...and is learned with this weight only (a persistent change, e.g. a model that was
+    wrong, is still learned, over ~1/weight windows)."""
+    p_min: float = 0.3
+    """Smallest predicted motion ‖p‖ of all points over the window that is used, px."""
+    arm_updates: int = 3
+    """Windows learned after probing before contact detection is armed."""
+    arm_consistent: int = 0
+    """...and consecutive used windows predicted within ``learn_gate`` spreads (0: none)."""
+    slack_resume: float = 0.7
+    """After an input reverses, windows with r below this are slack (no evidence, nothing
+    learned) until one shows the body moving again with r at least this."""
+    slack_resume_steps: int = 2
+    """Consecutive such windows that end slack."""
+    slack_min_run: int = 3
+    """A reversal counts only after this many steps of motion in the previous direction."""
+    slack_max_steps: int = 40
+    """Steps after a reversal after which slack ends in any case."""
+    contact_min_steps: int = 6
+    """Steps CONTACT lasts at least before a release ends it."""
     converged_exit_steps: int = 3
     """Consecutive steps with EDE > ε before CONVERGED is left (1: at once)."""
-    contact_min_steps: int = 6
-    """Steps CONTACT lasts at least before a release ends it (the cm3's dead band made the
-    label flip every few steps; the battery merges contacts closer than 5 steps anyway)."""
 
 
 class PhaseUpdate(NamedTuple):
@@ -77,9 +121,9 @@ class PhaseUpdate(NamedTuple):
     changed: bool
     """True when the label changed at this step."""
     r_parallel: float
-    """Blocked-motion ratio this step (NaN when not informative)."""
+    """Blocked-motion ratio r this step (NaN when the window was not used)."""
     innovation: float
-    """Relative innovation ν this step (NaN when not informative)."""
+    """Relative innovation ‖ΔX − p‖/‖p‖ this step (NaN when the window was not used)."""
 
 
 class PhaseDetector:
@@ -87,18 +131,29 @@ class PhaseDetector:
 
     def __init__(self, config: PhaseConfig | None = None) -> None:
         self.config = config or PhaseConfig()
+        self._body = BodyMotion(self.config.body)
         self.reset()
 
     def reset(self) -> None:
-        """Back to LEARNING with empty statistics."""
+        """Back to LEARNING with empty statistics and an empty body model."""
         self.phase = LEARNING
-        self._good = 0
+        self._label = LEARNING
+        self._body.reset()
         self._cusum = 0.0
-        self._w_ref: float | None = None
-        self._w_contact: float | None = None
+        self._kappa2 = self.config.model_error**2
+        self._release = 0.0
+        self._idle = 0
         self._armed = False
+        self._learned = 0
+        self._good = 0
         self._not_converged = 0
         self._contact_steps = 0
+        self._prev_theta: np.ndarray | None = None
+        self._last_sign: np.ndarray | None = None
+        self._slack = False
+        self._slack_steps = 0
+        self._resumed = 0
+        self._run: np.ndarray | None = None
 
     @property
     def armed(self) -> bool:
@@ -110,24 +165,37 @@ class PhaseDetector:
         *,
         dgamma: np.ndarray,
         prediction: np.ndarray,
-        ymm: float,
-        converged: bool,
+        ymm: float = math.nan,
+        converged: bool = False,
+        probing: bool = False,
+        theta: np.ndarray | None = None,
+        points: np.ndarray | None = None,
+        points_valid: np.ndarray | None = None,
     ) -> PhaseUpdate:
         """Advance one step.
 
         Args:
-            dgamma: Measured filtered feature change ΔΓ, ``(N,)``.
-            prediction: Predicted change Ĵ_{k-1} Δθ_k of the pre-update estimate, ``(N,)``.
-            ymm: Yoshikawa manipulability of the post-update estimate.
+            dgamma: Measured filtered goal-feature change ΔΓ, ``(N,)`` (used without points).
+            prediction: The controller's Ĵ_{k-1} Δθ_k, ``(N,)`` (used without points).
+            ymm: Yoshikawa manipulability of Ĵ (not used; kept for the callers).
             converged: The controller reports EDE ≤ ε.
+            probing: The controller is probing (re-learning Ĵ): LEARNING unless in contact.
+            theta: Measured inputs θ, ``(n,)`` joint units.
+            points: Every tracked point, ``(M, D)`` px (raw, as the tracker gives them).
+            points_valid: ``(M,)`` bool, False for points the tracker lost.
 
         Returns:
             The label after this step and the signals behind it.
         """
+        del ymm
         cfg = self.config
-        before = self.phase
-        r_par, nu = _signals(dgamma, prediction, cfg.p_min)
-        informative = np.isfinite(r_par)
+        own = theta is not None and points is not None
+        if theta is not None and points is not None:
+            win = self._body.observe(theta, points, points_valid)
+            self._track_reversals(np.asarray(theta, dtype=float))
+        else:
+            win = Window(np.asarray(dgamma, float), np.zeros(0), np.asarray(prediction, float), 0.0)
+        r, nu, llr, spread = self._evidence(win)
 
         if converged:
             self.phase = CONVERGED
@@ -135,68 +203,113 @@ class PhaseDetector:
             self._not_converged = 0
         elif self.phase == CONVERGED and self._not_converged + 1 < cfg.converged_exit_steps:
             self._not_converged += 1
-        elif not self._armed:
-            if informative:
-                self._good = self._good + 1 if nu < cfg.nu_learned else 0
-                if self._good >= cfg.learned_steps:
-                    self._armed = True
-                    self.phase = CONVERGING
-                    self._w_ref = ymm if np.isfinite(ymm) else None
+        elif self.phase == CONTACT:
+            self._update_contact(llr)
         else:
             if self.phase == CONVERGED:
-                self.phase = CONVERGING
-            if self.phase == CONVERGING:
-                self._update_free(r_par, ymm, informative)
-            else:
-                self._update_contact(r_par, ymm, informative)
-        return PhaseUpdate(self.phase, self.phase != before, r_par, nu)
+                self.phase = CONVERGING if self._armed else LEARNING
+            if self._armed:
+                self._update_free(llr)
 
-    def _update_free(self, r_par: float, ymm: float, informative: bool) -> None:
+        self._learn(win, r, spread, probing, own)
+        if not own and math.isfinite(r) and not probing:
+            self._learned += 1  # no model of its own: the controller's Ĵ is taken as learned
+        if not self._armed and not probing and math.isfinite(r):
+            self._good = self._good + 1 if abs(r - 1.0) <= cfg.learn_gate * spread else 0
+        if (
+            not self._armed
+            and not probing
+            and self._learned >= cfg.arm_updates
+            and self._good >= cfg.arm_consistent
+        ):
+            self._armed = True
+            if self.phase == LEARNING:
+                self.phase = CONVERGING
+        label = self.phase
+        if probing and label == CONVERGING:
+            label = LEARNING
+        changed = label != self._label
+        self._label = label
+        return PhaseUpdate(label, changed, r, nu)
+
+    # ---------------------------------------------------------------- signals
+    def _evidence(self, win: Window | None) -> tuple[float, float, float, float]:
+        """``(r, innovation, llr, σ_r)`` of this window (NaN, NaN, 0, inf when unused)."""
         cfg = self.config
-        if informative:
-            self._cusum = max(0.0, self._cusum + max(0.0, 1.0 - r_par) - cfg.cusum_drift)
-        ymm_alarm = (
-            cfg.ymm_drop > 0
-            and self._w_ref is not None
-            and np.isfinite(ymm)
-            and ymm < self._w_ref / cfg.ymm_drop
-        )
-        if self._cusum > cfg.cusum_threshold or ymm_alarm:
+        unused = (math.nan, math.nan, 0.0, math.inf)
+        if win is None:
+            return unused
+        g, p = win.dx, win.prediction
+        pp = float(p @ p)
+        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(g))) or pp < cfg.p_min**2:
+            return unused
+        r = float(g @ p) / pp
+        nu = float(np.linalg.norm(g - p)) / math.sqrt(pp)
+        if self._slack:
+            self._resumed = self._resumed + 1 if r >= cfg.slack_resume else 0
+            if self._resumed < cfg.slack_resume_steps:
+                return r, nu, 0.0, math.inf  # the cable may still be taking up its slack
+            self._slack = False
+        noise_r = 2.0 * cfg.noise_px**2 * (1.0 + win.uncertainty) / pp
+        var_r = noise_r + self._kappa2
+        if cfg.model_error_ema > 0 and self.phase != CONTACT and self._cusum == 0.0:
+            dev2 = min((r - 1.0) ** 2, 9.0 * var_r) - noise_r  # robust: clipped at 3σ
+            k2 = self._kappa2 + cfg.model_error_ema * (dev2 - self._kappa2)
+            self._kappa2 = max(k2, cfg.model_error_min**2)
+        r1 = cfg.blocked_ratio
+        rc = min(max(r, -1.0), 2.0)
+        llr = (1.0 - r1) * (1.0 + r1 - 2.0 * rc) / (2.0 * var_r) / cfg.body.window
+        return r, nu, llr, math.sqrt(var_r)
+
+    def _track_reversals(self, th: np.ndarray) -> None:
+        """Enter slack when an input reverses after a sustained move (a dithering input,
+        reversing every step or two, stays inside its slack and changes nothing)."""
+        prev, last, run = self._prev_theta, self._last_sign, self._run
+        if prev is None or last is None or run is None or prev.shape != th.shape:
+            self._prev_theta, self._last_sign = th, np.zeros(th.size)
+            self._run = np.zeros(th.size, dtype=int)
+            return
+        sign = np.sign(th - prev)
+        self._prev_theta = th
+        moving = sign != 0
+        flipped = moving & (last != 0) & (sign != last)
+        if np.any(flipped & (run >= self.config.slack_min_run)):
+            self._slack, self._slack_steps, self._resumed = True, 0, 0
+        elif self._slack:
+            self._slack_steps += 1
+            self._slack = self._slack_steps < self.config.slack_max_steps
+        self._run = np.where(flipped, 1, np.where(moving, run + 1, run))
+        self._last_sign = np.where(moving, sign, last)
+
+    def _learn(self, win: Window | None, r: float, spread: float, probing: bool, own: bool) -> None:
+        """Teach the body model this window (outliers with a small weight; nothing in
+        CONTACT)."""
+        cfg = self.config
+        if not own or win is None or self.phase == CONTACT:
+            return
+        weight = 1.0
+        if self._armed and math.isfinite(r) and abs(r - 1.0) > cfg.learn_gate * spread:
+            weight = cfg.outlier_weight  # symmetric, so that what is learned stays unbiased
+        if self._body.learn(win, weight) and not probing:
+            self._learned += 1
+
+    # ---------------------------------------------------------------- states
+    def _update_free(self, llr: float) -> None:
+        self._cusum = max(0.0, self._cusum + llr)
+        if self._cusum > self.config.alarm_llr:
             self.phase = CONTACT
             self._cusum = 0.0
+            self._release = 0.0
+            self._idle = 0
             self._contact_steps = 0
-            self._w_contact = ymm if np.isfinite(ymm) else None
-        elif np.isfinite(ymm) and informative:
-            w = self._w_ref
-            self._w_ref = ymm if w is None else (1 - cfg.ymm_ema) * w + cfg.ymm_ema * ymm
 
-    def _update_contact(self, r_par: float, ymm: float, informative: bool) -> None:
+    def _update_contact(self, llr: float) -> None:
         cfg = self.config
-        if informative:
-            self._cusum = max(0.0, self._cusum + max(0.0, r_par - 1.0) - cfg.cusum_drift)
-        if np.isfinite(ymm) and self._w_contact is not None:
-            self._w_contact = min(self._w_contact, ymm)
-        ymm_release = (
-            cfg.ymm_drop > 0
-            and self._w_contact is not None
-            and np.isfinite(ymm)
-            and self._w_contact > 0
-            and ymm > cfg.ymm_drop * self._w_contact
-        )
         self._contact_steps += 1
-        held = self._contact_steps < cfg.contact_min_steps
-        if not held and (self._cusum > cfg.cusum_threshold or ymm_release):
+        self._release = max(0.0, self._release - llr)
+        self._idle = 0 if llr > 0.0 else self._idle + 1
+        if self._contact_steps >= cfg.contact_min_steps and (
+            self._release > cfg.release_llr or self._idle >= cfg.release_idle
+        ):
             self.phase = CONVERGING
-            self._cusum = 0.0
-            if np.isfinite(ymm):
-                self._w_ref = ymm
-
-
-def _signals(dgamma: np.ndarray, prediction: np.ndarray, p_min: float) -> tuple[float, float]:
-    """``(r_parallel, innovation)``, both NaN when the step is not informative."""
-    p = np.asarray(prediction, dtype=float)
-    g = np.asarray(dgamma, dtype=float)
-    pp = float(p @ p)
-    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(g))) or pp < p_min * p_min:
-        return float("nan"), float("nan")
-    return float(g @ p) / pp, float(np.linalg.norm(g - p)) / np.sqrt(pp)
+            self._release = 0.0

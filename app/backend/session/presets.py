@@ -36,6 +36,12 @@ ROBOT_STEP_MAX: dict[str, tuple[float, ...]] = {
 }
 
 
+#: Per-robot dead band of each input's drive at a reversal (an actuator fact, like the step
+#: bound): the cm3's cables carry a 0.3 mm friction loop (sim/models/README.md); the
+#: EndoWrist's pretensioned pairs have none.
+ROBOT_BACKLASH: dict[str, tuple[float, ...]] = {"cm3": (3e-4, 3e-4, 0.0)}
+
+
 def step_max_for(robot: str, n_joints: int) -> tuple[float, ...]:
     """The robot's per-step bound; a robot we do not know gets 0.01 per joint."""
     bound = ROBOT_STEP_MAX.get(robot)
@@ -53,13 +59,21 @@ def method_config(
         ValueError: for an unknown method.
     """
     step_max = step_max_for(robot, n_joints)
-    if method == "paper" or method in BASELINES:  # baselines: the paper's ε, filter, step box
+    if method == "paper" or method in ("yip2014", "pmd"):  # the paper's ε, filter, step box
         cfg = paper_config(n_joints, step_max)
         return dataclasses.replace(cfg, period_s=period_s)
-    if method == "ddpmi":
-        # Probing Ĵ(0) + stall re-probe, no informativeness gate: the best candidate of
-        # `ddpmi bench battery` (docs/report/report.md, "Candidates"); the gate stalled cm3
-        # in its tendon dead band, J0 x100 without probing deadlocked at joint limits.
+    if method in ("ddpmi", "oracle"):
+        # Probing Ĵ(0) + stall re-probe, no informativeness gate (the gate stalled cm3 in its
+        # tendon dead band, J0 x100 without probing deadlocked at joint limits); the step on
+        # the lag-compensated error (the paper's Λ = 2 1/s lags 7 steps: with a bounded step
+        # even the true Jacobian overshot and limit-cycled on the cm3); Ĵ learns through the
+        # drive's declared backlash. The oracle runs this loop with the true Jacobian (its
+        # finite differences already see the drive as it is: no backlash declared).
+        backlash = ROBOT_BACKLASH.get(robot) if method == "ddpmi" else None
+        # ddpmi compensates the lag where the drive has a dead band (the cm3): on the
+        # EndoWrist the compensation with a Ĵ probed in contact drove it into two joint
+        # limits (tests/backend/test_engine.py waypoints, endowrist5/rigid_flat seeds 0, 3)
+        lag = method == "oracle" or robot in ROBOT_BACKLASH
         return ControllerConfig(
             beta=0.7,
             j0=J0Config(mode="probe", probe_settle_calls=2),
@@ -70,6 +84,8 @@ def method_config(
             min_update_step=min(step_max) * 1e-3,
             gate_fraction=0.0,
             stall_reprobe=True,
+            lag_compensation=lag,
+            backlash=backlash if backlash and len(backlash) == n_joints else None,
         )
     raise ValueError(f"unknown method {method!r}; one of {', '.join(METHODS)}")
 
@@ -91,9 +107,12 @@ def controller_factory(method: str) -> Callable[[Any, Any], Any] | None:
         n = len(parts.arm.joint_names)
         lim = parts.arm.joint_limits
         limits = (np.asarray(lim.lower, float), np.asarray(lim.upper, float))
+        coupling = limits_coupling(lim)
         idx = list(parts.roles[goal.role])
         if method == "yip2014":
-            ctrl = bl.YipCamarilloController(bl.yip_config_from(cfg), feature, n, limits)
+            ctrl = bl.YipCamarilloController(
+                bl.yip_config_from(cfg), feature, n, limits, coupling=coupling
+            )
         elif parts.world is None:
             raise ValueError(f"method {method!r} needs the simulator (--arm sim)")
         elif method == "oracle":
@@ -103,16 +122,22 @@ def controller_factory(method: str) -> Callable[[Any, Any], Any] | None:
                 fn = lambda pts: feature(pts[idx]).gamma  # noqa: E731
                 return world.oracle_jacobian(fn, settle_s=ORACLE_SETTLE_S)
 
-            ctrl = bl.oracle_controller(cfg, feature, n, true_jacobian, limits)
+            ctrl = bl.oracle_controller(cfg, feature, n, true_jacobian, limits, coupling)
         else:
             from sim.nominal import nominal_model
 
             points = nominal_model(parts.world).points_fn(idx)
-            ctrl = bl.pmd_controller(cfg, feature, n, points, limits)
+            ctrl = bl.pmd_controller(cfg, feature, n, points, limits, coupling=coupling)
         ctrl.set_goal(goal.gamma_d_array)
         return ctrl
 
     return build
+
+
+def limits_coupling(limits: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    """The arm's input coupling ``(A, b)`` of ``A θ <= b`` from its JointLimits, or None."""
+    A = getattr(limits, "A", None)
+    return None if A is None else (np.asarray(A, float), np.asarray(limits.b, float))
 
 
 def config_to_dict(cfg: ControllerConfig) -> dict[str, Any]:
@@ -128,7 +153,7 @@ def config_from_dict(d: dict[str, Any]) -> ControllerConfig:
         j0["matrix"] = tuple(tuple(float(x) for x in row) for row in j0["matrix"])
     if j0.get("probe_delta") is not None:
         j0["probe_delta"] = tuple(float(x) for x in j0["probe_delta"])
-    for key in ("step_max", "step_min"):
+    for key in ("step_max", "step_min", "backlash"):
         if d.get(key) is not None:
             d[key] = tuple(float(x) for x in d[key])
     known = {f.name for f in dataclasses.fields(ControllerConfig)}

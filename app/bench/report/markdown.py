@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from app.bench.report import figures
+from app.bench.report.reproduction import goals_section, reproduction_section
 from app.bench.report.stats import MERGE_GAP, MethodStats, summarize
 from app.bench.report.targets import targets_section
 
@@ -107,6 +108,18 @@ def _notes(rows: Sequence[dict]) -> list[str]:
     )
 
 
+def _partial(rows: Sequence[dict], meta: dict[str, Any]) -> list[str]:
+    """A warning line when fewer runs were logged than planned (an interrupted battery)."""
+    planned = int(meta.get("planned_runs") or 0)
+    if not planned or len(rows) >= planned:
+        return []
+    seeds = sorted({r["seed"] for r in rows if r.get("group") == "main"})
+    return [f"**Partial battery: {len(rows)} of {planned} planned runs** (interrupted; "
+            "`--resume` runs the rest). Runs go in seed order, so every table has fewer "
+            f"seeds than asked: main-table seeds logged {seeds[:1] + seeds[-1:] if seeds else []}"
+            " (the last one partly).", ""]  # fmt: skip
+
+
 def _errors(rows: Sequence[dict]) -> list[str]:
     errs = Counter(
         (r["experiment"], r["label"], (r.get("error") or "")[:160]) for r in rows if r.get("error")
@@ -135,6 +148,7 @@ def write_report(rows: Sequence[dict], out: pathlib.Path, meta: dict[str, Any],
         f"`{meta.get('command', 'ddpmi bench battery')}` on {meta.get('machine', '?')}, "
         f"{meta.get('date', '')}: {len(rows)} runs in {meta.get('wall_s', 0) / 60:.1f} min "
         f"({meta.get('executor', 'local')}, {meta.get('workers', 2)} workers).", "",
+        *_partial(rows, meta),
         "Conventions: success = EDE <= ε (1 px) within the step budget "
         f"({meta.get('max_steps', 1500)} steps); failed or crashed runs count the full budget "
         "in medians and p90; final EDE is the last step's filtered EDE; contact detection is "
@@ -146,7 +160,9 @@ def write_report(rows: Sequence[dict], out: pathlib.Path, meta: dict[str, Any],
         f"{meta.get('render_note', '')}", "",
         *_notes(rows),
         "## Main table (success rate / median steps to ε)", "", *main_table(main), "",
-        *targets_section(main), "",
+        *targets_section(main, rows=rows), "",
+        *reproduction_section(rows, main),
+        *goals_section(rows, main, out),
     ]  # fmt: skip
     by_exp: dict[str, list[MethodStats]] = defaultdict(list)
     for s in main:
