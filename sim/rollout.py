@@ -42,8 +42,13 @@ class Rollout:
         self.drive = Drive(world.design, world.actuation, world.drive.rest)
         self.drive.motor = np.array(motor, dtype=float)
 
-    def steps(self, n: int, goal: np.ndarray | Callable[[int], np.ndarray], every: int = 0,
-              on_step: Callable[[], None] | None = None) -> None:  # fmt: skip
+    def steps(
+        self,
+        n: int,
+        goal: np.ndarray | Callable[[int], np.ndarray],
+        every: int = 0,
+        on_step: Callable[[], None] | None = None,
+    ) -> None:
         """Step ``n`` times towards ``goal`` (fixed, or a function of the step index)."""
         m, d, drive = self.model, self.data, self.drive
         dt = m.opt.timestep
@@ -55,8 +60,13 @@ class Rollout:
             if on_step is not None and every and k % every == 0:
                 on_step()
 
-    def move(self, q: np.ndarray, speed_fraction: float = 0.5, min_s: float = 0.3,
-             on_step: Callable[[], None] | None = None) -> None:  # fmt: skip
+    def move(
+        self,
+        q: np.ndarray,
+        speed_fraction: float = 0.5,
+        min_s: float = 0.3,
+        on_step: Callable[[], None] | None = None,
+    ) -> None:
         """Linear setpoint ramp to ``q`` at ``speed_fraction`` of the slew limit."""
         q0 = self.drive.motor.copy()
         duration = max(float(np.max(np.abs(q - q0) / (speed_fraction * self.drive.rates))), min_s)

@@ -35,10 +35,22 @@ SHAPE_SIZES = {
 """Number of ``size`` entries per shape."""
 
 TOP_KEYS = (
-    "name", "description", "robot", "default_variant", "variants", "per_robot",
-    "camera", "obstacles", "features", "noise", "target", "radius", "home", "actuation",
+    "name",
+    "description",
+    "robot",
+    "default_variant",
+    "variants",
+    "per_robot",
+    "camera",
+    "obstacles",
+    "features",
+    "noise",
+    "target",
+    "radius",
+    "home",
+    "actuation",
     "environment",
-)  # fmt: skip
+)
 RESOLVED_KEYS = TOP_KEYS[5:]
 
 
@@ -48,10 +60,19 @@ def list_scenes() -> list[str]:
 
 
 def _camera(r: Reader) -> CameraSpec:
-    r.check_keys((
-        "pos", "lookat", "up", "distance_m", "azimuth_deg", "elevation_deg", "fovy_deg",
-        "resolution", "perturbation",
-    ))  # fmt: skip
+    r.check_keys(
+        (
+            "pos",
+            "lookat",
+            "up",
+            "distance_m",
+            "azimuth_deg",
+            "elevation_deg",
+            "fovy_deg",
+            "resolution",
+            "perturbation",
+        )
+    )
     lookat = r.vector("lookat", 3, unit="m")
     if r.has("pos"):
         pos = r.vector("pos", 3, unit="m")
@@ -79,10 +100,19 @@ def _camera(r: Reader) -> CameraSpec:
 
 
 def _stiffness(r: Reader, shape: str) -> StiffnessSpec:
-    r.check_keys((
-        "kind", "stiffness_n_per_m", "damping_ns_per_m", "depth_m", "stiff_stiffness_n_per_m",
-        "axes", "rotational_n_m_per_rad", "mass_kg", "travel_m",
-    ))  # fmt: skip
+    r.check_keys(
+        (
+            "kind",
+            "stiffness_n_per_m",
+            "damping_ns_per_m",
+            "depth_m",
+            "stiff_stiffness_n_per_m",
+            "axes",
+            "rotational_n_m_per_rad",
+            "mass_kg",
+            "travel_m",
+        )
+    )
     kind = r.string("kind", "rigid", ("rigid", "deformable", "variable"))
     needs_k = kind != "rigid"
     axes = r.string("axes", "z")
@@ -109,10 +139,21 @@ def _stiffness(r: Reader, shape: str) -> StiffnessSpec:
 
 
 def _obstacle(r: Reader, base_dir: pathlib.Path) -> ObstacleSpec:
-    r.check_keys((
-        "name", "shape", "size", "pos", "euler_deg", "rgba", "friction", "stiffness", "mesh",
-        "segments", "boundary",
-    ))  # fmt: skip
+    r.check_keys(
+        (
+            "name",
+            "shape",
+            "size",
+            "pos",
+            "euler_deg",
+            "rgba",
+            "friction",
+            "stiffness",
+            "mesh",
+            "segments",
+            "boundary",
+        )
+    )
     name = r.string("name")
     if not name.isidentifier():
         raise r.error("name", "an identifier (letters, digits, underscores)", name)

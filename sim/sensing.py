@@ -164,6 +164,6 @@ def geometry(model: mujoco.MjModel, data: mujoco.MjData, built: BuiltModel) -> l
                 rgba=np.array(rgba, float),
                 vertices=verts,
                 faces=faces,
-            )  # fmt: skip
+            )
         )
     return out

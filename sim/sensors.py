@@ -86,8 +86,13 @@ class EMTracker:
     point_dim = 3
     units = "mm"
 
-    def __init__(self, world: SimWorld, frame: RigidFrame, rng: np.random.Generator,
-                 config: EMConfig | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        world: SimWorld,
+        frame: RigidFrame,
+        rng: np.random.Generator,
+        config: EMConfig | None = None,
+    ) -> None:
         """Args:
         world: the simulated robot.
         frame: the tracker's frame (:func:`random_frame`).
@@ -126,8 +131,13 @@ class FBGShapeSensor:
     point_dim = 3
     units = "mm"
 
-    def __init__(self, world: SimWorld, frame: RigidFrame, rng: np.random.Generator,
-                 config: FBGConfig | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        world: SimWorld,
+        frame: RigidFrame,
+        rng: np.random.Generator,
+        config: FBGConfig | None = None,
+    ) -> None:
         """Args: as :class:`EMTracker`, with :class:`FBGConfig`.
 
         Raises:

@@ -93,9 +93,15 @@ class SimWorld:
         self._settle_home()
         self.arm = SimArm(self, self.inputs, self.drive.rates, arm_config)
         self.camera = SimCamera(
-            self.model, self.data, self.lock, built.camera_id, self.resolution,
-            self.config.noise, lambda: self._drop_rng, enabled=render,
-        )  # fmt: skip
+            self.model,
+            self.data,
+            self.lock,
+            built.camera_id,
+            self.resolution,
+            self.config.noise,
+            lambda: self._drop_rng,
+            enabled=render,
+        )
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._closed = False

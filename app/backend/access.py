@@ -94,8 +94,9 @@ class AccessPolicy:
         ports: the console's own ports (GUI, API); more with :meth:`add_port`.
     """
 
-    def __init__(self, token: str | None, bound_host: str = "127.0.0.1",
-                 ports: Iterable[int] = ()) -> None:  # fmt: skip
+    def __init__(
+        self, token: str | None, bound_host: str = "127.0.0.1", ports: Iterable[int] = ()
+    ) -> None:
         self.token = token
         self.hosts = host_names(bound_host)
         self._ports: set[int] = set(ports)
@@ -160,8 +161,9 @@ class AccessPolicy:
                 return True, True
         return False, False
 
-    def check(self, method: str, headers: Mapping[str, str], query: str = "", *,
-              websocket: bool = False) -> Verdict:  # fmt: skip
+    def check(
+        self, method: str, headers: Mapping[str, str], query: str = "", *, websocket: bool = False
+    ) -> Verdict:
         """Judge one request; ``headers`` with lower-case names."""
         if not self.host_ok(headers.get("host")):
             return Verdict(403, f"Host {headers.get('host')!r} is not this console")
@@ -172,8 +174,11 @@ class AccessPolicy:
             return Verdict(403, "a cross-site request may not use this console")
         ok, from_query = self.token_in(headers, query)
         if not ok:
-            return Verdict(401, "a token is required: open the URL the console printed "
-                                "(…?token=…) or send 'Authorization: token …'")  # fmt: skip
+            return Verdict(
+                401,
+                "a token is required: open the URL the console printed "
+                "(…?token=…) or send 'Authorization: token …'",
+            )
         return Verdict(0, "", from_query)
 
     def set_cookie_header(self) -> str:
@@ -191,8 +196,10 @@ def warn_no_auth() -> None:
     import logging
     import sys
 
-    msg = ("WARNING: --no-auth: the GUI and the API accept requests without a token; any "
-           "program on this machine (and any page passing the Origin check) can move the robot")  # fmt: skip
+    msg = (
+        "WARNING: --no-auth: the GUI and the API accept requests without a token; any "
+        "program on this machine (and any page passing the Origin check) can move the robot"
+    )
     print(msg, file=sys.stderr)
     logging.getLogger(__name__).warning(msg)
 
@@ -215,8 +222,7 @@ class AccessMiddleware:
         headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope["headers"]}
         query = scope.get("query_string", b"").decode("latin-1")
         websocket = scope["type"] == "websocket"
-        verdict = self.policy.check(scope.get("method", "GET"), headers, query,
-                                    websocket=websocket)  # fmt: skip
+        verdict = self.policy.check(scope.get("method", "GET"), headers, query, websocket=websocket)
         if verdict.status:
             if websocket:
                 await send({"type": "websocket.close", "code": 1008, "reason": verdict.reason})
@@ -225,9 +231,17 @@ class AccessMiddleware:
 
             body = json.dumps({"detail": verdict.reason}).encode()
             extra = [(b"www-authenticate", b"token")] if verdict.status == 401 else []
-            await send({"type": "http.response.start", "status": verdict.status,
-                        "headers": [(b"content-type", b"application/json"),
-                                    (b"content-length", str(len(body)).encode()), *extra]})  # fmt: skip
+            await send(
+                {
+                    "type": "http.response.start",
+                    "status": verdict.status,
+                    "headers": [
+                        (b"content-type", b"application/json"),
+                        (b"content-length", str(len(body)).encode()),
+                        *extra,
+                    ],
+                }
+            )
             await send({"type": "http.response.body", "body": body})
             return
         if not verdict.set_cookie or websocket:
@@ -237,8 +251,10 @@ class AccessMiddleware:
 
         async def send_with_cookie(message) -> None:  # noqa: ANN001
             if message["type"] == "http.response.start":
-                message = {**message, "headers": [*message.get("headers", []),
-                                                  (b"set-cookie", cookie)]}  # fmt: skip
+                message = {
+                    **message,
+                    "headers": [*message.get("headers", []), (b"set-cookie", cookie)],
+                }
             await send(message)
 
         await self.app(scope, receive, send_with_cookie)

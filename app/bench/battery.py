@@ -93,8 +93,14 @@ def plan(cfg: BatteryConfig) -> list[bs.RunSpec]:
         return specs
     scenes = cfg.scenes or bs.SCENES
     ss = _study_seeds(cfg)
-    specs = bs.main_specs(cfg.robots, scenes, methods, cfg.seeds, max_steps=cfg.max_steps,
-                          oracle_seeds=cfg.oracle_seeds)  # fmt: skip
+    specs = bs.main_specs(
+        cfg.robots,
+        scenes,
+        methods,
+        cfg.seeds,
+        max_steps=cfg.max_steps,
+        oracle_seeds=cfg.oracle_seeds,
+    )
     specs += bs.j0_specs(ss, max_steps=cfg.max_steps)
     specs += bs.radius_specs(ss, max_steps=cfg.max_steps)
     if cfg.candidates:
@@ -167,8 +173,9 @@ def run(cfg: BatteryConfig, argv: list[str]) -> tuple[pathlib.Path, list[dict]]:
     previous = cfg.out / "results.json"
     if cfg.report_only and previous.exists():  # keep what the runs were made with
         old = json.loads(previous.read_text()).get("meta", {})
-        meta.update({k: old[k] for k in ("command", "date", "machine", "executor", "workers")
-                     if k in old})  # fmt: skip
+        meta.update(
+            {k: old[k] for k in ("command", "date", "machine", "executor", "workers") if k in old}
+        )
     orders = {
         "j0": [f"J0 x{s:g}" for s in bs.J0_SCALES],
         "beta": [f"beta {b:g}" for b in bs.BETAS],

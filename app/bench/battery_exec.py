@@ -22,12 +22,22 @@ from app.bench.battery_worker import execute
 def crashed_row(spec: RunSpec, why: str) -> dict[str, Any]:
     """The row of a run whose worker died."""
     return {
-        "group": spec.group, "experiment": spec.experiment, "label": spec.label,
-        "variant": spec.variant, "robot": spec.robot, "scene": spec.scene,
-        "method": spec.method, "seed": spec.seed, "goal": spec.goal, "render": spec.render,
-        "max_steps": spec.max_steps, "converged": False, "steps": spec.max_steps,
-        "final_ede_px": None, "error": f"crashed: {why}",
-    }  # fmt: skip
+        "group": spec.group,
+        "experiment": spec.experiment,
+        "label": spec.label,
+        "variant": spec.variant,
+        "robot": spec.robot,
+        "scene": spec.scene,
+        "method": spec.method,
+        "seed": spec.seed,
+        "goal": spec.goal,
+        "render": spec.render,
+        "max_steps": spec.max_steps,
+        "converged": False,
+        "steps": spec.max_steps,
+        "final_ede_px": None,
+        "error": f"crashed: {why}",
+    }
 
 
 def _bar(total: int, desc: str):
@@ -173,8 +183,15 @@ def known_goals(rows: Sequence[dict]) -> dict[tuple, dict]:
             continue
         key = (r["robot"], r["scene"], r["seed"], r.get("goal", "target"))
         if r.get("target_px") is not None or r.get("radius_px") is not None:
-            out.setdefault(key, {"key": key, "target_px": r.get("target_px"),
-                                 "radius_px": r.get("radius_px"), "error": None})  # fmt: skip
+            out.setdefault(
+                key,
+                {
+                    "key": key,
+                    "target_px": r.get("target_px"),
+                    "radius_px": r.get("radius_px"),
+                    "error": None,
+                },
+            )
     return out
 
 
@@ -201,8 +218,9 @@ def with_shared_goals(
         ):
             if goal_key(s) not in goals:
                 need.setdefault(goal_key(s), s)
-    found = run_specs(list(need.values()), executor, workers, address=address, desc="goals",
-                      fn=sample_goal)  # fmt: skip
+    found = run_specs(
+        list(need.values()), executor, workers, address=address, desc="goals", fn=sample_goal
+    )
     goals.update({tuple(r["key"]): r for r in found})
     runnable, failed = [], []
     for s in specs:

@@ -94,88 +94,172 @@ def main_specs(
         for scene in scenes:
             for method in methods:
                 for seed in range(n_seeds(method)):
-                    out.append(RunSpec("main", f"{robot}/{scene}", robot, scene, method, seed,
-                                       max_steps=max_steps, trace=seed == 0))  # fmt: skip
+                    out.append(
+                        RunSpec(
+                            "main",
+                            f"{robot}/{scene}",
+                            robot,
+                            scene,
+                            method,
+                            seed,
+                            max_steps=max_steps,
+                            trace=seed == 0,
+                        )
+                    )
     if "cm3" in robots and "free" in scenes:
         for method in methods:
             for seed in range(n_seeds(method)):
-                out.append(RunSpec("main", "cm3/free shape", "cm3", "free", method, seed,
-                                   goal="radius", max_steps=max_steps, trace=seed == 0))  # fmt: skip
+                out.append(
+                    RunSpec(
+                        "main",
+                        "cm3/free shape",
+                        "cm3",
+                        "free",
+                        method,
+                        seed,
+                        goal="radius",
+                        max_steps=max_steps,
+                        trace=seed == 0,
+                    )
+                )
     return out
 
 
 def j0_specs(seeds: int, *, max_steps: int = 1500) -> list[RunSpec]:
     """Paper Fig. 16: the paper's method with Ĵ(0) = scale x ones (endowrist5, free)."""
     return [
-        RunSpec("j0", "J0 scale", "endowrist5", "free", "paper", seed, variant=f"J0 x{s:g}",
-                overrides=(("j0.scale", s),), max_steps=max_steps, trace=seed == 0)
+        RunSpec(
+            "j0",
+            "J0 scale",
+            "endowrist5",
+            "free",
+            "paper",
+            seed,
+            variant=f"J0 x{s:g}",
+            overrides=(("j0.scale", s),),
+            max_steps=max_steps,
+            trace=seed == 0,
+        )
         for s in J0_SCALES
         for seed in range(seeds)
-    ]  # fmt: skip
+    ]
 
 
 def beta_specs(best_scale: float, seeds: int, *, max_steps: int = 1500) -> list[RunSpec]:
     """Paper Fig. 17: β in :data:`BETAS` with Ĵ(0) = best_scale x ones."""
     return [
-        RunSpec("beta", "beta", "endowrist5", "free", "paper", seed, variant=f"beta {b:g}",
-                overrides=(("j0.scale", best_scale), ("beta", b)), max_steps=max_steps,
-                trace=seed == 0)
+        RunSpec(
+            "beta",
+            "beta",
+            "endowrist5",
+            "free",
+            "paper",
+            seed,
+            variant=f"beta {b:g}",
+            overrides=(("j0.scale", best_scale), ("beta", b)),
+            max_steps=max_steps,
+            trace=seed == 0,
+        )
         for b in BETAS
         for seed in range(seeds)
-    ]  # fmt: skip
+    ]
 
 
 def radius_specs(seeds: int, *, max_steps: int = 1500) -> list[RunSpec]:
     """Five radii of curvature (cm3 shape control in free space)."""
     return [
-        RunSpec("radius", "radius", "cm3", "free", m, seed, goal="radius", radius_px=r,
-                variant=f"{m} R{r:g}", max_steps=max_steps, trace=seed == 0)
+        RunSpec(
+            "radius",
+            "radius",
+            "cm3",
+            "free",
+            m,
+            seed,
+            goal="radius",
+            radius_px=r,
+            variant=f"{m} R{r:g}",
+            max_steps=max_steps,
+            trace=seed == 0,
+        )
         for m in RADIUS_METHODS
         for r in RADII_PX
         for seed in range(seeds)
-    ]  # fmt: skip
+    ]
 
 
 #: Candidate defaults for ``ddpmi``: name -> ControllerConfig fields set on top of the
 #: ``ddpmi`` preset (each names every field it depends on, so it does not drift with the preset).
 CANDIDATES: dict[str, tuple[tuple[str, Any], ...]] = {
-    "no lag compensation": (("j0.mode", "probe"), ("stall_reprobe", True),
-                            ("lag_compensation", False)),
-    "no backlash": (("j0.mode", "probe"), ("stall_reprobe", True), ("lag_compensation", True),
-                    ("backlash", None)),
-    "probe settle 1": (("j0.mode", "probe"), ("stall_reprobe", True), ("lag_compensation", True),
-                       ("j0.probe_settle_calls", 1)),
-    "stall window 30": (("j0.mode", "probe"), ("stall_reprobe", True),
-                        ("lag_compensation", True), ("stall_window", 30)),
-    "damping 1": (("j0.mode", "probe"), ("stall_reprobe", True), ("lag_compensation", True),
-                  ("damping", 1.0)),
-    "J0 x100+reprobe": (("j0.mode", "scaled"), ("j0.scale", 100.0), ("stall_reprobe", True),
-                        ("lag_compensation", True)),
-}  # fmt: skip
+    "no lag compensation": (
+        ("j0.mode", "probe"),
+        ("stall_reprobe", True),
+        ("lag_compensation", False),
+    ),
+    "no backlash": (
+        ("j0.mode", "probe"),
+        ("stall_reprobe", True),
+        ("lag_compensation", True),
+        ("backlash", None),
+    ),
+    "probe settle 1": (
+        ("j0.mode", "probe"),
+        ("stall_reprobe", True),
+        ("lag_compensation", True),
+        ("j0.probe_settle_calls", 1),
+    ),
+    "stall window 30": (
+        ("j0.mode", "probe"),
+        ("stall_reprobe", True),
+        ("lag_compensation", True),
+        ("stall_window", 30),
+    ),
+    "damping 1": (
+        ("j0.mode", "probe"),
+        ("stall_reprobe", True),
+        ("lag_compensation", True),
+        ("damping", 1.0),
+    ),
+    "J0 x100+reprobe": (
+        ("j0.mode", "scaled"),
+        ("j0.scale", 100.0),
+        ("stall_reprobe", True),
+        ("lag_compensation", True),
+    ),
+}
 
 
 def candidate_specs(robots, scenes, seeds: int, *, max_steps: int = 1500) -> list[RunSpec]:
     """Every candidate default for ``ddpmi`` on every robot and scene."""
     return [
-        RunSpec("candidates", f"{robot}/{scene}", robot, scene, "ddpmi", seed, variant=name,
-                overrides=ov, max_steps=max_steps)
+        RunSpec(
+            "candidates",
+            f"{robot}/{scene}",
+            robot,
+            scene,
+            "ddpmi",
+            seed,
+            variant=name,
+            overrides=ov,
+            max_steps=max_steps,
+        )
         for name, ov in CANDIDATES.items()
         for robot in robots
         for scene in scenes
         for seed in range(seeds)
-    ]  # fmt: skip
+    ]
 
 
 def rendered_specs(robots, seeds: int, *, max_steps: int = 1500) -> list[RunSpec]:
     """A rendered subset: free space and the rigid plate through the camera and tracker."""
     return [
-        RunSpec("rendered", f"{robot}/{scene}", robot, scene, m, seed, render=True,
-                max_steps=max_steps)
+        RunSpec(
+            "rendered", f"{robot}/{scene}", robot, scene, m, seed, render=True, max_steps=max_steps
+        )
         for robot in robots
         for scene in ("free", "rigid_flat")
         for m in ("paper", "ddpmi")
         for seed in range(seeds)
-    ]  # fmt: skip
+    ]
 
 
 def check_methods(methods) -> tuple[str, ...]:

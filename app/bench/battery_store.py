@@ -20,8 +20,10 @@ def spec_key(spec: RunSpec) -> str:
 
 def row_key(row: dict[str, Any]) -> str:
     """:func:`spec_key` of the spec a row came from."""
-    return (f"{row['group']}|{row['experiment']}|{row['label']}|{row['seed']}|"
-            f"{int(bool(row.get('render')))}")  # fmt: skip
+    return (
+        f"{row['group']}|{row['experiment']}|{row['label']}|{row['seed']}|"
+        f"{int(bool(row.get('render')))}"
+    )
 
 
 class RowStore:

@@ -55,8 +55,12 @@ def _radius(spec: RunSpec) -> float:
 def sample_goal(spec: RunSpec) -> dict[str, Any]:
     """The goal ``ddpmi run --seed S`` would sample for ``spec`` (``--target random``, or a
     radius), computed once so that every method shares it. Never raises."""
-    row: dict[str, Any] = {"key": goal_key(spec), "target_px": None, "radius_px": None,
-                           "error": None}  # fmt: skip
+    row: dict[str, Any] = {
+        "key": goal_key(spec),
+        "target_px": None,
+        "radius_px": None,
+        "error": None,
+    }
     try:
         rng = np.random.default_rng([spec.seed, 11])  # the stream headless.run_session uses
         world = _world(spec, render=False)
@@ -135,11 +139,20 @@ def execute(spec: RunSpec) -> dict[str, Any]:
 
     t0 = time.perf_counter()
     row: dict[str, Any] = {
-        "group": spec.group, "experiment": spec.experiment, "label": spec.label,
-        "variant": spec.variant, "render": spec.render, "max_steps": spec.max_steps,
-        "robot": spec.robot, "scene": spec.scene, "method": spec.method, "seed": spec.seed,
-        "goal": spec.goal, "overrides": [list(o) for o in spec.overrides], "error": None,
-    }  # fmt: skip
+        "group": spec.group,
+        "experiment": spec.experiment,
+        "label": spec.label,
+        "variant": spec.variant,
+        "render": spec.render,
+        "max_steps": spec.max_steps,
+        "robot": spec.robot,
+        "scene": spec.scene,
+        "method": spec.method,
+        "seed": spec.seed,
+        "goal": spec.goal,
+        "overrides": [list(o) for o in spec.overrides],
+        "error": None,
+    }
     try:
         if spec.goal == "radius":
             goal: dict[str, Any] = {"radius": _radius(spec)}
@@ -147,8 +160,15 @@ def execute(spec: RunSpec) -> dict[str, Any]:
             goal = {"target": f"{spec.target_px[0]!r},{spec.target_px[1]!r}"}
         else:
             goal = {"target": "random"}
-        cfg = RunConfig(robot=spec.robot, scene=spec.scene, method=spec.method, seed=spec.seed,
-                        max_steps=spec.max_steps, render=spec.render, **goal)  # type: ignore[arg-type]  # fmt: skip
+        cfg = RunConfig(
+            robot=spec.robot,
+            scene=spec.scene,
+            method=spec.method,
+            seed=spec.seed,
+            max_steps=spec.max_steps,
+            render=spec.render,
+            **goal,
+        )  # type: ignore[arg-type]
         n = 3  # both robots have three controlled inputs (sim.actuation.input_spec)
         first: list = []  # the first record: where the tip started (Γ of a tip target)
 
@@ -156,8 +176,12 @@ def execute(spec: RunSpec) -> dict[str, Any]:
             if not first:
                 first.append(rec)
 
-        result, records = run_session(cfg, keep_records=spec.trace, on_step=keep_first,
-                                      controller_config=controller_config(spec, n))  # fmt: skip
+        result, records = run_session(
+            cfg,
+            keep_records=spec.trace,
+            on_step=keep_first,
+            controller_config=controller_config(spec, n),
+        )
         row.update(result)
         if spec.goal == "target" and first and len(first[0].gamma) == 2:
             row["start_px"] = [float(x) for x in first[0].gamma]
@@ -168,9 +192,13 @@ def execute(spec: RunSpec) -> dict[str, Any]:
             row["trace"] = _trace(records, idx)
             row["frame"] = frame
     except Exception as exc:  # noqa: BLE001 - a crashed run is reported, the battery goes on
-        row.update(converged=False, steps=spec.max_steps, final_ede_px=None,
-                   error=f"{type(exc).__name__}: {exc}",
-                   traceback=traceback.format_exc(limit=6))  # fmt: skip
+        row.update(
+            converged=False,
+            steps=spec.max_steps,
+            final_ede_px=None,
+            error=f"{type(exc).__name__}: {exc}",
+            traceback=traceback.format_exc(limit=6),
+        )
     row["method"], row["label"] = spec.method, spec.label
     row["battery_wall_s"] = round(time.perf_counter() - t0, 3)
     return row

@@ -40,9 +40,21 @@ class BenchCrtkArgs:
 
 def _start_sim(env: dict[str, str], physics: str) -> tuple[subprocess.Popen, str]:
     proc = subprocess.Popen(
-        [sys.executable, "-m", "app.cli", "dvrk-sim", "--physics", physics, "--rosbridge-port", "0"],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "app.cli",
+            "dvrk-sim",
+            "--physics",
+            physics,
+            "--rosbridge-port",
+            "0",
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     url = ""
     assert proc.stdout is not None
     for line in proc.stdout:
@@ -59,8 +71,15 @@ def _stats(ms: list[float]) -> dict[str, float]:
     a = np.asarray(ms, float)
     if a.size == 0:
         return {}
-    return {k: round(float(v), 3) for k, v in
-            (("median", np.median(a)), ("p95", np.percentile(a, 95)), ("p99", np.percentile(a, 99)), ("max", a.max()))}  # fmt: skip
+    return {
+        k: round(float(v), 3)
+        for k, v in (
+            ("median", np.median(a)),
+            ("p95", np.percentile(a, 95)),
+            ("p99", np.percentile(a, 99)),
+            ("max", a.max()),
+        )
+    }
 
 
 def measure(arm, n: int, rate_hz: float, timeout_s: float = 0.5) -> dict[str, object]:  # noqa: ANN001
@@ -91,8 +110,14 @@ def measure(arm, n: int, rate_hz: float, timeout_s: float = 0.5) -> dict[str, ob
                     break
                 time.sleep(0.0002)
         time.sleep(max(0.0, t_next - time.monotonic()))
-    return {"rtt_ms": _stats(rtt), "n": n, "echoed": len(rtt), "lost": lost, "held": held,
-            "measured_js_hz": _rate(arm)}  # fmt: skip
+    return {
+        "rtt_ms": _stats(rtt),
+        "n": n,
+        "echoed": len(rtt),
+        "lost": lost,
+        "held": held,
+        "measured_js_hz": _rate(arm),
+    }
 
 
 def _rate(arm) -> float:  # noqa: ANN001
@@ -117,8 +142,13 @@ def main(argv: list[str]) -> int:
     args = tyro.cli(BenchCrtkArgs, args=argv, prog="ddpmi bench crtk")
     master = LocalMaster().start()
     proc, url = _start_sim({**os.environ, **master.env}, args.physics)
-    out: dict[str, object] = {"rate_hz": args.rate_hz, "physics": args.physics, "psm_rate_hz": 100.0,
-                              "method": "servo_jp publish -> setpoint_js carrying it", "transports": {}}  # fmt: skip
+    out: dict[str, object] = {
+        "rate_hz": args.rate_hz,
+        "physics": args.physics,
+        "psm_rate_hz": 100.0,
+        "method": "servo_jp publish -> setpoint_js carrying it",
+        "transports": {},
+    }
     try:
         for kind in args.transports:
             cfg = CrtkConfig(transport=kind, rosbridge_url=url, ros_master_uri=master.uri)

@@ -82,8 +82,15 @@ def specs(cfg: GoalVariantsConfig) -> list[Spec]:
             if "s_shape" in cfg.experiments:
                 add("s_shape", "sampled", robot="cm3", shape="s", radii="random", method=m, seed=s)
             if "true_s" in cfg.experiments and s < 2:
-                add("true_s", "R = (300, -300) px", robot="cm3", shape="s", radii="300,-300",
-                    method=m, seed=s)  # fmt: skip
+                add(
+                    "true_s",
+                    "R = (300, -300) px",
+                    robot="cm3",
+                    shape="s",
+                    radii="300,-300",
+                    method=m,
+                    seed=s,
+                )
             for r in ROBOTS:
                 if "mixed" in cfg.experiments:
                     add(
@@ -98,17 +105,40 @@ def specs(cfg: GoalVariantsConfig) -> list[Spec]:
                 for fb in ("camera", "em", "fbg") if "sensors" in cfg.experiments else ():
                     add("sensors", fb, robot=r, feedback=fb, target="random", method=m, seed=s)
                 for dyn in (False, True) if "paths" in cfg.experiments else ():
-                    add("paths", "dynamic" if dyn else "static", robot=r, path="circle",
-                        dynamic=dyn, method=m, seed=s)  # fmt: skip
+                    add(
+                        "paths",
+                        "dynamic" if dyn else "static",
+                        robot=r,
+                        path="circle",
+                        dynamic=dyn,
+                        method=m,
+                        seed=s,
+                    )
     for r in ROBOTS:
         for sigma in EM_NOISE_MM if "noise" in cfg.experiments else ():
             for s in range(min(3, cfg.seeds)):
-                add("noise", f"σ = {sigma:g} mm", robot=r, feedback="em", target="random",
-                    sensor_noise_mm=sigma, method="ddpmi", seed=s)  # fmt: skip
+                add(
+                    "noise",
+                    f"σ = {sigma:g} mm",
+                    robot=r,
+                    feedback="em",
+                    target="random",
+                    sensor_noise_mm=sigma,
+                    method="ddpmi",
+                    seed=s,
+                )
     if "weights" in cfg.experiments:
         for w in MIXED_WEIGHTS:
-            add("weights", f"w = {w:g}", robot="cm3", shape="mixed", target="inconsistent",
-                curvature_weight=w, method="ddpmi", seed=1)  # fmt: skip
+            add(
+                "weights",
+                f"w = {w:g}",
+                robot="cm3",
+                shape="mixed",
+                target="inconsistent",
+                curvature_weight=w,
+                method="ddpmi",
+                seed=1,
+            )
     return out
 
 
@@ -141,18 +171,26 @@ def run_one(spec: Spec, max_steps: int, *, watchdog: bool = False) -> dict[str, 
         if run.get("target") == "inconsistent":
             run = _inconsistent_mixed(run)
             row["target"], row["radius"] = run["target"], run["radius"]
-        res, recs = run_session(RunConfig(render=False, max_steps=max_steps, **run),
-                                keep_records=True, engine_config=engine_config)  # fmt: skip
+        res, recs = run_session(
+            RunConfig(render=False, max_steps=max_steps, **run),
+            keep_records=True,
+            engine_config=engine_config,
+        )
     except Exception as exc:  # noqa: BLE001 - one bad run must not end the benchmark
         return {**row, "error": f"{type(exc).__name__}: {exc}", "wall_s": time.perf_counter() - t0}
     ede = [float(r.ede) for r in recs]
     finite = [e for e in ede if math.isfinite(e)]
     row.update(
-        converged=res["converged"], steps=res["steps"], final_ede=res["final_ede_px"],
-        best_ede=min(finite) if finite else None, eps=res["eps_px"], unit=res["ede_unit"],
-        paused=any(r.state.value == "PAUSED" for r in recs), ede_trace=_decimate(ede),
+        converged=res["converged"],
+        steps=res["steps"],
+        final_ede=res["final_ede_px"],
+        best_ede=min(finite) if finite else None,
+        eps=res["eps_px"],
+        unit=res["ede_unit"],
+        paused=any(r.state.value == "PAUSED" for r in recs),
+        ede_trace=_decimate(ede),
         wall_s=round(time.perf_counter() - t0, 2),
-    )  # fmt: skip
+    )
     row.update(_extras(spec, res, recs))
     return row
 
@@ -164,8 +202,10 @@ def _extras(spec: Spec, res: dict[str, Any], recs: list) -> dict[str, Any]:
         return {}
     if spec.experiment in ("mixed", "weights"):
         tip = last.true_points[-1]  # the tip is the last marker band
-        return {"tip_error_px": float(np.linalg.norm(tip - last.gamma_d[:2])),
-                "kappa_error_kpx": float(abs(last.gamma[2] - last.gamma_d[2]))}  # fmt: skip
+        return {
+            "tip_error_px": float(np.linalg.norm(tip - last.gamma_d[:2])),
+            "kappa_error_kpx": float(abs(last.gamma[2] - last.gamma_d[2])),
+        }
     if spec.experiment == "true_s":
         return {"final_gamma": [float(x) for x in last.gamma], "goal": list(last.gamma_d)}
     if spec.experiment == "paths":
@@ -174,10 +214,15 @@ def _extras(spec: Spec, res: dict[str, Any], recs: list) -> dict[str, Any]:
         start = next((k for k, m in events if "following" in m), None)
         end = next((k for k, m in events if m.startswith("path done")), recs[-1].step)
         follow = [] if start is None else [r for r in recs if start < r.step <= end]
-        trace = [(float(r.t_s), *map(float, r.true_points[-1]), *map(float, r.gamma_d))
-                 for r in follow]  # fmt: skip
-        return {"phase": path.get("phase"), "tracking": path.get("tracking"),
-                "approach_steps": start, "trace": trace}  # fmt: skip
+        trace = [
+            (float(r.t_s), *map(float, r.true_points[-1]), *map(float, r.gamma_d)) for r in follow
+        ]
+        return {
+            "phase": path.get("phase"),
+            "tracking": path.get("tracking"),
+            "approach_steps": start,
+            "trace": trace,
+        }
     return {}
 
 
@@ -192,9 +237,12 @@ def run(cfg: GoalVariantsConfig) -> tuple[pathlib.Path, list[dict[str, Any]]]:
         row = run_one(spec, cfg.max_steps, watchdog=cfg.watchdog)
         rows.append(row)
         state = row.get("error") or ("converged" if row.get("converged") else "not converged")
-        print(f"[{i}/{len(todo)}] {spec.experiment} {spec.variant} {spec.run.get('robot')}"
-              f" {spec.run.get('method')} seed {spec.run.get('seed')}: {state}"
-              f" ({row.get('steps')} steps, {row.get('wall_s')} s)", file=sys.stderr)  # fmt: skip
+        print(
+            f"[{i}/{len(todo)}] {spec.experiment} {spec.variant} {spec.run.get('robot')}"
+            f" {spec.run.get('method')} seed {spec.run.get('seed')}: {state}"
+            f" ({row.get('steps')} steps, {row.get('wall_s')} s)",
+            file=sys.stderr,
+        )
     (cfg.out / "results.json").write_text(json.dumps(rows, indent=1, default=float))
     return write_report(cfg.out, rows, vars_of(cfg)), rows
 
@@ -212,8 +260,11 @@ def main(argv: list[str]) -> int:
     cfg = tyro.cli(GoalVariantsConfig, args=argv, prog="ddpmi bench beyond", description=__doc__)
     unknown = sorted(set(cfg.experiments) - set(EXPERIMENTS))
     if unknown or cfg.seeds < 1 or cfg.max_steps < 1:
-        print(f"ddpmi bench beyond: experiments must be among {', '.join(EXPERIMENTS)}"
-              " and --seeds, --max-steps >= 1", file=sys.stderr)  # fmt: skip
+        print(
+            f"ddpmi bench beyond: experiments must be among {', '.join(EXPERIMENTS)}"
+            " and --seeds, --max-steps >= 1",
+            file=sys.stderr,
+        )
         return 2
     logging.basicConfig(level=logging.ERROR, stream=sys.stderr)
     report, rows = run(cfg)

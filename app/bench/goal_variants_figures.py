@@ -32,8 +32,9 @@ def _ede_traces(out: pathlib.Path, rows: list[Row], exp: str, name: str, title: 
         y = np.array([np.nan if v is None else v for v in r["ede_trace"]], float)
         label = r["method"] if r["method"] not in seen else None
         seen.add(r["method"])
-        ax.semilogy(np.arange(len(y)) * 5, y, color=COLOURS[r["method"]], lw=0.9, alpha=0.7,
-                    label=label)  # fmt: skip
+        ax.semilogy(
+            np.arange(len(y)) * 5, y, color=COLOURS[r["method"]], lw=0.9, alpha=0.7, label=label
+        )
     eps = rs[0].get("eps")
     if eps:
         ax.axhline(eps, color="k", ls="--", lw=0.8, label=f"ε = {eps:g}")
@@ -64,8 +65,14 @@ def _sensor_bars(out: pathlib.Path, rows: list[Row]) -> str | None:
         x = np.arange(len(cells)) + (j - 1) * width
         bars = ax.bar(x, med, width, label=fb)
         for b, lab in zip(bars, labels, strict=True):
-            ax.text(b.get_x() + b.get_width() / 2, b.get_height(), lab, ha="center", va="bottom",
-                    fontsize=7)  # fmt: skip
+            ax.text(
+                b.get_x() + b.get_width() / 2,
+                b.get_height(),
+                lab,
+                ha="center",
+                va="bottom",
+                fontsize=7,
+            )
     ax.set_xticks(np.arange(len(cells)), [f"{r}\n{m}" for r, m in cells])
     ax.set(ylabel="steps to ε (median, converged runs)", title="camera (px) vs EM / FBG (mm)")
     ax.legend(fontsize=8)
@@ -103,11 +110,19 @@ def _paths(out: pathlib.Path, rows: list[Row]) -> list[str]:
             ax.plot(t[:, 1], t[:, 2], color=COLOURS[variant], lw=1.0, label=f"tip, {variant}")
             err = np.hypot(t[:, 1] - t[:, 3], t[:, 2] - t[:, 4])
             tr = r["tracking"]
-            ax2.plot(t[:, 0] - t[0, 0], err, color=COLOURS[variant],
-                     label=f"{variant}: RMS {tr['rms']:.2f}, max {tr['max']:.2f} px")  # fmt: skip
+            ax2.plot(
+                t[:, 0] - t[0, 0],
+                err,
+                color=COLOURS[variant],
+                label=f"{variant}: RMS {tr['rms']:.2f}, max {tr['max']:.2f} px",
+            )
         ax.invert_yaxis()
-        ax.set(xlabel="u (px)", ylabel="v (px)", aspect="equal",
-               title=f"{robot}, {r['method']}, seed {r['seed']}")  # fmt: skip
+        ax.set(
+            xlabel="u (px)",
+            ylabel="v (px)",
+            aspect="equal",
+            title=f"{robot}, {r['method']}, seed {r['seed']}",
+        )
         ax2.set(xlabel="time on the path (s)", ylabel="‖tip − Γd(t)‖ (px)", title="tracking error")
         ax.legend(fontsize=7)
         ax2.legend(fontsize=7)
@@ -127,11 +142,24 @@ def _noise(out: pathlib.Path, rows: list[Row]) -> str | None:
     fig, ax = plt.subplots(figsize=(5.6, 3.4))
     for robot in sorted({r["robot"] for r in rs}):
         sig = sorted({r["sensor_noise_mm"] for r in rs if r["robot"] == robot})
-        rate = [np.mean([bool(r.get("converged")) for r in rs
-                         if r["robot"] == robot and r["sensor_noise_mm"] == s]) for s in sig]  # fmt: skip
+        rate = [
+            np.mean(
+                [
+                    bool(r.get("converged"))
+                    for r in rs
+                    if r["robot"] == robot and r["sensor_noise_mm"] == s
+                ]
+            )
+            for s in sig
+        ]
         ax.plot(sig, rate, "o-", label=robot)
-    ax.set(xscale="log", xlabel="EM jitter σ per axis (mm)", ylabel="converged fraction",
-           ylim=(-0.05, 1.05), title="EM feedback vs sensor noise (ddpmi)")  # fmt: skip
+    ax.set(
+        xscale="log",
+        xlabel="EM jitter σ per axis (mm)",
+        ylabel="converged fraction",
+        ylim=(-0.05, 1.05),
+        title="EM feedback vs sensor noise (ddpmi)",
+    )
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "em_noise.png", dpi=110)

@@ -196,10 +196,14 @@ def main(argv: list[str]) -> int:
 
 def _print(result: dict, cfg: GuiBenchConfig) -> None:
     print(f"{result['browser']}; {result['machine']}")
-    print(f"click -> SetTarget received: p95 {result['click_to_command_ms_p95']} ms, "
-          f"median {result['click_to_command_ms_median']} ms ({result['clicks_received']}/{cfg.clicks} clicks)")  # fmt: skip
+    print(
+        f"click -> SetTarget received: p95 {result['click_to_command_ms_p95']} ms, "
+        f"median {result['click_to_command_ms_median']} ms ({result['clicks_received']}/{cfg.clicks} clicks)"
+    )
     print(f"click -> applied by the loop: p95 {result['click_to_applied_ms_p95']} ms")
-    print(f"image: {result['image_hz']} Hz decoded in the browser, {result['server_image_hz']} Hz sent,"
-          f" {result['encoded_hz']} Hz encoded, camera {result['camera_hz']} Hz"
-          f" ({result['redraws']} redraws)")  # fmt: skip
+    print(
+        f"image: {result['image_hz']} Hz decoded in the browser, {result['server_image_hz']} Hz sent,"
+        f" {result['encoded_hz']} Hz encoded, camera {result['camera_hz']} Hz"
+        f" ({result['redraws']} redraws)"
+    )
     print(f"load average before (1, 5, 15 min) and after: {result['load_average']}")

@@ -77,8 +77,11 @@ def run_bench(name: str, timeout_s: float) -> dict[str, Any]:
     wall = round(time.perf_counter() - t0, 2)
     if proc.returncode != 0:
         tail = (proc.stderr or proc.stdout).strip().splitlines()[-3:]
-        return {"status": "failed", "wall_s": wall,
-                "detail": f"exit {proc.returncode}: {' | '.join(tail)}"[:600]}  # fmt: skip
+        return {
+            "status": "failed",
+            "wall_s": wall,
+            "detail": f"exit {proc.returncode}: {' | '.join(tail)}"[:600],
+        }
     result = _last_json(proc.stdout)
     if result is None:
         return {"status": "failed", "wall_s": wall, "detail": "printed no JSON object"}
@@ -131,8 +134,12 @@ def summarize(benches: dict[str, dict]) -> dict[str, Any]:
             value = result
         else:
             value = _dig(result, path)
-        out[key] = {"value": value, "unit": unit, "from": f"ddpmi bench {bench}",
-                    "status": entry.get("status", "not run")}  # fmt: skip
+        out[key] = {
+            "value": value,
+            "unit": unit,
+            "from": f"ddpmi bench {bench}",
+            "status": entry.get("status", "not run"),
+        }
     return out
 
 
@@ -144,8 +151,10 @@ def main(argv: list[str]) -> int:
     names = cfg.only or tuple(BENCHES)
     unknown = [n for n in names if n not in BENCHES]
     if unknown:
-        print(f"ddpmi bench perf: unknown benchmark(s) {unknown}; one of {list(BENCHES)}",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"ddpmi bench perf: unknown benchmark(s) {unknown}; one of {list(BENCHES)}",
+            file=sys.stderr,
+        )
         return 2
     if cfg.from_json:
         with open(cfg.from_json, encoding="utf-8") as f:

@@ -30,19 +30,42 @@ def markdown_table(out: dict[str, Any]) -> str:
     b = out.get("benches", {})
     res = {k: (v or {}).get("result") or {} for k, v in b.items()}
     rows: list[tuple[str, str, str]] = []
-    step = next((c for c in res.get("step", {}).get("cases", [])
-                 if c.get("backend") == res["step"].get("default_backend")), None)  # fmt: skip
-    rows.append(("controller step (filter + Broyden + QP), N=2 n=3, median / p99",
-                 f"{_n(_get(step, 'median_us'))} / {_n(_get(step, 'p99_us'), 0)} µs", "step"))  # fmt: skip
-    rtf = [v for sc in (res.get("sim", {}).get("physics_rtf") or {}).values()
-           for v in (sc.values() if isinstance(sc, dict) else [])]  # fmt: skip
-    rows.append(("physics real-time factor (sim s per CPU s), min – max over scenes",
-                 f"{_n(min(rtf), 0)} – {_n(max(rtf), 0)} x" if rtf else "–", "sim"))  # fmt: skip
+    step = next(
+        (
+            c
+            for c in res.get("step", {}).get("cases", [])
+            if c.get("backend") == res["step"].get("default_backend")
+        ),
+        None,
+    )
+    rows.append(
+        (
+            "controller step (filter + Broyden + QP), N=2 n=3, median / p99",
+            f"{_n(_get(step, 'median_us'))} / {_n(_get(step, 'p99_us'), 0)} µs",
+            "step",
+        )
+    )
+    rtf = [
+        v
+        for sc in (res.get("sim", {}).get("physics_rtf") or {}).values()
+        for v in (sc.values() if isinstance(sc, dict) else [])
+    ]
+    rows.append(
+        (
+            "physics real-time factor (sim s per CPU s), min – max over scenes",
+            f"{_n(min(rtf), 0)} – {_n(max(rtf), 0)} x" if rtf else "–",
+            "sim",
+        )
+    )
     for res_ in ("320x240", "640x480"):
         r = _get(res.get("sim"), "render_ms", res_)
-        rows.append((f"render {res_}, min / median wall / median CPU",
-                     f"{_n(_get(r, 'min'))} / {_n(_get(r, 'median'))} / {_n(_get(r, 'cpu_median'))} ms",
-                     "sim"))  # fmt: skip
+        rows.append(
+            (
+                f"render {res_}, min / median wall / median CPU",
+                f"{_n(_get(r, 'min'))} / {_n(_get(r, 'median'))} / {_n(_get(r, 'cpu_median'))} ms",
+                "sim",
+            )
+        )
         t = _get(res.get("sim"), "track_ms", res_)
         rows.append((f"marker tracking {res_}, median", f"{_n(_get(t, 'median'), 2)} ms", "sim"))
     for kind in ("headless", "rendered"):
@@ -51,18 +74,33 @@ def markdown_table(out: dict[str, Any]) -> str:
         text = ", ".join(f"{k} {_n(v, 0)} ({_n(cpu.get(k), 0)} per CPU s)" for k, v in wall.items())
         rows.append((f"closed loop, {kind} (steps/s wall)", text or "–", "sim"))
     rec = res.get("record", {})
-    rows.append(("recording cost on the control thread, median / p99",
-                 f"{_n(rec.get('log_ms_per_step'), 3)} / {_n(rec.get('log_ms_p99'), 3)} ms", "record"))  # fmt: skip
-    rows.append(("recording size (MCAP + rrd, 320x240 at 25 fps)", f"{_n(rec.get('mb_per_min'))} MB/min",
-                 "record"))  # fmt: skip
+    rows.append(
+        (
+            "recording cost on the control thread, median / p99",
+            f"{_n(rec.get('log_ms_per_step'), 3)} / {_n(rec.get('log_ms_p99'), 3)} ms",
+            "record",
+        )
+    )
+    rows.append(
+        (
+            "recording size (MCAP + rrd, 320x240 at 25 fps)",
+            f"{_n(rec.get('mb_per_min'))} MB/min",
+            "record",
+        )
+    )
     gui = res.get("gui", {})
     rows.append(
         ("click -> first command, p95", f"{_n(gui.get('click_to_command_ms_p95'))} ms", "gui")
     )
     rows.append(("image rate reaching the browser", f"{_n(gui.get('image_hz'))} Hz", "gui"))
     for name, t in (_get(res.get("crtk"), "transports") or {"ros1": None}).items():
-        rows.append((f"CRTK command -> feedback, {name}, median / p95",
-                     f"{_n(_get(t, 'rtt_ms', 'median'))} / {_n(_get(t, 'rtt_ms', 'p95'))} ms", "crtk"))  # fmt: skip
+        rows.append(
+            (
+                f"CRTK command -> feedback, {name}, median / p95",
+                f"{_n(_get(t, 'rtt_ms', 'median'))} / {_n(_get(t, 'rtt_ms', 'p95'))} ms",
+                "crtk",
+            )
+        )
     lines = [
         f"Machine: {out.get('machine', '?')}.",
         "",

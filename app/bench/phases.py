@@ -27,8 +27,7 @@ from app.control.phase_scoring import intervals_from_flags
 from app.control.phases import CONTACT, LEARNING, PhaseConfig, PhaseDetector
 
 #: detector inputs logged per step (keyword arguments of PhaseDetector.update)
-FIELDS = ("dgamma", "prediction", "ymm", "converged", "probing", "theta", "points",
-          "points_valid")  # fmt: skip
+FIELDS = ("dgamma", "prediction", "ymm", "converged", "probing", "theta", "points", "points_valid")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,14 +79,22 @@ def _log_runs(specs: Sequence[Any], out: pathlib.Path) -> None:
             def on_step(rec, steps=steps) -> None:
                 kw = pending.pop() if pending else None
                 pending.clear()
-                steps.append({"inputs": kw, "contact": bool(rec.contact_true),
-                              "phase": rec.phase.value})  # fmt: skip
+                steps.append(
+                    {"inputs": kw, "contact": bool(rec.contact_true), "phase": rec.phase.value}
+                )
 
             goal: dict[str, Any] = (
                 {"radius": _radius(spec)} if spec.goal == "radius" else {"target": "random"}
             )
-            cfg = RunConfig(robot=spec.robot, scene=spec.scene, method=spec.method,
-                            seed=spec.seed, max_steps=spec.max_steps, render=False, **goal)  # fmt: skip
+            cfg = RunConfig(
+                robot=spec.robot,
+                scene=spec.scene,
+                method=spec.method,
+                seed=spec.seed,
+                max_steps=spec.max_steps,
+                render=False,
+                **goal,
+            )
             t0 = time.perf_counter()
             pending.clear()
             try:
@@ -96,8 +103,11 @@ def _log_runs(specs: Sequence[Any], out: pathlib.Path) -> None:
                 print(f"{path.name}: {type(exc).__name__}: {exc}", file=sys.stderr)
                 continue
             _save(path, steps, {**result, "goal": spec.goal})
-            print(f"{path.name}: {len(steps)} steps, converged {result['converged']}, "
-                  f"{time.perf_counter() - t0:.1f} s", file=sys.stderr)  # fmt: skip
+            print(
+                f"{path.name}: {len(steps)} steps, converged {result['converged']}, "
+                f"{time.perf_counter() - t0:.1f} s",
+                file=sys.stderr,
+            )
     finally:
         engine_mod.PhaseDetector = original  # type: ignore[misc]
 
@@ -117,8 +127,20 @@ def _save(path: pathlib.Path, steps: list[dict[str, Any]], result: dict[str, Any
         arrays[name] = a
     arrays["contact"] = np.array([s["contact"] for s in steps], dtype=bool)
     arrays["engine_phase"] = np.array([s["phase"] for s in steps])
-    meta = {k: result[k] for k in ("robot", "scene", "method", "seed", "goal", "converged",
-                                   "steps", "contacts_true", "contacts_detected")}  # fmt: skip
+    meta = {
+        k: result[k]
+        for k in (
+            "robot",
+            "scene",
+            "method",
+            "seed",
+            "goal",
+            "converged",
+            "steps",
+            "contacts_true",
+            "contacts_detected",
+        )
+    }
     np.savez_compressed(path, meta=np.asarray(json.dumps(meta)), **arrays)  # type: ignore[arg-type]
 
 
@@ -162,7 +184,7 @@ def row_of(run: dict[str, Any], labels: Sequence[str]) -> dict[str, Any]:
             {"phase": lab, "start": i}
             for i, lab in enumerate(labels)
             if i == 0 or labels[i - 1] != lab
-        ],  # fmt: skip
+        ],
     }
 
 

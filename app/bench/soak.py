@@ -162,8 +162,9 @@ def run(cfg: SoakConfig) -> dict[str, Any]:
             if (k + 1) % per_sample == 0:
                 now = time.perf_counter()
                 own, logger = _rss_mb(pids[:1]), _rss_mb(pids[1:])
-                samples.append(((k + 1) * period, own + logger, per_sample / (now - t_wall),
-                                own, logger))  # fmt: skip
+                samples.append(
+                    ((k + 1) * period, own + logger, per_sample / (now - t_wall), own, logger)
+                )
                 t_wall = now
         wall_s = time.perf_counter() - t_start
         health = recorder.health() if recorder is not None else None

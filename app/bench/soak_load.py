@@ -117,8 +117,17 @@ def run_load(cfg: Any) -> dict[str, Any]:
     wall_s = 90.0 if cfg.quick else cfg.load_s
     load_before = os.getloadavg()
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(cfg.load)]
-    app = ConsoleApp(ConsoleConfig(robot=cfg.robot, scene=cfg.scene, method=cfg.method,
-                                   seed=cfg.seed, port=0, api_port=0, record=False))  # fmt: skip
+    app = ConsoleApp(
+        ConsoleConfig(
+            robot=cfg.robot,
+            scene=cfg.scene,
+            method=cfg.method,
+            seed=cfg.seed,
+            port=0,
+            api_port=0,
+            record=False,
+        )
+    )
     browser = None
     try:
         urls = app.start()
@@ -155,8 +164,9 @@ def run_load(cfg: Any) -> dict[str, Any]:
             time.sleep(0.1)
         elapsed = time.monotonic() - t0
         engine.remove_sink(sink)
-        return _figures(cfg, sink, windows, counts, elapsed, browser is not None,
-                        load_before, _machine())  # fmt: skip
+        return _figures(
+            cfg, sink, windows, counts, elapsed, browser is not None, load_before, _machine()
+        )
     finally:
         if browser is not None:
             try:
@@ -174,7 +184,7 @@ def _figures(cfg, sink, windows, counts, elapsed, browser, load_before, machine)
     for w in windows:
         w.setdefault("end", w["start"] + cfg.inject_s)
 
-    def injected(t: float) -> dict | None:  # fmt: skip
+    def injected(t: float) -> dict | None:
         return next((w for w in windows if w["start"] <= t <= w["end"] + GRACE_S), None)
 
     spurious, caught = [], []
@@ -188,8 +198,9 @@ def _figures(cfg, sink, windows, counts, elapsed, browser, load_before, machine)
             w["caught"] = ev.message
     for w in windows:  # held: nothing commanded while the camera gave no usable frame
         during = [s for s in sink.steps if w["start"] <= s[0] <= w["end"] + GRACE_S]
-        w["held"] = all(not cmd for _, status, cmd in during
-                        if status in ("no_frame", "hold_invalid"))  # fmt: skip
+        w["held"] = all(
+            not cmd for _, status, cmd in during if status in ("no_frame", "hold_invalid")
+        )
         caught.append(bool(w.get("caught")) and w["held"])
     steps = sink.steps
     statuses: dict[str, int] = {}
@@ -220,7 +231,7 @@ def _figures(cfg, sink, windows, counts, elapsed, browser, load_before, machine)
                 "held": w["held"],
             }
             for w in windows
-        ],  # fmt: skip
+        ],
         "inject_s": cfg.inject_s,
         "load_average": [round(x, 2) for x in (*load_before, *os.getloadavg())],
         "machine": machine,

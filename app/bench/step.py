@@ -113,6 +113,8 @@ def main(argv: list[str]) -> int:
 def _print(result: dict) -> None:
     print(result["machine"])
     for c in result["cases"]:
-        print(f"N={c['N']} n={c['n']} {c['backend']:>5}: median {c['median_us']:7.2f} µs, "
-              f"p99 {c['p99_us']:7.2f} µs")  # fmt: skip
+        print(
+            f"N={c['N']} n={c['n']} {c['backend']:>5}: median {c['median_us']:7.2f} µs, "
+            f"p99 {c['p99_us']:7.2f} µs"
+        )
     print(f"default backend: {result['default_backend']}")

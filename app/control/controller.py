@@ -310,8 +310,9 @@ class DDPMIController:
             # columns that cannot be probed keep the current Ĵ (scale·ones before the first)
             cfg = self._cfg.j0
             assert self._probe_deltas is not None  # the config requires a probing move size
-            self._prober = Prober(self._J, self._probe_deltas, cfg.probe_settle_calls,
-                                  cfg.probe_min_motion)  # fmt: skip
+            self._prober = Prober(
+                self._J, self._probe_deltas, cfg.probe_settle_calls, cfg.probe_min_motion
+            )
             self._probe_pending = False
             self._stall.reset()
         act = self._prober.step(theta, self._feature(points).gamma, bounds.lb, bounds.ub)

@@ -142,9 +142,16 @@ class DynamicDDPMIController(DDPMIController):
         de = dgamma + de_dt_dt
         cfg = self._cfg
         return dynamic_broyden_update(
-            self._J, dtheta, de, de_dt_dt, cfg.beta, min_step=cfg.min_update_step,
-            gate=cfg.gate_fraction, step_scale=self._gate_scale, reject_ratio=cfg.reject_ratio,
-        )  # fmt: skip
+            self._J,
+            dtheta,
+            de,
+            de_dt_dt,
+            cfg.beta,
+            min_step=cfg.min_update_step,
+            gate=cfg.gate_fraction,
+            step_scale=self._gate_scale,
+            reject_ratio=cfg.reject_ratio,
+        )
 
     def _converged_now(self) -> bool:
         return self._rate is None and super()._converged_now()

@@ -19,9 +19,14 @@ from app.ui.pixel import ViewerPose, project_to_screen
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_FLAGS = (
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-    "--disable-component-update", "--disable-sync", "--no-first-run",
-)  # fmt: skip
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+)
 VIEWPORT = {"width": 1400, "height": 900}
 
 
@@ -37,8 +42,9 @@ def open_console(browser: Any, url: str, timeout_s: float = 30.0) -> Any:
     ctx = browser.new_context(viewport=VIEWPORT)
     page = ctx.new_page()
     page.goto(url)
-    page.wait_for_function("() => !document.body.innerText.includes('Connecting...')",
-                           timeout=timeout_s * 1000)  # fmt: skip
+    page.wait_for_function(
+        "() => !document.body.innerText.includes('Connecting...')", timeout=timeout_s * 1000
+    )
     close_notifications(page)
     return page
 
@@ -108,8 +114,10 @@ def wait_view_settled(session: Any, timeout_s: float = 10.0, quiet_s: float = 0.
         wait_for(settled, timeout_s, "the browser camera to settle on the preset view")
     except TimeoutError as exc:
         cam = session.client.camera
-        raise TimeoutError(f"{exc}: browser at {cam.position} (updated {time.time() - cam.update_timestamp:.2f} s"
-                           f" ago), preset {session.view_pose[0] if session.view_pose else None}") from None  # fmt: skip
+        raise TimeoutError(
+            f"{exc}: browser at {cam.position} (updated {time.time() - cam.update_timestamp:.2f} s"
+            f" ago), preset {session.view_pose[0] if session.view_pose else None}"
+        ) from None
 
 
 def pixel_to_page(page: Any, session: Any, u: float, v: float) -> tuple[float, float]:
@@ -179,8 +187,11 @@ def notifications(page: Any) -> list[str]:
 def wait_notification(page: Any, text: str, timeout_s: float = 10.0) -> str:
     """The first notification containing ``text`` (waits for it)."""
     try:
-        return wait_for(lambda: next((n for n in notifications(page) if text in n), None),
-                        timeout_s, f"a notification containing {text!r}")  # fmt: skip
+        return wait_for(
+            lambda: next((n for n in notifications(page) if text in n), None),
+            timeout_s,
+            f"a notification containing {text!r}",
+        )
     except TimeoutError as exc:
         raise TimeoutError(f"{exc}; on screen: {notifications(page)}") from None
 

@@ -89,8 +89,11 @@ class ClickTool:
             return ClickOutcome(c.SetTarget(u=hit.u, v=hit.v, source=self.source), None)
         if self.mode == "mixed":
             self.mixed_tip = p
-            return ClickOutcome(None, f"Mixed goal tip at ({hit.u:.1f}, {hit.v:.1f}) px: set the"
-                                " radius and weight, then Apply mixed goal.")  # fmt: skip
+            return ClickOutcome(
+                None,
+                f"Mixed goal tip at ({hit.u:.1f}, {hit.v:.1f}) px: set the"
+                " radius and weight, then Apply mixed goal.",
+            )
         if self.mode == "path":
             try:
                 return ClickOutcome(None, self.path.add(hit.u, hit.v))
@@ -101,8 +104,10 @@ class ClickTool:
                 return ClickOutcome(None, f"At most {MAX_WAYPOINTS} waypoints: send or clear them.")
             self.waypoints.append(p)
             return ClickOutcome(
-                None, f"Waypoint {len(self.waypoints)} at ({hit.u:.1f}, {hit.v:.1f}) px: "
-                "click more, then Send waypoints.")  # fmt: skip
+                None,
+                f"Waypoint {len(self.waypoints)} at ({hit.u:.1f}, {hit.v:.1f}) px: "
+                "click more, then Send waypoints.",
+            )
         if self.corner is None:
             self.corner = p
             return ClickOutcome(None, "First corner set: click the opposite corner.")

@@ -59,13 +59,18 @@ class ClientSession:
         """A notification in this browser only."""
         try:
             self.client.add_notification(
-                title, body, color=LEVEL_COLOURS.get(level, "blue"),
-                auto_close_seconds=seconds, with_close_button=True)  # fmt: skip
+                title,
+                body,
+                color=LEVEL_COLOURS.get(level, "blue"),
+                auto_close_seconds=seconds,
+                with_close_button=True,
+            )
         except Exception as exc:  # noqa: BLE001 - the browser may have gone
             log.debug("notification to %s failed: %s", self.source, exc)
 
-    def submit(self, cmd: c.Command, *, ok: str | None = None,
-               on_ok: Callable[[], None] | None = None) -> None:  # fmt: skip
+    def submit(
+        self, cmd: c.Command, *, ok: str | None = None, on_ok: Callable[[], None] | None = None
+    ) -> None:
         """Queue ``cmd``; a refusal comes back to this browser as a red notification.
 
         Args:
@@ -100,8 +105,13 @@ class ClientSession:
         if rapid and now - self._rapid_warned > 1.0:
             self._rapid_warned = now
             self.rapid_notices += 1
-            self.notify("Rapid clicks", "Clicks are arriving faster than the robot can follow: "
-                        "each one is handled in order and the newest target counts.", "warning", 6)  # fmt: skip
+            self.notify(
+                "Rapid clicks",
+                "Clicks are arriving faster than the robot can follow: "
+                "each one is handled in order and the newest target counts.",
+                "warning",
+                6,
+            )
         return rapid
 
     # ------------------------------------------------------------------ role

@@ -46,10 +46,18 @@ def refuse_share_url(*_args: Any, **_kwargs: Any) -> None:
 class Console:
     """The browser console over one :class:`~app.backend.engine.SessionEngine`."""
 
-    def __init__(self, engine: SessionEngine, *, host: str = "127.0.0.1", port: int = 8080,
-                 gui: GuiConfig | None = None, recordings_dir: str | pathlib.Path = "recordings",
-                 rerun_url: str | None = None, rerun_note: str = "not running",
-                 access: AccessPolicy | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        engine: SessionEngine,
+        *,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        gui: GuiConfig | None = None,
+        recordings_dir: str | pathlib.Path = "recordings",
+        rerun_url: str | None = None,
+        rerun_note: str = "not running",
+        access: AccessPolicy | None = None,
+    ) -> None:
         """Start the viser server (bound before this returns) and the refresh thread.
 
         Args:
@@ -73,30 +81,41 @@ class Console:
         rich.reconfigure(stderr=True)
         self.access = access
         with guarded_viser(access):
-            self.server = viser.ViserServer(host=host, port=port, label="DD-PMI console",
-                                            verbose=False)  # fmt: skip
+            self.server = viser.ViserServer(
+                host=host, port=port, label="DD-PMI console", verbose=False
+            )
         if access is not None:
             access.add_port(self.server.get_port())
         # A share request from any browser would open a public tunnel: refuse it (the
         # handler looks the method up on the instance at call time).
         self.server.request_share_url = refuse_share_url  # type: ignore[method-assign]
-        self.server.gui.configure_theme(show_logo=False, show_share_button=False,
-                                        control_width="medium")  # fmt: skip
+        self.server.gui.configure_theme(
+            show_logo=False, show_share_button=False, control_width="medium"
+        )
         self.server.gui.main_panel.dock_right()
         self.sessions: dict[int, ClientSession] = {}
         self._sessions_lock = threading.Lock()
         self.series = RollingSeries(self.gui.plot_points)
         self.events = EventWatcher(self)
         snap = engine.snapshot(events=0)
-        self.live = LiveImage(self.server, snap.resolution, scale=self.gui.image_scale,
-                              jpeg_quality=self.gui.jpeg_quality, trace_points=self.gui.trace_points)  # fmt: skip
+        self.live = LiveImage(
+            self.server,
+            snap.resolution,
+            scale=self.gui.image_scale,
+            jpeg_quality=self.gui.jpeg_quality,
+            trace_points=self.gui.trace_points,
+        )
         self.scene3d = Scene3D(self.server)
         self._session_id = snap.session_id
         self.scene3d.build(snap.world, self.live.plane)
         self._set_initial_camera()
         self.server.scene.on_click()(self._on_click)
-        estop = self.server.gui.add_command("E-STOP", description="Emergency stop (Escape)",
-                                            hotkey="escape", icon=viser.Icon.HAND_STOP)  # fmt: skip
+        estop = self.server.gui.add_command(
+            "E-STOP",
+            description="Emergency stop (Escape)",
+            hotkey="escape",
+            icon=viser.Icon.HAND_STOP,
+        )
         estop.on_trigger(lambda ev: self.estop(ev.client_id))
         self.server.on_client_connect(self._on_connect)
         self.server.on_client_disconnect(self._on_disconnect)
@@ -186,8 +205,12 @@ class Console:
         if hit is None:
             return  # the ray missed the image plane altogether (e.g. a click in the 3-D view)
         if s.replay is not None:
-            s.notify("Replay", "Clicks do not command the robot during a replay: Back to live first.",
-                     "warning", 4)  # fmt: skip
+            s.notify(
+                "Replay",
+                "Clicks do not command the robot during a replay: Back to live first.",
+                "warning",
+                4,
+            )
             return
         snap = self.engine.snapshot(events=0)
         holder = snap.holder
@@ -197,8 +220,13 @@ class Console:
             )
             return
         if snap.point_dim != 2:
-            s.notify("3-D sensor session", "Image clicks set nothing here: the feedback is in mm."
-                     " Enter the tip's goal in the Goal tab (x, y, z).", "warning", 6)  # fmt: skip
+            s.notify(
+                "3-D sensor session",
+                "Image clicks set nothing here: the feedback is in mm."
+                " Enter the tip's goal in the Goal tab (x, y, z).",
+                "warning",
+                6,
+            )
             return
         s.rapid_click()
         out = s.tool.click(hit, snap.nogo)

@@ -73,9 +73,17 @@ class ConsoleApp:
 
         cfg = self.cfg
         hz = cfg.engine.control_hz
-        parts, factory = build_parts(cfg.arm, cfg.robot, cfg.scene, cfg.seed, render=True,
-                                     realtime=cfg.arm == "sim", control_hz=hz, feedback=cfg.feedback,
-                                     sensor_noise_mm=cfg.sensor_noise_mm)  # fmt: skip
+        parts, factory = build_parts(
+            cfg.arm,
+            cfg.robot,
+            cfg.scene,
+            cfg.seed,
+            render=True,
+            realtime=cfg.arm == "sim",
+            control_hz=hz,
+            feedback=cfg.feedback,
+            sensor_noise_mm=cfg.sensor_noise_mm,
+        )
         try:
             ctrl = method_config(
                 cfg.method, cfg.robot, len(parts.arm.joint_names), period_s=1.0 / hz
@@ -93,11 +101,24 @@ class ConsoleApp:
         app = create_app(self.engine, recordings_dir=cfg.recordings, access=access)
         self.api = ApiServer(app, host=cfg.host, port=cfg.api_port).start()
         access.add_port(self.api.port)
-        self.console = Console(self.engine, host=cfg.host, port=cfg.port, gui=cfg.gui,
-                               recordings_dir=cfg.recordings, rerun_url=rerun_url, rerun_note=note,
-                               access=access)  # fmt: skip
-        self.urls = ConsoleUrls(self.console.operator_url, self.api.url,
-                                access.url(self.api.url, "/docs"), access.token, rerun_url, note)  # fmt: skip
+        self.console = Console(
+            self.engine,
+            host=cfg.host,
+            port=cfg.port,
+            gui=cfg.gui,
+            recordings_dir=cfg.recordings,
+            rerun_url=rerun_url,
+            rerun_note=note,
+            access=access,
+        )
+        self.urls = ConsoleUrls(
+            self.console.operator_url,
+            self.api.url,
+            access.url(self.api.url, "/docs"),
+            access.token,
+            rerun_url,
+            note,
+        )
         return self.urls
 
     def _start_recording(self) -> tuple[str | None, str]:

@@ -74,8 +74,12 @@ def watch_canvas(s: ClientSession) -> None:
 
 
 def _control_header(gui: viser.GuiApi, s: ClientSession) -> None:
-    estop = gui.add_button("E-STOP", color="red", icon=viser.Icon.HAND_STOP,
-                           hint="Emergency stop: hold at once (also the Escape key)")  # fmt: skip
+    estop = gui.add_button(
+        "E-STOP",
+        color="red",
+        icon=viser.Icon.HAND_STOP,
+        hint="Emergency stop: hold at once (also the Escape key)",
+    )
     estop.on_click(lambda ev: s.console.estop(ev.client_id))
     take = gui.add_button("Take control", color="violet", hint="Explicit hand-over to this browser")
     release = gui.add_button("Release control", color="gray")
@@ -101,9 +105,13 @@ def build_client_gui(s: ClientSession) -> None:
     status_panel.set_width(300)
     _control_header(gui, s)
     tabs = gui.add_tab_group()
-    for label, build in (("Run", build_run_tab), ("Goal", build_goal_tab),
-                         ("Params", build_params_tab), ("Session", build_session_tab),
-                         ("Replay", build_recordings_tab)):  # fmt: skip
+    for label, build in (
+        ("Run", build_run_tab),
+        ("Goal", build_goal_tab),
+        ("Params", build_params_tab),
+        ("Session", build_session_tab),
+        ("Replay", build_recordings_tab),
+    ):
         with tabs.add_tab(label):
             build(gui, s)
     s.set_operator(s.console.engine.snapshot(events=0).holder in (None, s.source))

@@ -68,8 +68,9 @@ def _goal_target(goal: Any) -> tuple[float, float] | None:
     return float(goal.gamma_d[0]), float(goal.gamma_d[1])
 
 
-def overlay_for(snap: EngineSnapshot, sample: Any, trace: np.ndarray | None, draft=(),
-                draft_path: bool = False) -> OverlayData:  # fmt: skip
+def overlay_for(
+    snap: EngineSnapshot, sample: Any, trace: np.ndarray | None, draft=(), draft_path: bool = False
+) -> OverlayData:
     """Overlay data of the live view from one snapshot of the engine.
 
     In a 3-D sensor session (points in mm) no point is drawn: they are not pixels.
@@ -104,8 +105,16 @@ def overlay_for(snap: EngineSnapshot, sample: Any, trace: np.ndarray | None, dra
 class LiveImage:
     """Owns the image node, the trajectory trace and the operator's draft marks."""
 
-    def __init__(self, server: viser.ViserServer, resolution: tuple[int, int], *, scale: int,
-                 jpeg_quality: int, trace_points: int, stale_s: float = 0.25) -> None:  # fmt: skip
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        resolution: tuple[int, int],
+        *,
+        scale: int,
+        jpeg_quality: int,
+        trace_points: int,
+        stale_s: float = 0.25,
+    ) -> None:
         self.server = server
         self.scale = scale
         self.jpeg_quality = jpeg_quality
@@ -135,9 +144,17 @@ class LiveImage:
     def _add_node(self, image: np.ndarray) -> viser.ImageHandle:
         w, h = self.plane.render_size
         return self.server.scene.add_image(
-            IMAGE_NODE, image, w, h, format="jpeg", jpeg_quality=self.jpeg_quality,
-            cast_shadow=False, receive_shadow=False,
-            wxyz=self.plane.wxyz, position=self.plane.position)  # fmt: skip
+            IMAGE_NODE,
+            image,
+            w,
+            h,
+            format="jpeg",
+            jpeg_quality=self.jpeg_quality,
+            cast_shadow=False,
+            receive_shadow=False,
+            wxyz=self.plane.wxyz,
+            position=self.plane.position,
+        )
 
     def reset(self, resolution: tuple[int, int]) -> None:
         """A new session: forget the trace; rebuild the node if the resolution changed."""

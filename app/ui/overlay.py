@@ -150,8 +150,16 @@ def render_overlay(frame: np.ndarray, data: OverlayData, scale: int = 2) -> np.n
         cv2.circle(img, _fx(*p, s), 5 * s * _ONE, colour, t, cv2.LINE_AA, _SHIFT)
         _cross(img, p, 8 * s, colour, s, t)
         if i > 0:
-            cv2.putText(img, str(i), (round(p[0] * s) + 6 * s, round(p[1] * s) - 4 * s),
-                        cv2.FONT_HERSHEY_SIMPLEX, 0.35 * s, colour, t, cv2.LINE_AA)  # fmt: skip
+            cv2.putText(
+                img,
+                str(i),
+                (round(p[0] * s) + 6 * s, round(p[1] * s) - 4 * s),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.35 * s,
+                colour,
+                t,
+                cv2.LINE_AA,
+            )
     if data.draft_path and len(data.draft) > 1:
         _polyline(img, np.asarray(data.draft, dtype=float), DRAFT, s, t)
     for i, p in enumerate(data.draft):
@@ -160,8 +168,16 @@ def render_overlay(frame: np.ndarray, data: OverlayData, scale: int = 2) -> np.n
         if data.draft_path and i > 0:
             continue
         label = "start" if data.draft_path else f"d{i + 1}"
-        cv2.putText(img, label, (round(p[0] * s) + 5 * s, round(p[1] * s) + 10 * s),
-                    cv2.FONT_HERSHEY_SIMPLEX, 0.3 * s, DRAFT, t, cv2.LINE_AA)  # fmt: skip
+        cv2.putText(
+            img,
+            label,
+            (round(p[0] * s) + 5 * s, round(p[1] * s) + 10 * s),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.3 * s,
+            DRAFT,
+            t,
+            cv2.LINE_AA,
+        )
     if data.points is not None:
         pts = np.asarray(data.points, dtype=float).reshape(-1, 2)
         valid = (
@@ -175,9 +191,18 @@ def render_overlay(frame: np.ndarray, data: OverlayData, scale: int = 2) -> np.n
                 continue
             big = i == data.tip_index
             colour = TIP if big else TRACKED
-            cv2.circle(img, _fx(*p, s), (4 if big else 3) * s * _ONE, colour, t, cv2.LINE_AA,
-                       _SHIFT)  # fmt: skip
+            cv2.circle(
+                img, _fx(*p, s), (4 if big else 3) * s * _ONE, colour, t, cv2.LINE_AA, _SHIFT
+            )
     if data.caption:
-        cv2.putText(img, data.caption, (5 * s, 12 * s), cv2.FONT_HERSHEY_SIMPLEX, 0.3 * s,
-                    (255, 255, 255), max(1, t // 2), cv2.LINE_AA)  # fmt: skip
+        cv2.putText(
+            img,
+            data.caption,
+            (5 * s, 12 * s),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.3 * s,
+            (255, 255, 255),
+            max(1, t // 2),
+            cv2.LINE_AA,
+        )
     return img

@@ -109,9 +109,17 @@ class ReplayData:
             cpts = shape_points(pts[idx])
             circle = circumcircle(*cpts)
         arcs = self._arcs(kind, pts, valid)
-        return OverlayData(points=pts, valid=valid, tip_index=self.tip, target=target,
-                           trace=trace, circle=circle, circle_points=cpts, arcs=arcs,
-                           caption=f"REPLAY  step {int(self.steps[k])}  t {self.t[k]:.1f} s")  # fmt: skip
+        return OverlayData(
+            points=pts,
+            valid=valid,
+            tip_index=self.tip,
+            target=target,
+            trace=trace,
+            circle=circle,
+            circle_points=cpts,
+            arcs=arcs,
+            caption=f"REPLAY  step {int(self.steps[k])}  t {self.t[k]:.1f} s",
+        )
 
     def _arcs(self, kind: str, pts: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, ...]:
         """Fitted arcs of an S-shape or mixed goal at one row (as the live view draws them)."""
@@ -145,15 +153,27 @@ def load_replay(directory: str | pathlib.Path) -> ReplayData:
     names = list(rec.meta.marker_names)
     roles = dict(rec.meta.config.get("roles", {})) if isinstance(rec.meta.config, dict) else {}
     m = 1 + max((int(c.split("_")[1]) for c in table.columns if c.startswith("u_")), default=-1)
-    points = np.stack([np.stack([_col(table, f"u_{p}"), _col(table, f"v_{p}")], axis=1)
-                       for p in range(m)], axis=1) if m else np.zeros((len(table), 0, 2))  # fmt: skip
-    valid = np.stack([_col(table, f"valid_{p}", 0.0) > 0.5 for p in range(m)], axis=1) if m else (
-        np.zeros((len(table), 0), bool))  # fmt: skip
+    points = (
+        np.stack(
+            [np.stack([_col(table, f"u_{p}"), _col(table, f"v_{p}")], axis=1) for p in range(m)],
+            axis=1,
+        )
+        if m
+        else np.zeros((len(table), 0, 2))
+    )
+    valid = (
+        np.stack([_col(table, f"valid_{p}", 0.0) > 0.5 for p in range(m)], axis=1)
+        if m
+        else (np.zeros((len(table), 0), bool))
+    )
     nd = 1 + max(
         (int(c.split("_")[2]) for c in table.columns if c.startswith("gamma_d_")), default=-1
     )
-    gamma_d = (np.stack([_col(table, f"gamma_d_{i}") for i in range(nd)], axis=1) if nd
-               else np.full((len(table), 2), np.nan))  # fmt: skip
+    gamma_d = (
+        np.stack([_col(table, f"gamma_d_{i}") for i in range(nd)], axis=1)
+        if nd
+        else np.full((len(table), 2), np.nan)
+    )
     frames: dict[int, bytes] = {}
     for step, _stamp, jpeg in rec.iter_frames():
         frames[int(step)] = jpeg
@@ -164,17 +184,32 @@ def load_replay(directory: str | pathlib.Path) -> ReplayData:
         resolution = (w, h)
     t = _col(table, "t_s")
     t0 = t[np.isfinite(t)][0] if np.any(np.isfinite(t)) else 0.0
-    strs = {k: [str(x) for x in table[k]] if k in table.columns else [""] * len(table)
-            for k in ("goal_kind", "phase", "state")}  # fmt: skip
+    strs = {
+        k: [str(x) for x in table[k]] if k in table.columns else [""] * len(table)
+        for k in ("goal_kind", "phase", "state")
+    }
     return ReplayData(
-        name=rec.directory.name, steps=table["step"].to_numpy(dtype=np.int64), t=t - t0,
-        ede=_col(table, "ede"), ymm=_col(table, "ymm"), points=points, valid=valid,
-        gamma_d=gamma_d, goal_kind=strs["goal_kind"], phase=strs["phase"], state=strs["state"],
-        tip=int(roles["tip"][0]) if roles.get("tip") else (
-            names.index("tip") if "tip" in names else max(0, m - 1)),
+        name=rec.directory.name,
+        steps=table["step"].to_numpy(dtype=np.int64),
+        t=t - t0,
+        ede=_col(table, "ede"),
+        ymm=_col(table, "ymm"),
+        points=points,
+        valid=valid,
+        gamma_d=gamma_d,
+        goal_kind=strs["goal_kind"],
+        phase=strs["phase"],
+        state=strs["state"],
+        tip=int(roles["tip"][0])
+        if roles.get("tip")
+        else (names.index("tip") if "tip" in names else max(0, m - 1)),
         curvature=tuple(int(i) for i in roles.get("curvature", ())),
-        frame_steps=frame_steps, frames=frames, events=list(rec.events), resolution=resolution,
-        roles={k: tuple(int(i) for i in v) for k, v in roles.items()})  # fmt: skip
+        frame_steps=frame_steps,
+        frames=frames,
+        events=list(rec.events),
+        resolution=resolution,
+        roles={k: tuple(int(i) for i in v) for k, v in roles.items()},
+    )
 
 
 @dataclasses.dataclass

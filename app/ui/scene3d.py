@@ -98,9 +98,17 @@ class Scene3D:
         # A floor grid just under the geometry gives the 3-D view depth cues.
         side = 1.4 * extent
         self._handles["__grid"] = self.server.scene.add_grid(
-            f"{ROOT}/grid", width=side, height=side, cell_size=side / 10, plane="xy",
-            position=(float(mid[0]), float(mid[1]), float(lo[2])), section_size=side / 2,
-            cell_thickness=0.8, section_thickness=1.2, shadow_opacity=0.0)  # fmt: skip
+            f"{ROOT}/grid",
+            width=side,
+            height=side,
+            cell_size=side / 10,
+            plane="xy",
+            position=(float(mid[0]), float(mid[1]), float(lo[2])),
+            section_size=side / 2,
+            cell_thickness=0.8,
+            section_thickness=1.2,
+            shadow_opacity=0.0,
+        )
         for i, g in enumerate(geoms):
             mesh = geom_mesh(g)
             if mesh is None:
@@ -108,10 +116,16 @@ class Scene3D:
             rgb, opacity = _colour(g.rgba)
             key = g.name or f"{g.kind}{i}"
             self._handles[key] = self.server.scene.add_mesh_simple(
-                f"{ROOT}/{g.kind}/{key}", np.asarray(mesh.vertices, np.float32),
-                np.asarray(mesh.faces, np.uint32), color=rgb, opacity=opacity,
-                cast_shadow=False, receive_shadow=False,
-                wxyz=tuple(float(x) for x in g.quat), position=tuple(float(x) for x in g.pos))  # fmt: skip
+                f"{ROOT}/{g.kind}/{key}",
+                np.asarray(mesh.vertices, np.float32),
+                np.asarray(mesh.faces, np.uint32),
+                color=rgb,
+                opacity=opacity,
+                cast_shadow=False,
+                receive_shadow=False,
+                wxyz=tuple(float(x) for x in g.quat),
+                position=tuple(float(x) for x in g.pos),
+            )
         return True
 
     def update(self, world: Any) -> None:

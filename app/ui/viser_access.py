@@ -53,8 +53,9 @@ def guarded_viser(policy: AccessPolicy | None) -> Iterator[None]:
         original = ws_server.serve
 
         def serve(handler: Any, *args: Any, process_request: Any = None, **kwargs: Any) -> Any:
-            return original(handler, *args, process_request=_guard(policy, process_request),
-                            **kwargs)  # fmt: skip
+            return original(
+                handler, *args, process_request=_guard(policy, process_request), **kwargs
+            )
 
         ws_server.serve = serve  # type: ignore[assignment,misc]
         try:

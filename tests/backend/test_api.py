@@ -43,8 +43,17 @@ def _wait(client, pred, timeout_s=20.0):
 def test_openapi_schema_is_served(served):
     _, _, client = served
     schema = client.get("/openapi.json").json()
-    for path in ("/api/state", "/api/target", "/api/curvature", "/api/start", "/api/estop",
-                 "/api/jog", "/api/params", "/api/recordings", "/api/session"):  # fmt: skip
+    for path in (
+        "/api/state",
+        "/api/target",
+        "/api/curvature",
+        "/api/start",
+        "/api/estop",
+        "/api/jog",
+        "/api/params",
+        "/api/recordings",
+        "/api/session",
+    ):
         assert path in schema["paths"], path
 
 

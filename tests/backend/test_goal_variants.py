@@ -63,8 +63,9 @@ def test_sensor_feedback_converges_in_mm(robot, seed, method, feedback):
     reached in truth (the sensor's noise-free reading), not only in the filtered estimate."""
     engine = _sensor_engine(robot, feedback, seed, method)
     try:
-        goal = option_goal_command(RunConfig(robot=robot, feedback=feedback, target="random",
-                                             seed=seed), engine)  # fmt: skip
+        goal = option_goal_command(
+            RunConfig(robot=robot, feedback=feedback, target="random", seed=seed), engine
+        )
         for cmd in (c.Enable(home=True, source="cli"), goal, c.Start(source="cli")):
             assert engine.submit_wait(cmd).ok
         sensor, target = engine.parts.source.sensor, engine.goal.gamma_d_array

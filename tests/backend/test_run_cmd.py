@@ -11,19 +11,40 @@ import pytest
 from sim import list_scenes
 
 KEYS = {
-    "converged": bool, "steps": int, "final_ede_px": (float, type(None)), "eps_px": float,
-    "robot": str, "scene": str, "method": str, "seed": int, "phases": list,
-    "contacts_true": list, "contacts_detected": list, "wall_s": float, "recording": (str, type(None)),
-}  # fmt: skip
-BUILTIN = ("free", "rigid_flat", "rigid_convex", "deformable_flat", "deformable_convex",
-           "air_cushion", "heart_phantom", "deformable_object")  # fmt: skip
+    "converged": bool,
+    "steps": int,
+    "final_ede_px": (float, type(None)),
+    "eps_px": float,
+    "robot": str,
+    "scene": str,
+    "method": str,
+    "seed": int,
+    "phases": list,
+    "contacts_true": list,
+    "contacts_detected": list,
+    "wall_s": float,
+    "recording": (str, type(None)),
+}
+BUILTIN = (
+    "free",
+    "rigid_flat",
+    "rigid_convex",
+    "deformable_flat",
+    "deformable_convex",
+    "air_cushion",
+    "heart_phantom",
+    "deformable_object",
+)
 
 
 def ddpmi(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, "-m", "app.cli", "run", *args],
-        capture_output=True, text=True, timeout=300, check=False,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
 
 
 def _check(out: dict, robot: str, scene: str, method: str, seed: int) -> None:
@@ -46,8 +67,22 @@ def test_builtin_scenes_are_the_issue_list():
 @pytest.mark.parametrize("method", ["paper", "ddpmi"])
 def test_every_scene_and_method(scene, method):
     robot = "cm3" if scene in ("deformable_object", "air_cushion") else "endowrist5"
-    p = ddpmi("--robot", robot, "--scene", scene, "--target", "random", "--method", method,
-              "--seed", "2", "--max-steps", "25", "--no-render", "--json")  # fmt: skip
+    p = ddpmi(
+        "--robot",
+        robot,
+        "--scene",
+        scene,
+        "--target",
+        "random",
+        "--method",
+        method,
+        "--seed",
+        "2",
+        "--max-steps",
+        "25",
+        "--no-render",
+        "--json",
+    )
     assert p.returncode == 0, p.stderr
     out = json.loads(p.stdout)
     _check(out, robot, scene, method, 2)
@@ -63,8 +98,18 @@ def test_rendered_run_with_fixed_target():
 
 
 def test_target_and_radius_together_is_a_mixed_goal():
-    p = ddpmi("--robot", "cm3", "--target", "160,120", "--radius", "300", "--max-steps", "5",
-              "--no-render", "--json")  # fmt: skip
+    p = ddpmi(
+        "--robot",
+        "cm3",
+        "--target",
+        "160,120",
+        "--radius",
+        "300",
+        "--max-steps",
+        "5",
+        "--no-render",
+        "--json",
+    )
     assert p.returncode == 0, p.stderr
     assert json.loads(p.stdout)["goal_kind"] == "mixed"
 

@@ -10,15 +10,32 @@ import pytest
 
 
 def ddpmi(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "app.cli", *args], capture_output=True,
-                          text=True, timeout=timeout, check=False)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "app.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
 
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):
     out = tmp_path_factory.mktemp("rec") / "session"
-    p = ddpmi("run", "--robot", "endowrist5", "--scene", "free", "--target", "random",
-              "--max-steps", "80", "--record", str(out), "--json")  # fmt: skip
+    p = ddpmi(
+        "run",
+        "--robot",
+        "endowrist5",
+        "--scene",
+        "free",
+        "--target",
+        "random",
+        "--max-steps",
+        "80",
+        "--record",
+        str(out),
+        "--json",
+    )
     assert p.returncode == 0, p.stderr
     result = json.loads(p.stdout)
     assert result["recording"] == str(out)
@@ -48,7 +65,16 @@ def test_replays_in_every_mode(recording, mode, tmp_path):
 def test_record_into_an_unwritable_place_is_a_clear_error(tmp_path):
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder")  # nobody, not even root, can make a folder inside it
-    p = ddpmi("run", "--target", "random", "--no-render", "--max-steps", "5",
-              "--record", str(blocker / "x"), "--json")  # fmt: skip
+    p = ddpmi(
+        "run",
+        "--target",
+        "random",
+        "--no-render",
+        "--max-steps",
+        "5",
+        "--record",
+        str(blocker / "x"),
+        "--json",
+    )
     assert p.returncode == 2, p.stderr
     assert "--record" in p.stderr and p.stdout == ""

@@ -21,7 +21,7 @@ def test_baseline_converges_in_free_space(method):
             method=method,
             render=False,
             max_steps=600,
-        ),  # fmt: skip
+        ),
         keep_records=True,
     )
     assert result["method"] == method and result["fault"] is None
@@ -39,9 +39,22 @@ def test_sim_only_baselines_refuse_the_dvrk():
 
 def test_cli_rejects_an_unknown_method():
     proc = subprocess.run(
-        [sys.executable, "-m", "app.cli", "run", "--method", "magic", "--target", "random",
-         "--no-render", "--json"],
-        capture_output=True, text=True, timeout=120, check=False,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "app.cli",
+            "run",
+            "--method",
+            "magic",
+            "--target",
+            "random",
+            "--no-render",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
     assert proc.returncode == 2 and "unknown method" in proc.stderr
     assert proc.stdout.strip() == "" or json.loads(proc.stdout)  # nothing half-printed

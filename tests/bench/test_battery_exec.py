@@ -11,8 +11,9 @@ from tests.bench.crashy_worker import die_on_seed_1
 
 
 def _spec(seed=0, scene="free", steps=5):
-    return RunSpec("main", f"endowrist5/{scene}", "endowrist5", scene, "paper", seed,
-                   max_steps=steps)  # fmt: skip
+    return RunSpec(
+        "main", f"endowrist5/{scene}", "endowrist5", scene, "paper", seed, max_steps=steps
+    )
 
 
 def test_execute_reports_a_bad_scene_and_runs_a_good_one():

@@ -24,7 +24,7 @@ def test_quick_battery_writes_the_report(tmp_path, capsys):
         "## β with the best Ĵ(0)",
         "## Crashed or failed runs",
     ):
-        assert section in report, section  # fmt: skip
+        assert section in report, section
     runs = json.loads((tmp_path / "results.json").read_text())["runs"]
     assert len(runs) == summary["runs"]
     assert {r["method"] for r in runs if r["group"] == "main"} == set(METHODS)

@@ -22,17 +22,27 @@ COMMANDS = [
     ("bench-sim", "bench sim --json --quick", (pytest.mark.slow,)),
     ("bench-record", "bench record --json --seconds 1 --frames synthetic", ()),
     ("bench-soak", "bench soak --json --sim-s 10 --sample-s 2 --no-render --no-record", ()),
-    ("bench-soak-load", "bench soak --json --load 1 --load-s 40 --inject-every-s 5 --no-browser",
-     (pytest.mark.slow,)),
+    (
+        "bench-soak-load",
+        "bench soak --json --load 1 --load-s 40 --inject-every-s 5 --no-browser",
+        (pytest.mark.slow,),
+    ),
     ("bench-perf", "bench perf --json --only step", ()),
-    ("bench-beyond", "bench beyond --json --seeds 1 --max-steps 20 --experiments s_shape"
-     " --out {tmp}/beyond", ()),
-    ("bench-battery", "bench battery --json --quick --seeds 1 --methods paper --robots endowrist5"
-     " --scenes free --max-steps 30 --workers 1 --rendered-seeds 0 --no-candidates"
-     " --oracle-seeds 0 --study-seeds 0 --out {tmp}/battery", (pytest.mark.slow,)),
+    (
+        "bench-beyond",
+        "bench beyond --json --seeds 1 --max-steps 20 --experiments s_shape --out {tmp}/beyond",
+        (),
+    ),
+    (
+        "bench-battery",
+        "bench battery --json --quick --seeds 1 --methods paper --robots endowrist5"
+        " --scenes free --max-steps 30 --workers 1 --rendered-seeds 0 --no-candidates"
+        " --oracle-seeds 0 --study-seeds 0 --out {tmp}/battery",
+        (pytest.mark.slow,),
+    ),
     ("bench-crtk", "bench crtk --json --n 10", (pytest.mark.ros,)),
     ("bench-gui", "bench gui --json --clicks 2", (pytest.mark.browser, pytest.mark.slow)),
-]  # fmt: skip
+]
 
 
 def _requirements(name: str) -> str | None:
@@ -60,7 +70,7 @@ def only_one_object(stdout: str) -> dict:
 
 @pytest.mark.parametrize(
     ("name", "args"), [pytest.param(i, a, id=i, marks=m) for i, a, m in COMMANDS]
-)  # fmt: skip
+)
 def test_a_json_command_prints_exactly_one_object_on_stdout(name, args, tmp_path):
     missing = _requirements(name)
     if missing:
@@ -68,9 +78,14 @@ def test_a_json_command_prints_exactly_one_object_on_stdout(name, args, tmp_path
     argv = args.replace("{tmp}", str(tmp_path)).split()
     path = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
     proc = subprocess.run(
-        [sys.executable, "-m", "app.cli", *argv], cwd=tmp_path, env={**os.environ, "PYTHONPATH": path},
-        capture_output=True, text=True, timeout=900, check=False,
-    )  # fmt: skip
+        [sys.executable, "-m", "app.cli", *argv],
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": path},
+        capture_output=True,
+        text=True,
+        timeout=900,
+        check=False,
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     obj = json.loads(proc.stdout)  # exactly one JSON document: nothing before or after it
     assert only_one_object(proc.stdout) == obj and obj

@@ -15,8 +15,9 @@ from sim.robots import get_design
 def test_straight_robot_lies_on_the_x_axis_and_roll_keeps_it_there():
     d = get_design("cm3")
     p = arc_points(d, np.array([0.0, 0.0, 0.7]), np.array([0.0, 0.5, 1.0]))
-    np.testing.assert_allclose(p, [[0, 0, 0], [d.flex_length_m / 2, 0, 0], [d.flex_length_m, 0, 0]],
-                               atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(
+        p, [[0, 0, 0], [d.flex_length_m / 2, 0, 0], [d.flex_length_m, 0, 0]], atol=1e-12
+    )
 
 
 def test_bend_directions_follow_the_sim_conventions():

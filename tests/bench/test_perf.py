@@ -30,10 +30,21 @@ def test_unknown_bench_is_an_argument_error():
 def test_markdown_table_names_every_figure_and_missing_benches():
     from app.bench.perf_table import markdown_table
 
-    out = {"machine": "test box", "benches": {
-        "step": {"status": "ok", "result": {"default_backend": "daqp", "cases": [
-            {"N": 2, "n": 3, "backend": "daqp", "median_us": 12.5, "p99_us": 40.0}]}},
-        "gui": {"status": "failed", "detail": "exit 1: no browser"}}}  # fmt: skip
+    out = {
+        "machine": "test box",
+        "benches": {
+            "step": {
+                "status": "ok",
+                "result": {
+                    "default_backend": "daqp",
+                    "cases": [
+                        {"N": 2, "n": 3, "backend": "daqp", "median_us": 12.5, "p99_us": 40.0}
+                    ],
+                },
+            },
+            "gui": {"status": "failed", "detail": "exit 1: no browser"},
+        },
+    }
     table = markdown_table(out)
     assert "test box" in table and "12.5 / 40 µs" in table
     assert "failed: exit 1: no browser" in table and "not run" in table

@@ -14,10 +14,22 @@ from app.bench.report.targets import targets_section
 
 
 def _row(label, steps, converged=True, exp="endowrist5/rigid_flat", group="main", **kw):
-    r = {"group": group, "experiment": exp, "label": label, "method": label, "seed": 0,
-         "converged": converged, "steps": steps, "final_ede_px": 0.8 if converged else 9.0,
-         "max_steps": 1500, "error": None, "contacts_true": [], "contacts_detected": [],
-         "goal": "target", "eps_px": 1.0}  # fmt: skip
+    r = {
+        "group": group,
+        "experiment": exp,
+        "label": label,
+        "method": label,
+        "seed": 0,
+        "converged": converged,
+        "steps": steps,
+        "final_ede_px": 0.8 if converged else 9.0,
+        "max_steps": 1500,
+        "error": None,
+        "contacts_true": [],
+        "contacts_detected": [],
+        "goal": "target",
+        "eps_px": 1.0,
+    }
     r.update(kw)
     return r
 
@@ -36,16 +48,20 @@ def test_failures_count_the_full_budget_and_errors_fail():
 
 
 def test_detection_merges_chattering_truth_and_counts_false_alarms():
-    r = _row("ddpmi", 200, contacts_true=[[50, 60], [62, 70]], contacts_detected=[[52, 80],
-             [150, 160]])  # fmt: skip
+    r = _row(
+        "ddpmi", 200, contacts_true=[[50, 60], [62, 70]], contacts_detected=[[52, 80], [150, 160]]
+    )
     d = detection_of(r)
     assert d.true_contacts == 1 and d.detected == 1 and d.delays == (2,)
     assert d.false_alarms == 1 and d.contact_free_steps == 200 - 21
 
 
 def test_best_j0_prefers_success_then_speed():
-    rows = [_row("J0 x1", 400, group="j0"), _row("J0 x100", 150, group="j0"),
-            _row("J0 x10000", 90, converged=False, group="j0")]  # fmt: skip
+    rows = [
+        _row("J0 x1", 400, group="j0"),
+        _row("J0 x100", 150, group="j0"),
+        _row("J0 x10000", 90, converged=False, group="j0"),
+    ]
     assert best_j0_scale(rows) == 100.0
     assert best_j0_scale([]) == 100.0
 
@@ -57,10 +73,16 @@ def test_targets_say_where_ddpmi_falls_short():
 
 
 def _trace(n, phase="converging"):
-    return {"step": list(range(n)), "ede": list(np.linspace(80, 0.9, n)),
-            "ymm": list(np.linspace(1, 50, n)), "phase": [phase] * n, "contact": [False] * n,
-            "points": [[[100 + k, 120 - k / 2]] for k in range(n)], "gamma_d": [150.0, 95.0],
-            "status": ["ok"] * n}  # fmt: skip
+    return {
+        "step": list(range(n)),
+        "ede": list(np.linspace(80, 0.9, n)),
+        "ymm": list(np.linspace(1, 50, n)),
+        "phase": [phase] * n,
+        "contact": [False] * n,
+        "points": [[[100 + k, 120 - k / 2]] for k in range(n)],
+        "gamma_d": [150.0, 95.0],
+        "status": ["ok"] * n,
+    }
 
 
 def test_write_report_makes_tables_figures_and_json(tmp_path):

@@ -38,11 +38,16 @@ def test_step_bounds_never_let_the_command_leave_the_limits(ref, box):
 
 
 def test_step_bounds_examples():
-    b = step_bounds(np.array([0.95, -0.95, 0.0]), -np.full(3, 0.1), np.full(3, 0.1),
-                    (np.full(3, -1.0), np.full(3, 1.0)))  # fmt: skip
+    b = step_bounds(
+        np.array([0.95, -0.95, 0.0]),
+        -np.full(3, 0.1),
+        np.full(3, 0.1),
+        (np.full(3, -1.0), np.full(3, 1.0)),
+    )
     assert np.allclose(b.lb, [-0.1, -0.05, -0.1]) and np.allclose(b.ub, [0.05, 0.1, 0.1])
-    beyond = step_bounds(np.array([1.5]), np.array([-0.1]), np.array([0.1]),
-                         (np.array([-1.0]), np.array([1.0])))  # fmt: skip
+    beyond = step_bounds(
+        np.array([1.5]), np.array([-0.1]), np.array([0.1]), (np.array([-1.0]), np.array([1.0]))
+    )
     assert beyond.lb[0] == -0.1 and beyond.ub[0] == 0.0
 
 

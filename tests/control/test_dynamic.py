@@ -128,8 +128,9 @@ def test_feed_forward_tracks_a_circle_better_than_the_static_loop(preset):
 
 
 def test_goal_motion_is_validated_and_can_be_cleared():
-    ctrl = DynamicDDPMIController(paper_config(3, STEP), Overlay(), 3, LIMITS,
-                                  dynamic=DynamicConfig(lead_s=0.0))  # fmt: skip
+    ctrl = DynamicDDPMIController(
+        paper_config(3, STEP), Overlay(), 3, LIMITS, dynamic=DynamicConfig(lead_s=0.0)
+    )
     with pytest.raises(ValueError, match="gamma_d_rate"):
         ctrl.set_goal_motion(np.zeros(2), np.zeros(3))
     with pytest.raises(ValueError, match="gamma_d_rate"):

@@ -43,8 +43,16 @@ class Body:
         return x + self.rng.normal(0.0, self.noise, x.shape)
 
 
-def _drive(det: PhaseDetector, body: Body, steps: int, *, period: int = 60, size=0.05,
-           probing: bool = False, reverse: bool = False) -> list[str]:  # fmt: skip
+def _drive(
+    det: PhaseDetector,
+    body: Body,
+    steps: int,
+    *,
+    period: int = 60,
+    size=0.05,
+    probing: bool = False,
+    reverse: bool = False,
+) -> list[str]:
     """Move the inputs along a direction that turns every ``period`` steps (reversing some
     inputs; ``reverse``: all of them, back and forth) and feed the detector; the labels."""
     out = []
@@ -55,8 +63,13 @@ def _drive(det: PhaseDetector, body: Body, steps: int, *, period: int = 60, size
             fresh = body.rng.choice([-1.0, 1.0], 3) * body.rng.uniform(0.5, 1.0, 3)
             body._dir = -body._dir if reverse and k else fresh
         x = body.step(size * body._dir)
-        upd = det.update(dgamma=np.zeros(2), prediction=np.zeros(2), theta=body.theta.copy(),
-                         points=x, probing=probing)  # fmt: skip
+        upd = det.update(
+            dgamma=np.zeros(2),
+            prediction=np.zeros(2),
+            theta=body.theta.copy(),
+            points=x,
+            probing=probing,
+        )
         out.append(upd.phase)
     return out
 
@@ -111,8 +124,13 @@ def test_converged_flag_wins_and_noise_around_eps_does_not_flip_it():
 
     def once(converged: bool) -> str:
         x = body.step(np.zeros(3))
-        return det.update(dgamma=np.zeros(2), prediction=np.zeros(2), theta=body.theta,
-                          points=x, converged=converged).phase  # fmt: skip
+        return det.update(
+            dgamma=np.zeros(2),
+            prediction=np.zeros(2),
+            theta=body.theta,
+            points=x,
+            converged=converged,
+        ).phase
 
     assert once(True) == CONVERGED
     assert [once(k % 2 == 1) for k in range(30)] == [CONVERGED] * 30

@@ -7,8 +7,15 @@ from app.backend.session.headless import RunConfig, run_session
 
 
 def _run(robot: str, scene: str, seed: int) -> dict:
-    cfg = RunConfig(robot=robot, scene=scene, method="ddpmi", seed=seed, target="random",
-                    render=False, max_steps=600)  # fmt: skip
+    cfg = RunConfig(
+        robot=robot,
+        scene=scene,
+        method="ddpmi",
+        seed=seed,
+        target="random",
+        render=False,
+        max_steps=600,
+    )
     result, _ = run_session(cfg, engine_config=EngineConfig(unreachable_window_s=0.0))
     return result
 

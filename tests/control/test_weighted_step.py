@@ -13,8 +13,12 @@ from app.control.config import ControllerConfig, J0Config
 def _known(J, weights=None, feature=None, eps=0.0):
     """A controller that keeps Ĵ = J (β = 0) and has no filter lag."""
     n = J.shape[1]
-    cfg = ControllerConfig(beta=0.0, j0=J0Config(mode="matrix", matrix=tuple(map(tuple, J))),
-                           eps=eps, filter_lambda=float("inf"))  # fmt: skip
+    cfg = ControllerConfig(
+        beta=0.0,
+        j0=J0Config(mode="matrix", matrix=tuple(map(tuple, J))),
+        eps=eps,
+        filter_lambda=float("inf"),
+    )
     return DDPMIController(cfg, feature or Overlay(), n, weights=weights)
 
 

@@ -39,8 +39,14 @@ def _auth(app) -> dict[str, str]:
 def _snapshot(app) -> tuple:
     e = app.engine
     arm = e.parts.arm
-    return (e.state, e.goal, e.arbiter.holder, e.estopped, tuple(arm.setpoint_js().position),
-            tuple(np.round(arm.measured_js().position, 9)))  # fmt: skip
+    return (
+        e.state,
+        e.goal,
+        e.arbiter.holder,
+        e.estopped,
+        tuple(arm.setpoint_js().position),
+        tuple(np.round(arm.measured_js().position, 9)),
+    )
 
 
 @pytest.mark.parametrize(
@@ -71,8 +77,11 @@ def test_a_refused_request_changes_nothing(console, path, headers, token, status
 def test_the_token_opens_the_api_by_header_or_by_the_cookie_of_a_first_visit(console):
     api, token = console.urls.api, console.urls.token
     assert httpx.get(api + "/api/state", timeout=30).status_code == 401
-    for headers in ({"Authorization": f"token {token}"}, {"Authorization": f"Bearer {token}"},
-                    {"X-DDPMI-Token": token}):  # fmt: skip
+    for headers in (
+        {"Authorization": f"token {token}"},
+        {"Authorization": f"Bearer {token}"},
+        {"X-DDPMI-Token": token},
+    ):
         assert httpx.get(api + "/api/state", headers=headers, timeout=30).status_code == 200
     with httpx.Client(base_url=api, timeout=30) as browser:  # keeps cookies like a browser
         first = browser.get(f"/docs?token={token}")
@@ -142,9 +151,16 @@ def test_no_auth_drops_the_token_but_keeps_origin_and_host_checks(capsys):
 
 @pytest.mark.parametrize(
     ("host", "ok"),
-    [("127.0.0.1:8000", True), ("localhost", True), ("[::1]:8080", True), ("LOCALHOST:1", True),
-     ("evil.example", False), ("127.0.0.1.evil.example:8000", False), ("", False)],
-)  # fmt: skip
+    [
+        ("127.0.0.1:8000", True),
+        ("localhost", True),
+        ("[::1]:8080", True),
+        ("LOCALHOST:1", True),
+        ("evil.example", False),
+        ("127.0.0.1.evil.example:8000", False),
+        ("", False),
+    ],
+)
 def test_host_names(host, ok):
     assert AccessPolicy("t").host_ok(host) is ok
 
@@ -153,8 +169,14 @@ def test_origins_are_the_consoles_own_pages_only():
     policy = AccessPolicy("t", ports=(8080, 8000))
     assert policy.origin_ok("http://127.0.0.1:8080") and policy.origin_ok("http://localhost:8000")
     assert policy.origin_ok("http://[::1]:8080") and policy.origin_ok(None)
-    for origin in ("http://127.0.0.1:9999", EVIL, "null", "file://", "http://127.0.0.1",
-                   "https://rerun.io"):  # fmt: skip
+    for origin in (
+        "http://127.0.0.1:9999",
+        EVIL,
+        "null",
+        "file://",
+        "http://127.0.0.1",
+        "https://rerun.io",
+    ):
         assert not policy.origin_ok(origin), origin
     policy.add_port(9999)
     assert policy.origin_ok("http://127.0.0.1:9999")

@@ -36,8 +36,12 @@ def served(tmp_path_factory):
     (rec / "20260101T000000Z-run").mkdir()
     factory = sim_factory(SimOptions(render=False))
     parts = factory("endowrist5", "free", 0)
-    engine = SessionEngine(parts, method_config("paper", "endowrist5", 3),
-                           EngineConfig(method="paper"), factory=factory)  # fmt: skip
+    engine = SessionEngine(
+        parts,
+        method_config("paper", "endowrist5", 3),
+        EngineConfig(method="paper"),
+        factory=factory,
+    )
     engine.start_loop()
     server = ApiServer(create_app(engine, recordings_dir=rec), port=0).start()
     yield engine, server
@@ -62,8 +66,13 @@ def test_no_request_gets_a_5xx_and_the_session_stays_consistent(served, record_p
 
 
 def _fuzz(op, mode, url: str, calls: list, failures: list) -> None:
-    @settings(max_examples=EXAMPLES, deadline=None, database=None, derandomize=True,
-              suppress_health_check=list(HealthCheck))  # fmt: skip
+    @settings(
+        max_examples=EXAMPLES,
+        deadline=None,
+        database=None,
+        derandomize=True,
+        suppress_health_check=list(HealthCheck),
+    )
     @given(case=op.as_strategy(generation_mode=mode))
     def check(case):
         if len(calls) % 2 == 0:  # half the requests from one steady client

@@ -81,13 +81,19 @@ def linked():
     servers = [RosbridgeServer(port=port).start()]
     arm = CrtkArm(CrtkConfig(arm=ns, transport="rosbridge", rosbridge_url=servers[0].url))
     parts = SessionParts(
-        robot="endowrist5", scene="free", seed=0, arm=arm,
+        robot="endowrist5",
+        scene="free",
+        seed=0,
+        arm=arm,
         source=TruthSource(world, np.random.default_rng(7)),
         marker_names=tuple(m.name for m in world.markers),
         roles={r: tuple(world.feature_indices(r)) for r in ("tip", "curvature")},
-        resolution=tuple(world.resolution), arm_kind="crtk", world=world, lockstep=False,
+        resolution=tuple(world.resolution),
+        arm_kind="crtk",
+        world=world,
+        lockstep=False,
         extra_close=(node.close,),
-    )  # fmt: skip
+    )
 
     def restart() -> None:
         servers.append(RosbridgeServer(port=port).start())
@@ -113,8 +119,11 @@ def linked():
 
 
 def _run_until_moving(engine, sink, target) -> None:
-    for cmd in (c.Enable(home=True, source="t"), c.SetTarget(u=target[0], v=target[1], source="t"),
-                c.Start(source="t")):  # fmt: skip
+    for cmd in (
+        c.Enable(home=True, source="t"),
+        c.SetTarget(u=target[0], v=target[1], source="t"),
+        c.Start(source="t"),
+    ):
         res = engine.submit_wait(cmd, timeout_s=30.0)
         assert res.ok, res.message
     moving = wait(lambda: any(np.any(r.dtheta != 0) for r in sink.since(0)), 20.0)
@@ -136,8 +145,9 @@ def test_a_dropped_link_holds_reports_and_resumes_on_reconnect(linked):
     assert engine.state is EngineState.RUNNING
     restart()
     mark = len(sink)
-    assert wait(lambda: any("fresh again" in e.message for r in sink.since(mark) for e in r.events),
-                30.0), "roslibpy reconnects and the engine sees fresh feedback"  # fmt: skip
+    assert wait(
+        lambda: any("fresh again" in e.message for r in sink.since(mark) for e in r.events), 30.0
+    ), "roslibpy reconnects and the engine sees fresh feedback"
     after = len(sink)
     assert wait(lambda: any(np.any(r.dtheta != 0) for r in sink.since(after)), 20.0)
     assert engine.state in (EngineState.RUNNING, EngineState.CONVERGED)

@@ -57,7 +57,7 @@ def _commands(n: int) -> st.SearchStrategy:
             c.SetNoGo,
             rects=st.lists(st.tuples(pixel, pixel, pixel, pixel), max_size=2).map(tuple),
             source=st.just(S),
-        ),  # fmt: skip
+        ),
         st.sampled_from(
             [
                 c.Start(source=S),
@@ -69,7 +69,7 @@ def _commands(n: int) -> st.SearchStrategy:
                 c.Disable(source=S),
                 c.Home(source=S),
             ]
-        ),  # fmt: skip
+        ),
     )
 
 
@@ -117,17 +117,29 @@ def _check(engine: SessionEngine, steps: int) -> None:
 def test_no_joint_limit_or_step_bound_is_exceeded(worlds, record_property):
     ran = []
 
-    @settings(max_examples=CASES, deadline=None, database=None, derandomize=True,
-              suppress_health_check=list(HealthCheck))  # fmt: skip
-    @given(data=st.data(), robot=st.sampled_from(ROBOTS), seed=st.integers(0, 2**31 - 1),
-           method=st.sampled_from(["paper", "ddpmi"]))  # fmt: skip
+    @settings(
+        max_examples=CASES,
+        deadline=None,
+        database=None,
+        derandomize=True,
+        suppress_health_check=list(HealthCheck),
+    )
+    @given(
+        data=st.data(),
+        robot=st.sampled_from(ROBOTS),
+        seed=st.integers(0, 2**31 - 1),
+        method=st.sampled_from(["paper", "ddpmi"]),
+    )
     def case(data, robot, seed, method):
         parts, targets = worlds[robot]
         engine = _engine(parts, seed, method)
         n = len(parts.arm.joint_names)
         u, v = targets[seed % len(targets)]
-        for cmd in (c.Enable(home=True, source=S), c.SetTarget(u=u, v=v, source=S),
-                    c.Start(source=S)):  # fmt: skip
+        for cmd in (
+            c.Enable(home=True, source=S),
+            c.SetTarget(u=u, v=v, source=S),
+            c.Start(source=S),
+        ):
             assert engine.submit_wait(cmd).ok
         _check(engine, data.draw(st.integers(1, 2), "first steps"))
         for cmd in data.draw(st.lists(_commands(n), max_size=3), "commands"):

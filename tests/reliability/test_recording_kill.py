@@ -19,9 +19,15 @@ CHILD = Path(__file__).with_name("sim_session_child.py")
 
 def _run_and_kill(directory: Path, after_steps: int) -> int:
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    proc = subprocess.Popen([sys.executable, str(CHILD), str(directory)], cwd=REPO, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, str(CHILD), str(directory)],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     last = -1
     try:
         for line in proc.stdout:

@@ -100,9 +100,22 @@ def test_a_recording_inside_the_folder_is_served(client):
 
 @pytest.mark.parametrize(
     "name",
-    ["..", "...", "..%2F..%2Fetc", "%2E%2E", "%2e%2e%2fsecret", "..%5csecret", "link-out",
-     "%2Fetc%2Fpasswd", ".hidden", "a%00b", "~root", "C:%5Cwindows", "x" * 300],
-)  # fmt: skip
+    [
+        "..",
+        "...",
+        "..%2F..%2Fetc",
+        "%2E%2E",
+        "%2e%2e%2fsecret",
+        "..%5csecret",
+        "link-out",
+        "%2Fetc%2Fpasswd",
+        ".hidden",
+        "a%00b",
+        "~root",
+        "C:%5Cwindows",
+        "x" * 300,
+    ],
+)
 def test_traversal_and_names_outside_the_folder_are_refused(client, name):
     r = client.get(f"/api/recordings/{name}")
     assert r.status_code in (400, 404), r.text
@@ -112,8 +125,11 @@ def test_traversal_and_names_outside_the_folder_are_refused(client, name):
 
 
 def test_path_segments_never_reach_the_filesystem(client):
-    for path in ("/api/recordings/../../etc/passwd", "/api/recordings/a/../../secret",
-                 "/api/recordings//etc/passwd"):  # fmt: skip
+    for path in (
+        "/api/recordings/../../etc/passwd",
+        "/api/recordings/a/../../secret",
+        "/api/recordings//etc/passwd",
+    ):
         r = client.get(path)
         assert r.status_code in (400, 404, 405) and "stolen" not in r.text
 
@@ -144,16 +160,25 @@ def test_the_console_process_tree_listens_on_loopback_only(tmp_path):
     from app.ui.config import ConsoleConfig
     from app.ui.launch import ConsoleApp
 
-    cfg = ConsoleConfig(method="paper", port=0, api_port=0, rerun_port=_free_port(),
-                        rerun_grpc_port=_free_port(), recordings=tmp_path)  # fmt: skip
+    cfg = ConsoleConfig(
+        method="paper",
+        port=0,
+        api_port=0,
+        rerun_port=_free_port(),
+        rerun_grpc_port=_free_port(),
+        recordings=tmp_path,
+    )
     app = ConsoleApp(cfg)
     try:
         urls = app.start()
         assert urls.rerun is not None, urls.rerun_note  # the live viewer runs
         tree = [psutil.Process(), *psutil.Process().children(recursive=True)]
-        listening = {(p.pid, p.name(), c.laddr.ip, c.laddr.port)
-                     for p in tree for c in p.net_connections("inet")
-                     if c.status == psutil.CONN_LISTEN}  # fmt: skip
+        listening = {
+            (p.pid, p.name(), c.laddr.ip, c.laddr.port)
+            for p in tree
+            for c in p.net_connections("inet")
+            if c.status == psutil.CONN_LISTEN
+        }
         ports = {port for *_, port in listening}
         assert {cfg.rerun_port, cfg.rerun_grpc_port, app.api.port, app.console.port} <= ports
         assert all(is_loopback(ip) for _, _, ip, _ in listening), listening

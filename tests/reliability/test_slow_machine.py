@@ -80,13 +80,15 @@ def realtime():
     made = []
 
     def make(**engine_cfg):
-        parts, factory = build_parts("sim", "endowrist5", "free", 0, render=True, realtime=True,
-                                     control_hz=15.0)  # fmt: skip
+        parts, factory = build_parts(
+            "sim", "endowrist5", "free", 0, render=True, realtime=True, control_hz=15.0
+        )
         camera = _Camera(parts.source)
         parts.source = camera
         cfg = method_config("paper", "endowrist5", len(parts.arm.joint_names), period_s=1 / 15)
-        engine = SessionEngine(parts, cfg, EngineConfig(method="paper", **engine_cfg),
-                               factory=factory)  # fmt: skip
+        engine = SessionEngine(
+            parts, cfg, EngineConfig(method="paper", **engine_cfg), factory=factory
+        )
         records = []
         engine.add_sink(type("Keep", (), {"write": lambda self, r: records.append(r)})())
         made.append(engine)
@@ -112,8 +114,12 @@ def _wait(pred, timeout_s: float = 120.0) -> bool:
 
 
 def _watchdog_events(records) -> list[str]:
-    return [e.message for r in records for e in r.events
-            if e.kind in ("tracking", "fault") or e.level == "error"]  # fmt: skip
+    return [
+        e.message
+        for r in records
+        for e in r.events
+        if e.kind in ("tracking", "fault") or e.level == "error"
+    ]
 
 
 def test_reads_slower_than_the_timeout_that_bring_frames_are_no_fault(realtime):

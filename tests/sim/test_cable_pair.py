@@ -85,9 +85,11 @@ def test_bending_columns_are_never_both_dead_inside_the_coupling():
 @pytest.mark.parametrize("hysteresis", [0.0, 0.0003])
 def test_slack_is_still_there_on_the_coupling_edge(hysteresis):
     world = SimWorld(
-        "free", robot="cm3", render=False,
+        "free",
+        robot="cm3",
+        render=False,
         actuation=ActuationConfig(slack_m=SLACK, hysteresis_m=hysteresis),
-    )  # fmt: skip
+    )
     home = world.inputs.home  # A loaded, B paid out on the edge: B hangs loose
     pull_a = tip_response(world, home, np.array([0.0002, 0.0, 0.0]))
     pull_b = tip_response(world, home, np.array([0.0, 0.0002, 0.0]))

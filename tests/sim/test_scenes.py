@@ -15,9 +15,15 @@ from sim.scene import scene_path
 from .conftest import random_walk, ready_world
 
 BUILT_INS = [
-    "air_cushion", "deformable_convex", "deformable_flat", "deformable_object",
-    "free", "heart_phantom", "rigid_convex", "rigid_flat",
-]  # fmt: skip
+    "air_cushion",
+    "deformable_convex",
+    "deformable_flat",
+    "deformable_object",
+    "free",
+    "heart_phantom",
+    "rigid_convex",
+    "rigid_flat",
+]
 
 
 def test_exactly_the_issue_scenes():

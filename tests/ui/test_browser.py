@@ -20,8 +20,11 @@ pytestmark = [pytest.mark.browser, pytest.mark.timeout(240)]
 
 @pytest.fixture(scope="module")
 def app(tmp_path_factory, free_port, start_console):
-    console_app = start_console(rerun_port=free_port(), rerun_grpc_port=free_port(),
-                                recordings=tmp_path_factory.mktemp("recordings"))  # fmt: skip
+    console_app = start_console(
+        rerun_port=free_port(),
+        rerun_grpc_port=free_port(),
+        recordings=tmp_path_factory.mktemp("recordings"),
+    )
     yield console_app
     console_app.stop()
 
@@ -43,9 +46,18 @@ def _enable(page, engine) -> None:
 def _wait_converged(engine, since_step: int, timeout_s: float) -> float:
     """EDE of the first ``converged`` event after ``since_step`` (the CONVERGED state itself
     may last only a few steps: control resumes when EDE drifts past 2 ε)."""
-    ev = bd.wait_for(lambda: next((e for e in engine.recent_events(200)
-                                   if e.kind == "converged" and e.step >= since_step), None),
-                     timeout_s, "convergence")  # fmt: skip
+    ev = bd.wait_for(
+        lambda: next(
+            (
+                e
+                for e in engine.recent_events(200)
+                if e.kind == "converged" and e.step >= since_step
+            ),
+            None,
+        ),
+        timeout_s,
+        "convergence",
+    )
     return float(ev.data.get("ede", np.nan))
 
 
@@ -201,8 +213,11 @@ def test_a_second_browser_is_read_only_until_handed_over(app, ui, chromium, arti
         page2.screenshot(path=str(artifacts / "read_only.png"))
         page2.get_by_role("button", name="Take control").click()
         bd.wait_for(lambda: engine.arbiter.holder == s2.source, 30, "the hand-over")
-        bd.wait_for(lambda: page.get_by_role("button", name="Start", exact=True).is_disabled(), 5,
-                    "the first browser to become read-only")  # fmt: skip
+        bd.wait_for(
+            lambda: page.get_by_role("button", name="Start", exact=True).is_disabled(),
+            5,
+            "the first browser to become read-only",
+        )
         bd.wait_notification(page2, "took control")  # the hand-over notice, then clear them
         bd.close_notifications(page2)
         bd.click_pixel(page2, s2, 250.0, 200.0)  # clear of the notification corner
@@ -210,8 +225,10 @@ def test_a_second_browser_is_read_only_until_handed_over(app, ui, chromium, arti
             bd.wait_for(lambda: engine.goal is not goal, 30, "the new operator's target")
         except TimeoutError as exc:
             page2.screenshot(path=str(artifacts / "read_only_click_failed.png"))
-            raise AssertionError(f"{exc}; notices {bd.notifications(page2)}; events "
-                                 f"{[e.message for e in engine.recent_events(8)]}") from None  # fmt: skip
+            raise AssertionError(
+                f"{exc}; notices {bd.notifications(page2)}; events "
+                f"{[e.message for e in engine.recent_events(8)]}"
+            ) from None
         page2.get_by_role("button", name="Start", exact=True).click()
         bd.wait_for(lambda: engine.state.value == "RUNNING", 30, "the new operator's Start")
     finally:
@@ -270,8 +287,13 @@ def test_curvature_goal_converges_on_cm3(app, ui, artifacts):
     bd.choose(page, "Robot", "cm3")
     page.get_by_role("button", name="Load session").click()
     bd.wait_for(lambda: engine.parts.robot == "cm3", 30, "the cm3 session")
-    s = bd.wait_for(lambda: next((x for x in app.console.all_sessions() if x.source == s.source and x.panel), None),
-                    10, "the rebuilt GUI")  # fmt: skip
+    s = bd.wait_for(
+        lambda: next(
+            (x for x in app.console.all_sessions() if x.source == s.source and x.panel), None
+        ),
+        10,
+        "the rebuilt GUI",
+    )
     bd.wait_for(lambda: page.get_by_role("tab", name="Goal").count() > 0, 30, "the rebuilt panel")
     _enable(page, engine)
     radius = 300.0  # the paper's radius: reached from the home pose in a few seconds

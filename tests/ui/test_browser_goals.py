@@ -42,8 +42,9 @@ def drawn_after(live, encoded: int, timeout_s: float = 30.0, until=None):
     draft and the engine's goal at different moments)."""
     bd.wait_for(
         lambda: live.frames_encoded > encoded and (until is None or until(live.last_drawn[0])),
-        timeout_s, "a newly drawn image",
-    )  # fmt: skip
+        timeout_s,
+        "a newly drawn image",
+    )
     return live.last_drawn
 
 
@@ -112,8 +113,9 @@ def test_a_drawn_path_is_sent_as_setpath_and_followed(app, ui, artifacts):
         bd.wait_for(lambda k=k: len(s.tool.path) == k + 1, 30, f"path point {k + 1}")
     drawn = np.asarray(s.tool.path.points)
     assert np.abs(drawn - np.asarray(clicks)).max() <= 0.5
-    data, img = drawn_after(live, live.frames_encoded,
-                            until=lambda d: d.draft_path and len(d.draft) == len(clicks))  # fmt: skip
+    data, img = drawn_after(
+        live, live.frames_encoded, until=lambda d: d.draft_path and len(d.draft) == len(clicks)
+    )
     assert data.draft_path and share_coloured(img, data.draft, ov.DRAFT, live.scale) == 1.0
     bd.fill(page, "Speed (px/s)", "5")
     page.wait_for_timeout(300)
@@ -124,8 +126,9 @@ def test_a_drawn_path_is_sent_as_setpath_and_followed(app, ui, artifacts):
     assert np.allclose(engine.path.points, drawn)
     assert np.allclose(engine.path.times, np.concatenate([[0.0], np.cumsum(lengths)]) / 5.0)
     assert engine.path_dynamic and len(s.tool.path) == 0  # accepted: the draft is cleared
-    data, img = drawn_after(live, live.frames_encoded, until=lambda d: d.path is not None
-                            and not d.draft)  # fmt: skip
+    data, img = drawn_after(
+        live, live.frames_encoded, until=lambda d: d.path is not None and not d.draft
+    )
     p = engine.path.points  # along its segments (the start is under the target's cross)
     along = [a + f * (b - a) for a, b in zip(p[:-1], p[1:], strict=True) for f in (0.3, 0.5, 0.7)]
     assert share_coloured(img, along, ov.PATH, live.scale) == 1.0
@@ -135,8 +138,9 @@ def test_a_drawn_path_is_sent_as_setpath_and_followed(app, ui, artifacts):
         bd.open_tab(page, "Run")
         page.get_by_role("button", name="Start", exact=True).click()
         bd.wait_for(lambda: engine.path_phase == "follow", 60, "the approach to the path's start")
-        data, _ = drawn_after(live, live.frames_encoded,
-                              until=lambda d: d.path is not None and d.target is not None)  # fmt: skip
+        data, _ = drawn_after(
+            live, live.frames_encoded, until=lambda d: d.path is not None and d.target is not None
+        )
         assert data.path is not None and data.target is not None  # the moving goal on its route
         status = page.locator("[data-status='path']").first
         bd.wait_for(lambda: "RMS" in status.inner_text(), 30, "the tracking error in the status")

@@ -23,8 +23,12 @@ def test_s_shape_takes_signed_radii_and_straight_segments():
     assert s_shape_command("300", " -250.5 ", "s") == c.SetShape(radii=(300.0, -250.5), source="s")
     assert s_shape_command("inf", "Straight", "s").radii == (math.inf, math.inf)
     assert s_shape_command("-inf", "5", "s").radii == (-math.inf, 5.0)
-    for r1, r2, msg in [("abc", "300", "R1 must be a number"), ("300", "4.9", "R2 must have"),
-                        ("nan", "300", "R1 must have"), ("", "300", "R1 must be")]:  # fmt: skip
+    for r1, r2, msg in [
+        ("abc", "300", "R1 must be a number"),
+        ("300", "4.9", "R2 must have"),
+        ("nan", "300", "R1 must have"),
+        ("", "300", "R1 must be"),
+    ]:
         with pytest.raises(ValueError, match=msg):
             s_shape_command(r1, r2, "s")
 
@@ -32,19 +36,30 @@ def test_s_shape_takes_signed_radii_and_straight_segments():
 def test_mixed_goal_needs_a_tip_in_the_image_a_radius_and_a_weight_in_range():
     cmd = mixed_command("100.25, 80.5", 250.0, 4.0, RES, "s")
     assert cmd == c.SetMixed(u=100.25, v=80.5, radius_px=250.0, curvature_weight=4.0, source="s")
-    for tip, radius, weight, msg in [("", 300, 2, "click the tip"), ("100", 300, 2, "click the tip"),
-                                     ("320, 10", 300, 2, "outside"), ("10, -1", 300, 2, "outside"),
-                                     ("10, 10", 4.0, 2, "radius must be"), ("10, 10", "x", 2, "numbers"),
-                                     ("10, 10", 300, 0.4, "weight must be"), ("10, 10", 300, 9, "weight")]:  # fmt: skip
+    for tip, radius, weight, msg in [
+        ("", 300, 2, "click the tip"),
+        ("100", 300, 2, "click the tip"),
+        ("320, 10", 300, 2, "outside"),
+        ("10, -1", 300, 2, "outside"),
+        ("10, 10", 4.0, 2, "radius must be"),
+        ("10, 10", "x", 2, "numbers"),
+        ("10, 10", 300, 0.4, "weight must be"),
+        ("10, 10", 300, 9, "weight"),
+    ]:
         with pytest.raises(ValueError, match=msg):
             mixed_command(tip, radius, weight, RES, "s")
 
 
 def test_sensor_target_is_checked_before_it_is_sent():
-    assert sensor_command(1, -2.5, 3, 0.3, "s") == c.SetSensorTarget(x=1.0, y=-2.5, z=3.0, eps=0.3,
-                                                                    source="s")  # fmt: skip
-    for args, msg in [(("a", 0, 0, 0.25), "must be numbers"), ((math.inf, 0, 0, 0.25), "finite"),
-                      ((2000, 100, 0, 0.25), "range"), ((0, 0, 0, 0.0), "ε must be")]:  # fmt: skip
+    assert sensor_command(1, -2.5, 3, 0.3, "s") == c.SetSensorTarget(
+        x=1.0, y=-2.5, z=3.0, eps=0.3, source="s"
+    )
+    for args, msg in [
+        (("a", 0, 0, 0.25), "must be numbers"),
+        ((math.inf, 0, 0, 0.25), "finite"),
+        ((2000, 100, 0, 0.25), "range"),
+        ((0, 0, 0, 0.0), "ε must be"),
+    ]:
         with pytest.raises(ValueError, match=msg):
             sensor_command(*args, "s")
 
@@ -100,9 +115,11 @@ def test_path_files_upload_and_download_in_the_backend_formats():
     assert np.allclose(back.points, path.points, atol=1e-3) and np.allclose(back.times, path.times)
     js = parse_upload("p.JSON", b'{"units": "px", "points": [[0, 1, 2], [1, 3, 4]]}')
     assert js.duration_s == 1.0
-    for name, content, msg in [("p.txt", text, "end in .csv or .json"),
-                               ("p.csv", b"\xff\xfe", "not UTF-8"),
-                               ("p.csv", b"t_s,u,v\n0,1,1\n0,2,2\n", "increase strictly"),
-                               ("p.csv", b"x" * (MAX_UPLOAD_BYTES + 1), "larger than")]:  # fmt: skip
+    for name, content, msg in [
+        ("p.txt", text, "end in .csv or .json"),
+        ("p.csv", b"\xff\xfe", "not UTF-8"),
+        ("p.csv", b"t_s,u,v\n0,1,1\n0,2,2\n", "increase strictly"),
+        ("p.csv", b"x" * (MAX_UPLOAD_BYTES + 1), "larger than"),
+    ]:
         with pytest.raises(PathError, match=msg):
             parse_upload(name, content)

@@ -58,17 +58,35 @@ def test_two_clicks_draw_a_nogo_rectangle_added_to_the_existing_ones():
 
 
 def test_parameters_are_parsed_and_bad_fields_are_named():
-    good = {"beta": 0.5, "j0_mode": "ones", "j0_scale": 10.0, "step_max": "0.01, 0.02,0.03",
-            "eps_px": 1.5, "filter_lambda": 2.0}  # fmt: skip
+    good = {
+        "beta": 0.5,
+        "j0_mode": "ones",
+        "j0_scale": 10.0,
+        "step_max": "0.01, 0.02,0.03",
+        "eps_px": 1.5,
+        "filter_lambda": 2.0,
+    }
     cmd = params_command(good, 3, "gui:1")
-    assert cmd == c.SetParams(beta=0.5, j0_mode="ones", j0_scale=10.0, step_max=(0.01, 0.02, 0.03),
-                              eps_px=1.5, filter_lambda=2.0, source="gui:1")  # fmt: skip
-    for key, bad, msg in [("beta", 1.5, "beta must be in"), ("beta", "abc", "beta must be a number"),
-                          ("step_max", "0.01, x, 1", "'x' is not a number"),
-                          ("step_max", "0.01, 0.01", "need 3"), ("step_max", "0.1,-1,1", "> 0"),
-                          ("filter_lambda", 0.0, "filter_lambda must be in (0"),
-                          ("j0_scale", 0.0, "non-zero"), ("j0_mode", "magic", "j0_mode"),
-                          ("eps_px", math.nan, "eps_px must be in")]:  # fmt: skip
+    assert cmd == c.SetParams(
+        beta=0.5,
+        j0_mode="ones",
+        j0_scale=10.0,
+        step_max=(0.01, 0.02, 0.03),
+        eps_px=1.5,
+        filter_lambda=2.0,
+        source="gui:1",
+    )
+    for key, bad, msg in [
+        ("beta", 1.5, "beta must be in"),
+        ("beta", "abc", "beta must be a number"),
+        ("step_max", "0.01, x, 1", "'x' is not a number"),
+        ("step_max", "0.01, 0.01", "need 3"),
+        ("step_max", "0.1,-1,1", "> 0"),
+        ("filter_lambda", 0.0, "filter_lambda must be in (0"),
+        ("j0_scale", 0.0, "non-zero"),
+        ("j0_mode", "magic", "j0_mode"),
+        ("eps_px", math.nan, "eps_px must be in"),
+    ]:
         with pytest.raises(ValueError, match=msg.replace("(", r"\(")):
             params_command({**good, key: bad}, 3, "gui:1")
     assert parse_step_max("1;2;3", 3) == (1.0, 2.0, 3.0)
@@ -81,8 +99,13 @@ def test_curvature_goal_from_radius_or_kappa_with_range_checks():
     assert curvature_command(CURVATURE_UNITS[1], 0.004, "s") == c.SetCurvature(
         kappa=0.004, source="s"
     )
-    for unit, value in [(CURVATURE_UNITS[0], 1.0), (CURVATURE_UNITS[0], "big"), (CURVATURE_UNITS[1], 5.0),
-                        (CURVATURE_UNITS[0], math.inf), ("furlongs", 300.0)]:  # fmt: skip
+    for unit, value in [
+        (CURVATURE_UNITS[0], 1.0),
+        (CURVATURE_UNITS[0], "big"),
+        (CURVATURE_UNITS[1], 5.0),
+        (CURVATURE_UNITS[0], math.inf),
+        ("furlongs", 300.0),
+    ]:
         with pytest.raises(ValueError):
             curvature_command(unit, value, "s")
 

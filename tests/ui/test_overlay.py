@@ -21,9 +21,13 @@ def _near(img: np.ndarray, x: float, y: float, colour, r: int = 3) -> bool:
 
 
 def test_target_waypoints_and_points_are_drawn_at_their_pixels():
-    data = ov.OverlayData(points=np.array([[50.0, 60.0], [np.nan, np.nan], [200.0, 100.0]]),
-                          valid=np.array([True, False, True]), tip_index=2, target=(120.5, 80.5),
-                          waypoints=((30.0, 200.0),))  # fmt: skip
+    data = ov.OverlayData(
+        points=np.array([[50.0, 60.0], [np.nan, np.nan], [200.0, 100.0]]),
+        valid=np.array([True, False, True]),
+        tip_index=2,
+        target=(120.5, 80.5),
+        waypoints=((30.0, 200.0),),
+    )
     img = ov.render_overlay(_frame(), data, scale=2)
     assert img.shape == (480, 640, 3)
     assert _near(img, 2 * 120.5, 2 * 80.5, ov.TARGET)  # the cross through the target's centre
@@ -35,8 +39,11 @@ def test_target_waypoints_and_points_are_drawn_at_their_pixels():
 
 def test_nogo_region_is_shaded_and_the_circle_passes_through_its_points():
     pts = np.array([[100.0, 120.0], [160.0, 60.0], [220.0, 120.0]])
-    data = ov.OverlayData(nogo=((10.0, 10.0, 60.0, 50.0),), circle=Circle(np.array([160.0, 120.0]), 60.0),
-                          circle_points=pts)  # fmt: skip
+    data = ov.OverlayData(
+        nogo=((10.0, 10.0, 60.0, 50.0),),
+        circle=Circle(np.array([160.0, 120.0]), 60.0),
+        circle_points=pts,
+    )
     img = ov.render_overlay(_frame(), data, scale=2).astype(int)
     inside, outside = img[40:90, 40:100], img[300:350, 500:560]
     assert inside[..., 0].mean() > outside[..., 0].mean() + 20  # red tint inside the no-go box

@@ -78,9 +78,12 @@ def test_a_replayed_mixed_goal_shows_its_tip_target_and_fitted_arc(recording):
     data = load_replay(directory)
     m, t = data.points.shape[1], data.length
     assert m >= 3
-    mixed = dataclasses.replace(data, goal_kind=["mixed"] * t,
-                                gamma_d=np.tile([150.0, 100.0, 3.3], (t, 1)),
-                                roles={"mixed": (m - 1, 0, m // 2, m - 1)})  # fmt: skip
+    mixed = dataclasses.replace(
+        data,
+        goal_kind=["mixed"] * t,
+        gamma_d=np.tile([150.0, 100.0, 3.3], (t, 1)),
+        roles={"mixed": (m - 1, 0, m // 2, m - 1)},
+    )
     k = int(np.argmax(data.valid.all(axis=1)))
     ov = mixed.overlay_at(k)
     assert ov.target == (150.0, 100.0) and len(ov.arcs) == 1

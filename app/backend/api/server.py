@@ -157,8 +157,9 @@ def create_app(
 ) -> FastAPI:
     """The API over one session engine; ``access``: token, Origin and Host checks (None: none,
     for in-process tests)."""
-    app = FastAPIOffline(title="ddpmi-console", version="0.1.0", description=__doc__,
-                         static_url="/docs-static")  # fmt: skip
+    app = FastAPIOffline(
+        title="ddpmi-console", version="0.1.0", description=__doc__, static_url="/docs-static"
+    )
     if access is not None:
         app.add_middleware(AccessMiddleware, policy=access)
     rec_dir = pathlib.Path(recordings_dir)
@@ -180,8 +181,11 @@ def create_app(
     @app.post("/api/session")
     def post_session(body: SessionBody, x_ddpmi_client: Client = None) -> CommandResponse:
         """Rebuild the session on another robot, scene or seed (not while running)."""
-        return send(c.ChooseSession(robot=body.robot, scene=body.scene, seed=body.seed,
-                                    source=src(x_ddpmi_client)))  # fmt: skip
+        return send(
+            c.ChooseSession(
+                robot=body.robot, scene=body.scene, seed=body.seed, source=src(x_ddpmi_client)
+            )
+        )
 
     @app.post("/api/target")
     def post_target(
@@ -201,8 +205,9 @@ def create_app(
     @app.post("/api/curvature")
     def post_curvature(body: CurvatureBody, x_ddpmi_client: Client = None) -> CommandResponse:
         """``{radius_px}`` or ``{kappa}``."""
-        return send(c.SetCurvature(radius_px=body.radius_px, kappa=body.kappa,
-                                   source=src(x_ddpmi_client)))  # fmt: skip
+        return send(
+            c.SetCurvature(radius_px=body.radius_px, kappa=body.kappa, source=src(x_ddpmi_client))
+        )
 
     @app.post("/api/shape")
     def post_shape(body: ShapeBody, x_ddpmi_client: Client = None) -> CommandResponse:
@@ -212,28 +217,48 @@ def create_app(
     @app.post("/api/mixed")
     def post_mixed(body: MixedBody, x_ddpmi_client: Client = None) -> CommandResponse:
         """Tip here, with this bend."""
-        return send(c.SetMixed(u=body.u, v=body.v, radius_px=body.radius_px,
-                               curvature_weight=body.curvature_weight,
-                               source=src(x_ddpmi_client)))  # fmt: skip
+        return send(
+            c.SetMixed(
+                u=body.u,
+                v=body.v,
+                radius_px=body.radius_px,
+                curvature_weight=body.curvature_weight,
+                source=src(x_ddpmi_client),
+            )
+        )
 
     @app.post("/api/sensor_target")
     def post_sensor_target(
         body: SensorTargetBody, x_ddpmi_client: Client = None
     ) -> CommandResponse:
         """3-D goal for sensor feedback sessions, mm in the sensor frame."""
-        return send(c.SetSensorTarget(x=body.x, y=body.y, z=body.z, eps=body.eps,
-                                      source=src(x_ddpmi_client)))  # fmt: skip
+        return send(
+            c.SetSensorTarget(
+                x=body.x, y=body.y, z=body.z, eps=body.eps, source=src(x_ddpmi_client)
+            )
+        )
 
     @app.post("/api/path")
     def post_path(body: PathBody, x_ddpmi_client: Client = None) -> CommandResponse:
         """Follow a moving target (rows ``[t_s, u, v]``, strictly increasing time)."""
-        return send(c.SetPath(points=tuple(tuple(r) for r in body.points), dynamic=body.dynamic,
-                              source=src(x_ddpmi_client)))  # fmt: skip
+        return send(
+            c.SetPath(
+                points=tuple(tuple(r) for r in body.points),
+                dynamic=body.dynamic,
+                source=src(x_ddpmi_client),
+            )
+        )
 
     simple = {
-        "start": c.Start, "pause": c.Pause, "resume": c.Resume, "stop": c.Stop,
-        "estop": c.EStop, "home": c.Home, "disable": c.Disable, "release": c.ReleaseControl,
-    }  # fmt: skip
+        "start": c.Start,
+        "pause": c.Pause,
+        "resume": c.Resume,
+        "stop": c.Stop,
+        "estop": c.EStop,
+        "home": c.Home,
+        "disable": c.Disable,
+        "release": c.ReleaseControl,
+    }
     for name, cls in simple.items():
         _add_simple(app, name, cls, send, src)
 
@@ -279,9 +304,18 @@ def create_app(
     def put_params(body: ParamsBody, x_ddpmi_client: Client = None) -> dict[str, Any]:
         """Change parameters; returns the parameters in force."""
         step_max = None if body.step_max is None else tuple(body.step_max)
-        send(c.SetParams(beta=body.beta, j0_mode=body.j0_mode, j0_scale=body.j0_scale,
-                         step_max=step_max, eps_px=body.eps_px, filter_lambda=body.filter_lambda,
-                         qp_backend=body.qp_backend, source=src(x_ddpmi_client)))  # fmt: skip
+        send(
+            c.SetParams(
+                beta=body.beta,
+                j0_mode=body.j0_mode,
+                j0_scale=body.j0_scale,
+                step_max=step_max,
+                eps_px=body.eps_px,
+                filter_lambda=body.filter_lambda,
+                qp_backend=body.qp_backend,
+                source=src(x_ddpmi_client),
+            )
+        )
         return _params_dict(engine.controller_config)
 
     @app.get("/api/recordings")

@@ -60,9 +60,13 @@ class CrtkArm:
         self.events = EventLog()
         self.fb = FeedbackStore(self._name, self.map, self.config.joint_names, self.events)
         self.streamer = ServoStreamer(
-            self._name, self.map, self.config.safety, self.fb, self.events,
+            self._name,
+            self.map,
+            self.config.safety,
+            self.fb,
+            self.events,
             send_hold=lambda: self._pub["hold"].publish({}),
-        )  # fmt: skip
+        )
         self._closed = False
         self._owns_transport = transport is None
         self._transport = transport or self.config.open_transport(self.config.connect_timeout_s)

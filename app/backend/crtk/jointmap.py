@@ -310,8 +310,9 @@ def parse_joint_map(data: dict[str, Any], source: str = "<memory>") -> JointMap:
         _coupling(t, f"{source}: [[coupling]] #{k + 1}", [i.name for i in inputs])
         for k, t in enumerate(couplings_raw)
     )
-    jm = JointMap(description=description, joints=joints, inputs=inputs, couplings=couplings,
-                  source=source)  # fmt: skip
+    jm = JointMap(
+        description=description, joints=joints, inputs=inputs, couplings=couplings, source=source
+    )
     limits = jm.input_limits
     for spec, lo, hi in zip(inputs, limits.lower, limits.upper, strict=True):
         if not lo < hi:

@@ -111,9 +111,13 @@ class ServoStreamer:
             return None
         recent = now - self._last_sent_s < s.echo_window_s
         plan = plan_servo(
-            self.map.to_joints(u, setpoint.position), setpoint.position,
-            self.map.lower, self.map.upper, self.map.max_step, self._last_sent if recent else None,
-        )  # fmt: skip
+            self.map.to_joints(u, setpoint.position),
+            setpoint.position,
+            self.map.lower,
+            self.map.upper,
+            self.map.max_step,
+            self._last_sent if recent else None,
+        )
         if plan.command is None:
             self._hold(plan.reason)
             return None

@@ -55,8 +55,14 @@ class EngineConfig:
     nothing goes unrecorded unless the operator resumes."""
 
     def __post_init__(self) -> None:
-        for name in ("control_hz", "camera_hz", "tracking_timeout_s", "feedback_timeout_s",
-                     "feedback_fault_s", "camera_stall_fault_s"):  # fmt: skip
+        for name in (
+            "control_hz",
+            "camera_hz",
+            "tracking_timeout_s",
+            "feedback_timeout_s",
+            "feedback_fault_s",
+            "camera_stall_fault_s",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"EngineConfig.{name} must be finite and > 0, got {value}")

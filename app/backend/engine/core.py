@@ -393,8 +393,11 @@ class SessionEngine:
         except ValueError:
             return  # a method we have no preset for: keep what the operator set
         self.controller_config = cfg
-        self.emit("params", f"parameters: the {self.config.method} preset for {parts.robot}",
-                  config=dataclasses.asdict(cfg))  # fmt: skip
+        self.emit(
+            "params",
+            f"parameters: the {self.config.method} preset for {parts.robot}",
+            config=dataclasses.asdict(cfg),
+        )
 
     # ------------------------------------------------------------------ commands
     def submit(self, cmd: c.Command) -> concurrent.futures.Future[CommandResult]:

@@ -121,8 +121,9 @@ class GoalSetter:
         if isinstance(cmd, c.SetShape):
             return [s_shape_goal(cmd.radii, eps=cmd.eps)]
         if isinstance(cmd, c.SetMixed):
-            return [mixed_goal(cmd.u, cmd.v, cmd.radius_px, res,
-                               curvature_weight=cmd.curvature_weight)]  # fmt: skip
+            return [
+                mixed_goal(cmd.u, cmd.v, cmd.radius_px, res, curvature_weight=cmd.curvature_weight)
+            ]
         if isinstance(cmd, c.SetSensorTarget):
             return [position_goal(cmd.x, cmd.y, cmd.z, eps=cmd.eps)]
         raise TypeError(f"{type(cmd).__name__} is not a goal command")
@@ -150,9 +151,14 @@ class GoalSetter:
         if s.controller is not None and ctx.machine.state is EngineState.CONVERGED:
             ctx.machine.to(EngineState.RUNNING)
         more = f" (+{len(waypoints)} waypoints)" if waypoints else ""
-        ctx.emit("goal", f"goal: {goal.describe()}{more}", goal=goal.kind,
-                 gamma_d=list(goal.gamma_d), source=source,
-                 waypoints=[list(w.gamma_d) for w in waypoints])  # fmt: skip
+        ctx.emit(
+            "goal",
+            f"goal: {goal.describe()}{more}",
+            goal=goal.kind,
+            gamma_d=list(goal.gamma_d),
+            source=source,
+            waypoints=[list(w.gamma_d) for w in waypoints],
+        )
         return goal.describe()
 
     def set_path(self, cmd: c.SetPath) -> str:

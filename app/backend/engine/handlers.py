@@ -159,8 +159,9 @@ class CommandHandlers:
                 raise CommandRejected(f"step_max needs {n} entries, got {len(cmd.step_max)}")
             limits = self.ctx.parts.arm.joint_limits
             span = np.asarray(limits.upper, float) - np.asarray(limits.lower, float)
-            for name, x, cap in zip(self.ctx.parts.arm.joint_names, cmd.step_max,
-                                    MAX_STEP_FRACTION * span, strict=True):  # fmt: skip
+            for name, x, cap in zip(
+                self.ctx.parts.arm.joint_names, cmd.step_max, MAX_STEP_FRACTION * span, strict=True
+            ):
                 if not (isinstance(x, int | float) and math.isfinite(x) and 0 < x <= cap):
                     raise CommandRejected(
                         f"step_max for {name} must be in (0, {cap:.4g}] ({MAX_STEP_FRACTION:.0%}"
@@ -179,7 +180,7 @@ class CommandHandlers:
                         "scale": float(cmd.j0_scale) if cmd.j0_scale is not None else j0.scale,
                         "matrix": j0.matrix,
                         "probe_delta": j0.probe_delta,
-                    }  # fmt: skip
+                    }
                 )
             except (TypeError, ValueError) as exc:
                 raise CommandRejected(str(exc)) from None
@@ -267,8 +268,12 @@ class CommandHandlers:
         # The hold already happened in submit(); here the state follows.
         self.ctx.estop_now()
         self.ctx.machine.estop()
-        self.ctx.emit("estop", f"E-STOP from {cmd.source}: holding; Enable to continue", "error",
-                      source=cmd.source)  # fmt: skip
+        self.ctx.emit(
+            "estop",
+            f"E-STOP from {cmd.source}: holding; Enable to continue",
+            "error",
+            source=cmd.source,
+        )
         return "E-stop: holding"
 
     # ---------------------------------------------------------------- arm state
@@ -348,8 +353,7 @@ class CommandHandlers:
                 ctx.restart_estimate(s.goal)
             else:
                 s.controller.set_config(cfg)
-        ctx.emit("params", "parameters changed", source=cmd.source,
-                 config=dataclasses.asdict(cfg))  # fmt: skip
+        ctx.emit("params", "parameters changed", source=cmd.source, config=dataclasses.asdict(cfg))
         return "parameters applied"
 
     def _set_nogo(self, cmd: c.SetNoGo) -> str:
@@ -376,8 +380,13 @@ class CommandHandlers:
         if new_parts.robot != ctx.parts.robot:
             ctx.preset_for(new_parts)
         ctx.replace_parts(new_parts)
-        ctx.emit("session", f"session: {robot} in {scene}, seed {seed}", robot=robot, scene=scene,
-                 seed=seed)  # fmt: skip
+        ctx.emit(
+            "session",
+            f"session: {robot} in {scene}, seed {seed}",
+            robot=robot,
+            scene=scene,
+            seed=seed,
+        )
         return f"{robot} / {scene} / seed {seed}"
 
     def _acquire(self, cmd: c.AcquireControl) -> str:

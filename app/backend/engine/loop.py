@@ -24,8 +24,12 @@ from app.control.phases import CONTACT, CONVERGED, CONVERGING, LEARNING, PhaseDe
 from app.interfaces.arm import ArmState, JointState, OperatingState
 from app.interfaces.features import FeatureSample
 
-_PHASES = {LEARNING: Phase.LEARNING, CONVERGING: Phase.CONVERGING, CONTACT: Phase.CONTACT,
-           CONVERGED: Phase.CONVERGED}  # fmt: skip
+_PHASES = {
+    LEARNING: Phase.LEARNING,
+    CONVERGING: Phase.CONVERGING,
+    CONTACT: Phase.CONTACT,
+    CONVERGED: Phase.CONVERGED,
+}
 
 
 class ControlStep:
@@ -209,12 +213,19 @@ class ControlStep:
             reached = s.goal.describe() if s.goal else ""
             s.goal = goal = s.waypoints.pop(0)
             s.controller.set_goal(goal.gamma_d_array)
-            ctx.emit("goal", f"reached {reached}; next waypoint: {goal.describe()}",
-                     goal=goal.kind, gamma_d=list(goal.gamma_d))  # fmt: skip
+            ctx.emit(
+                "goal",
+                f"reached {reached}; next waypoint: {goal.describe()}",
+                goal=goal.kind,
+                gamma_d=list(goal.gamma_d),
+            )
             return
         ctx.machine.to(EngineState.CONVERGED)
-        ctx.emit("converged", f"converged: EDE {state.ede:.2f} <= ε {ctx.controller_config.eps:g}",
-                 ede=state.ede)  # fmt: skip
+        ctx.emit(
+            "converged",
+            f"converged: EDE {state.ede:.2f} <= ε {ctx.controller_config.eps:g}",
+            ede=state.ede,
+        )
 
     def _apply_nogo(self) -> None:
         s = self.ctx.session
@@ -236,10 +247,15 @@ class ControlStep:
         # the engine holds CONVERGED until EDE passes its resume threshold: so does the label
         converged = bool(state.converged) or self.ctx.machine.state is EngineState.CONVERGED
         upd = self.phase_detector.update(
-            dgamma=dgamma_f, prediction=pred, ymm=state.ymm, converged=converged,
-            probing=bool(state.probing), theta=theta, points=sample.points,
+            dgamma=dgamma_f,
+            prediction=pred,
+            ymm=state.ymm,
+            converged=converged,
+            probing=bool(state.probing),
+            theta=theta,
+            points=sample.points,
             points_valid=np.array([st.value == "ok" for st in sample.status], dtype=bool),
-        )  # fmt: skip
+        )
         phase = _PHASES[upd.phase]
         if phase is not s.phase:
             self.ctx.emit("phase", f"phase: {phase.value}", phase=phase.value)

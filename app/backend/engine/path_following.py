@@ -104,8 +104,14 @@ class PathFollower:
 
     def as_dict(self) -> dict[str, Any] | None:
         """JSON-friendly path state for the snapshot and ``ddpmi run --json``."""
-        return path_json(self.path, self.phase, self.t_s, self.dynamic,
-                         _stats(self.tracking), _stats(self.tracking_measured))  # fmt: skip
+        return path_json(
+            self.path,
+            self.phase,
+            self.t_s,
+            self.dynamic,
+            _stats(self.tracking),
+            _stats(self.tracking_measured),
+        )
 
     # ---------------------------------------------------------------- hooks
     def tick(self, sample: FeatureSample | None) -> None:
@@ -122,8 +128,11 @@ class PathFollower:
         if self.path is not None and self.phase == "approach":
             self.phase = "follow"
             self.t_s = 0.0
-            self.ctx.emit("path", f"on the path's start (EDE {ede:.2f}): following"
-                          f" {self.path.duration_s:g} s", dynamic=self.dynamic)  # fmt: skip
+            self.ctx.emit(
+                "path",
+                f"on the path's start (EDE {ede:.2f}): following {self.path.duration_s:g} s",
+                dynamic=self.dynamic,
+            )
             return True
         return self.path is not None and self.phase == "follow"  # a moving goal is never reached
 

@@ -104,8 +104,14 @@ class EngineSnapshot:
 
     def path_json(self) -> dict[str, Any] | None:
         """The path state as the API shows it (None without a path)."""
-        return path_json(self.path, self.path_phase, self.path_t_s, self.path_dynamic,
-                         self.tracking, self.tracking_measured)  # fmt: skip
+        return path_json(
+            self.path,
+            self.path_phase,
+            self.path_t_s,
+            self.path_dynamic,
+            self.tracking,
+            self.tracking_measured,
+        )
 
     def shape_fit(self) -> list[dict[str, Any]]:
         """Arcs fitted to the goal's points of the latest record (empty for other goals)."""

@@ -355,8 +355,9 @@ class Watchdogs:
         self.latency_watch = LatencyWatch(cfg.max_frame_latency_s)
         self.frame_gap = GapWatch()
         self.feedback_gap = GapWatch()
-        self.camera_watch = CameraWatch(cfg.tracking_timeout_s, cfg.camera_hz,
-                                        cfg.camera_stall_fault_s)  # fmt: skip
+        self.camera_watch = CameraWatch(
+            cfg.tracking_timeout_s, cfg.camera_hz, cfg.camera_stall_fault_s
+        )
         self._guard_key: tuple[int, int] | None = None
         self._stall_key: tuple[int, int] | None = None
 
@@ -384,9 +385,13 @@ class Watchdogs:
         if not self.feedback_gap.reported:
             self.feedback_gap.reported = True
             self._hold_arm("stale feedback")
-            ctx.emit("arm", f"arm feedback is {age * 1e3:.0f} ms old (limit "
-                     f"{cfg.feedback_timeout_s * 1e3:.0f} ms): holding", "warning",
-                     age_s=age)  # fmt: skip
+            ctx.emit(
+                "arm",
+                f"arm feedback is {age * 1e3:.0f} ms old (limit "
+                f"{cfg.feedback_timeout_s * 1e3:.0f} ms): holding",
+                "warning",
+                age_s=age,
+            )
         if ctx.machine.active and feedback_fault_due(
             duration, cfg.feedback_timeout_s, cfg.feedback_fault_s
         ):
@@ -426,8 +431,13 @@ class Watchdogs:
                 what = "markers swapped" if jump.swapped else "outliers?"
                 return f"implausible jump of {jump.jump_px:.0f} px ({what})"
             if jump.accepted_jump:
-                self.ctx.emit("tracking", f"goal points moved {jump.jump_px:.0f} px and stayed: "
-                              "accepted as the new position", "warning", jump_px=jump.jump_px)  # fmt: skip
+                self.ctx.emit(
+                    "tracking",
+                    f"goal points moved {jump.jump_px:.0f} px and stayed: "
+                    "accepted as the new position",
+                    "warning",
+                    jump_px=jump.jump_px,
+                )
         return ""
 
     def tracking_hold(self, idx: list[int], valid: np.ndarray, why: str, stamp_s: float) -> str:
@@ -446,8 +456,12 @@ class Watchdogs:
         if timed_out(stamp_s, s.last_valid_stamp, timeout):
             ctx.fault(f"tracking lost for more than {timeout:g} s ({why})", markers=lost)
         elif s.prev_status != "hold_invalid":
-            ctx.emit("tracking", f"tracking lost ({', '.join(lost) or why}): holding",
-                     "warning", markers=lost)  # fmt: skip
+            ctx.emit(
+                "tracking",
+                f"tracking lost ({', '.join(lost) or why}): holding",
+                "warning",
+                markers=lost,
+            )
         s.prev_status = "hold_invalid"
         return "hold_invalid"
 
@@ -463,14 +477,19 @@ class Watchdogs:
         duration = self.frame_gap.missing(ctx.t_s)
         verdict = watch.verdict(time.monotonic())
         if verdict == "lost":
-            ctx.fault(f"no camera frame for more than {cfg.tracking_timeout_s:g} s "
-                      f"({watch.empty_reads} reads in a row came back empty)")  # fmt: skip
+            ctx.fault(
+                f"no camera frame for more than {cfg.tracking_timeout_s:g} s "
+                f"({watch.empty_reads} reads in a row came back empty)"
+            )
         elif verdict == "hung":
             ctx.fault(f"the camera has not answered for more than {cfg.camera_stall_fault_s:g} s")
         elif watch.missing_s() >= cfg.frame_gap_report_s and not self.frame_gap.reported:
             self.frame_gap.reported = True
-            ctx.emit("tracking", f"no new camera frame for {max(duration, watch.missing_s()):.2f} s"
-                     ": holding", "warning")  # fmt: skip
+            ctx.emit(
+                "tracking",
+                f"no new camera frame for {max(duration, watch.missing_s()):.2f} s: holding",
+                "warning",
+            )
         return "no_frame"
 
     def _no_frame_lockstep(self) -> str:
@@ -508,17 +527,27 @@ class Watchdogs:
             if not verdict.no_way_forward:
                 return False  # a slow phase inside the workspace (contact, slack): go on
             # inside the limits the goal may well be reachable: the estimate is what is stuck
-            ctx.emit("stalled",
-                     f"no EDE progress for {window:g} s (EDE {state.ede:.2f}) and the estimate"
-                     " predicts none, inside the joint limits: the controller is stuck, not the"
-                     " goal (re-probe, or set another goal)",
-                     "warning", ede=float(state.ede), best_ede=verdict.best_ede, window_s=window)  # fmt: skip
+            ctx.emit(
+                "stalled",
+                f"no EDE progress for {window:g} s (EDE {state.ede:.2f}) and the estimate"
+                " predicts none, inside the joint limits: the controller is stuck, not the"
+                " goal (re-probe, or set another goal)",
+                "warning",
+                ede=float(state.ede),
+                best_ede=verdict.best_ede,
+                window_s=window,
+            )
             self.stall_watch.reset()
             return False
-        ctx.emit("unreachable",
-                 f"no EDE progress for {window:g} s (EDE {state.ede:.2f}, best {verdict.best_ede:.2f}):"
-                 " the goal looks unreachable; holding (Resume to try again, or set another goal)",
-                 "warning", ede=float(state.ede), best_ede=verdict.best_ede, window_s=window)  # fmt: skip
+        ctx.emit(
+            "unreachable",
+            f"no EDE progress for {window:g} s (EDE {state.ede:.2f}, best {verdict.best_ede:.2f}):"
+            " the goal looks unreachable; holding (Resume to try again, or set another goal)",
+            "warning",
+            ede=float(state.ede),
+            best_ede=verdict.best_ede,
+            window_s=window,
+        )
         with ctx.arm_lock:
             ctx.parts.arm.hold()
         ctx.machine.to(EngineState.PAUSED)

@@ -187,8 +187,9 @@ def _signed_kappa(radius: float, what: str) -> float:
     """κ in 1/kpx for a signed radius px, |R| >= RADIUS_RANGE_PX[0]; ±inf is straight (κ 0)."""
     lo = RADIUS_RANGE_PX[0]
     if not isinstance(radius, int | float) or math.isnan(radius) or abs(radius) < lo:
-        raise GoalError(f"{what} must be a signed number with |R| >= {lo:g} px (inf: straight),"
-                        f" got {radius!r}")  # fmt: skip
+        raise GoalError(
+            f"{what} must be a signed number with |R| >= {lo:g} px (inf: straight), got {radius!r}"
+        )
     return 0.0 if math.isinf(radius) else KPX / float(radius)
 
 
@@ -231,8 +232,9 @@ def mixed_goal(
     w = MIXED_CURVATURE_WEIGHT if curvature_weight is None else curvature_weight
     if not (_finite(w) and w > 0):
         raise GoalError(f"curvature_weight must be a number > 0, got {w!r}")
-    return Goal("mixed", (*tip.gamma_d, kappa), "mixed", eps=_check_eps(eps),
-                weights=(1.0, 1.0, float(w)))  # fmt: skip
+    return Goal(
+        "mixed", (*tip.gamma_d, kappa), "mixed", eps=_check_eps(eps), weights=(1.0, 1.0, float(w))
+    )
 
 
 def position_goal(x: float, y: float, z: float, *, eps: float | None = None) -> Goal:
@@ -246,8 +248,9 @@ def position_goal(x: float, y: float, z: float, *, eps: float | None = None) -> 
     if math.sqrt(x * x + y * y + z * z) > SENSOR_RANGE_MM:
         raise GoalError(f"sensor target is beyond the sensor's {SENSOR_RANGE_MM:g} mm range")
     e = _check_eps(eps)
-    return Goal("position3d", (float(x), float(y), float(z)), "tip",
-                eps=SENSOR_EPS_MM if e is None else e)  # fmt: skip
+    return Goal(
+        "position3d", (float(x), float(y), float(z)), "tip", eps=SENSOR_EPS_MM if e is None else e
+    )
 
 
 def goal_indices(goal: Goal, roles: dict[str, tuple[int, ...]]) -> tuple[int, ...]:

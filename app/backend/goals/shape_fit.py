@@ -47,9 +47,11 @@ def fitted_arcs(kind: str, points: np.ndarray, n: int = 24) -> list[dict[str, An
         fit = circle_through(q)
         kappa = float(_SIGNED(q).gamma[0])
         straight = fit is None or kappa == 0.0 or not math.isfinite(1.0 / kappa)
-        out.append({
-            "points": arc_through(q, n).round(2).tolist(),
-            "radius_px": None if straight else float(fit[1]),
-            "signed_radius_px": None if straight else 1.0 / kappa,
-        })  # fmt: skip
+        out.append(
+            {
+                "points": arc_through(q, n).round(2).tolist(),
+                "radius_px": None if straight else float(fit[1]),
+                "signed_radius_px": None if straight else 1.0 / kappa,
+            }
+        )
     return out

@@ -62,13 +62,15 @@ def list_recordings(root: str | pathlib.Path) -> list[dict[str, Any]]:
         if not p.is_dir() or p.is_symlink() or not _NAME.fullmatch(p.name):
             continue
         m = _manifest(p) or {}
-        out.append({
-            "name": p.name,
-            "robot": m.get("robot"),
-            "scene": m.get("scene"),
-            "method": m.get("method"),
-            "start_time": m.get("start_time"),
-            "outcome": m.get("outcome"),
-            "has_mcap": (p / "session.mcap").is_file(),
-        })  # fmt: skip
+        out.append(
+            {
+                "name": p.name,
+                "robot": m.get("robot"),
+                "scene": m.get("scene"),
+                "method": m.get("method"),
+                "start_time": m.get("start_time"),
+                "outcome": m.get("outcome"),
+                "has_mcap": (p / "session.mcap").is_file(),
+            }
+        )
     return out

@@ -27,9 +27,15 @@ from app.backend.recording.replay_records import step_records
 
 #: Recorded statuses for which the engine called ``controller.step``.
 STEPPED = (
-    "ok", "probing", "converged", "hold_invalid", "solver_failed", "fault_solver",
-    "settling", "unreachable",
-)  # fmt: skip
+    "ok",
+    "probing",
+    "converged",
+    "hold_invalid",
+    "solver_failed",
+    "fault_solver",
+    "settling",
+    "unreachable",
+)
 #: Controller statuses after which the engine sends no increment.
 ZERO_STEP = ("hold_invalid", "fault_solver")
 #: Controller statuses the engine's unreachable-goal watch looks at.

@@ -211,13 +211,18 @@ class Recorder:
 
     def _close_without_logger(self, outcome: dict, extra: dict, why: str) -> dict | None:
         """The logger is gone: record the outcome in the manifest ourselves."""
-        _log.error("recording %s: %s; the MCAP may lack its footer (still readable)",
-                   self._directory, why)  # fmt: skip
+        _log.error(
+            "recording %s: %s; the MCAP may lack its footer (still readable)", self._directory, why
+        )
         assert self._directory is not None
         try:
             stats = {**extra, "logger_failure": why, "mcap_complete": False}
-            done = finish_manifest(read_manifest(self._directory), end_time_s=time.time(),
-                                   outcome=dict(outcome), stats=stats)  # fmt: skip
+            done = finish_manifest(
+                read_manifest(self._directory),
+                end_time_s=time.time(),
+                outcome=dict(outcome),
+                stats=stats,
+            )
             write_manifest(self._directory, done)
             return done
         except RecordingError as exc:
@@ -230,18 +235,34 @@ class Recorder:
         cl = self._client
         c = [cl.counter(i) for i in range(lp.N_COUNTERS)] if cl else [0] * lp.N_COUNTERS
         return RecorderHealth(
-            self._accepting, self._directory, self._sent, self._steps_dropped,
-            self._frames_dropped, c[lp.STEPS_WRITTEN], c[lp.FRAMES_WRITTEN],
-            c[lp.RERUN_FRAMES_SKIPPED], c[lp.WRITE_ERRORS], c[lp.STEPS_LOST],
-            cl.qsize() if cl else 0, bool(cl and cl.alive()))  # fmt: skip
+            self._accepting,
+            self._directory,
+            self._sent,
+            self._steps_dropped,
+            self._frames_dropped,
+            c[lp.STEPS_WRITTEN],
+            c[lp.FRAMES_WRITTEN],
+            c[lp.RERUN_FRAMES_SKIPPED],
+            c[lp.WRITE_ERRORS],
+            c[lp.STEPS_LOST],
+            cl.qsize() if cl else 0,
+            bool(cl and cl.alive()),
+        )
 
     def drain_events(self) -> list[SessionEvent]:
         """Problems the logger reported since the last call, as events of kind ``recording``."""
         if self._client is None:
             return []
-        return [SessionEvent(step=self._last_step, t_s=float("nan"), kind="recording",
-                             level=level, message=message)
-                for level, message in self._client.reports()]  # fmt: skip
+        return [
+            SessionEvent(
+                step=self._last_step,
+                t_s=float("nan"),
+                kind="recording",
+                level=level,
+                message=message,
+            )
+            for level, message in self._client.reports()
+        ]
 
     # -- lifetime ---------------------------------------------------------------------------
     def shutdown(self, timeout_s: float = 10.0) -> None:

@@ -85,8 +85,9 @@ def rerun_sim(rec: Recording) -> tuple[dict[str, Any], dict[str, Any]]:
         )
     want = recorded_outcome(rec, until)
     n = len(rec.steps) if until is None else int((rec.steps["step"] < until).sum())
-    result, records = run_session(run_config(rec, n), controller_config=controller_config(rec),
-                                  keep_records=True)  # fmt: skip
+    result, records = run_session(
+        run_config(rec, n), controller_config=controller_config(rec), keep_records=True
+    )
     got = {k: result[k] for k in ("converged", "steps", "final_ede_px")}
     # Wall-clock watchdogs (stale arm feedback on a loaded machine) make a run depend on
     # timing; count their holds on both sides so that a difference can be explained.

@@ -76,8 +76,10 @@ def check_ports(cfg: ViewerConfig) -> None:
     """
     from app.backend.recording.errors import RecordingError
 
-    for host, port, what in ((cfg.bind, cfg.grpc_port, "Rerun gRPC"),
-                             (cfg.bind, cfg.web_port, "Rerun web viewer")):  # fmt: skip
+    for host, port, what in (
+        (cfg.bind, cfg.grpc_port, "Rerun gRPC"),
+        (cfg.bind, cfg.web_port, "Rerun web viewer"),
+    ):
         with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
             try:
                 s.bind((host, port))

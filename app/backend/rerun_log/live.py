@@ -77,17 +77,28 @@ class LiveServer:
 
         cfg = self.cfg
         try:
-            cmd = [rerun_binary(), "--serve-web", "--bind", cfg.bind,
-                   "--web-viewer-port", str(cfg.web_port), grpc_uri(cfg)]  # fmt: skip
+            cmd = [
+                rerun_binary(),
+                "--serve-web",
+                "--bind",
+                cfg.bind,
+                "--web-viewer-port",
+                str(cfg.web_port),
+                grpc_uri(cfg),
+            ]
         except RerunCliMissing as exc:
             raise RecordingError(f"cannot serve the Rerun web viewer: {exc}") from exc
         # PR_SET_PDEATHSIG fires when the *thread* that forked exits: only from the main one.
         main = threading.current_thread() is threading.main_thread()
         proc = subprocess.Popen(
-            cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-            env=rerun_env(), preexec_fn=_die_with_parent if main else None,  # noqa: PLW1509
+            cmd,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            env=rerun_env(),
+            preexec_fn=_die_with_parent if main else None,  # noqa: PLW1509
             start_new_session=True,
-        )  # fmt: skip
+        )
         host = "127.0.0.1" if cfg.bind in ("0.0.0.0", "::") else cfg.bind  # noqa: S104
         deadline = time.monotonic() + START_TIMEOUT_S
         while time.monotonic() < deadline:

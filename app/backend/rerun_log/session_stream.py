@@ -123,8 +123,9 @@ def optimize_rrd(path: Path, timeout_s: float = 300.0) -> str | None:
         except ValueError as exc:
             return f"not optimized: the file does not read back as an RRD ({exc})"
         cmd = [rerun_binary(), "rrd", "optimize", str(path), "-o", str(tmp)]
-        res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s,
-                             env=rerun_env(), check=False)  # fmt: skip
+        res = subprocess.run(
+            cmd, capture_output=True, text=True, timeout=timeout_s, env=rerun_env(), check=False
+        )
         if res.returncode != 0 or not tmp.is_file():
             tail = (res.stderr or res.stdout).strip().splitlines()[-1:] or ["no output"]
             return f"rerun rrd optimize failed (exit {res.returncode}): {tail[0]}"
@@ -134,8 +135,10 @@ def optimize_rrd(path: Path, timeout_s: float = 300.0) -> str | None:
             return f"rerun rrd optimize wrote an unreadable file ({exc})"
         if after != before or not before[0]:
             n0, n1 = sum(before[0].values()), sum(after[0].values())
-            return (f"rerun rrd optimize changed the content ({n0} rows in {len(before[0])} "
-                    f"entities -> {n1} in {len(after[0])})")  # fmt: skip
+            return (
+                f"rerun rrd optimize changed the content ({n0} rows in {len(before[0])} "
+                f"entities -> {n1} in {len(after[0])})"
+            )
         os.replace(tmp, path)
         return None
     except (OSError, subprocess.TimeoutExpired, RerunCliMissing) as exc:

@@ -137,8 +137,13 @@ def build_parts(
         ValueError: an unknown arm, or 3-D sensor feedback with a CRTK arm (simulated only).
     """
     if arm == "sim":
-        opts = SimOptions(render=render, realtime=realtime, control_hz=control_hz,
-                          feedback=feedback, sensor_noise_mm=sensor_noise_mm)  # fmt: skip
+        opts = SimOptions(
+            render=render,
+            realtime=realtime,
+            control_hz=control_hz,
+            feedback=feedback,
+            sensor_noise_mm=sensor_noise_mm,
+        )
         factory = sim_factory(opts)
         return factory(robot, scene, seed), factory
     if arm == "crtk":

@@ -63,8 +63,13 @@ def circle_around_reachable(engine, rng: np.random.Generator, spec: str) -> Targ
         )
     scale = engine.parts.resolution[0] / 320.0
     center = interior_tip(world)
-    return circle_path(center, radius * scale, period, samples_per_turn=max(16, int(4 * period)),
-                       start_angle_rad=float(rng.uniform(0.0, 2.0 * math.pi)))  # fmt: skip
+    return circle_path(
+        center,
+        radius * scale,
+        period,
+        samples_per_turn=max(16, int(4 * period)),
+        start_angle_rad=float(rng.uniform(0.0, 2.0 * math.pi)),
+    )
 
 
 def _path_command(cfg, engine, rng) -> c.SetPath:
@@ -114,8 +119,9 @@ def _s_shape_command(cfg, engine, rng) -> c.SetShape:
 
         r1, r2 = sample_s_shape(_need_world(engine, "--radii random"), rng)
     else:
-        r1, r2 = _numbers(cfg.radii, 2, "--radii must be R1,R2 in px (signed, inf: straight)"
-                          " or random", inf=True)  # fmt: skip
+        r1, r2 = _numbers(
+            cfg.radii, 2, "--radii must be R1,R2 in px (signed, inf: straight) or random", inf=True
+        )
     return c.SetShape(radii=(float(r1), float(r2)), eps=cfg.eps, source=SOURCE)
 
 
@@ -133,8 +139,13 @@ def _mixed_command(cfg, engine, rng) -> c.SetMixed:
     else:
         u, v = _numbers(cfg.target, 2, "--target must be U,V in px or 'random'")
         radius = float(cfg.radius)
-    return c.SetMixed(u=float(u), v=float(v), radius_px=float(radius),
-                      curvature_weight=cfg.curvature_weight, source=SOURCE)  # fmt: skip
+    return c.SetMixed(
+        u=float(u),
+        v=float(v),
+        radius_px=float(radius),
+        curvature_weight=cfg.curvature_weight,
+        source=SOURCE,
+    )
 
 
 def option_goal_command(cfg, engine) -> c.Command | None:

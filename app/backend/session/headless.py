@@ -159,9 +159,15 @@ def run_session(
         raise RunError(f"--method {cfg.method} needs the simulator (--arm sim)")
     try:
         parts, factory = build_parts(
-            cfg.arm, cfg.robot, cfg.scene, cfg.seed, render=cfg.render, crtk_config=cfg.crtk,
-            feedback=cfg.feedback, sensor_noise_mm=cfg.sensor_noise_mm,
-        )  # fmt: skip
+            cfg.arm,
+            cfg.robot,
+            cfg.scene,
+            cfg.seed,
+            render=cfg.render,
+            crtk_config=cfg.crtk,
+            feedback=cfg.feedback,
+            sensor_noise_mm=cfg.sensor_noise_mm,
+        )
     except (ValueError, OSError) as exc:  # unknown or malformed scene, unreadable file
         raise RunError(str(exc)) from None
     n = len(parts.arm.joint_names)
@@ -177,8 +183,9 @@ def run_session(
         if engine_config is None
         else dataclasses.replace(engine_config, method=cfg.method)
     )
-    engine = SessionEngine(parts, ctrl_cfg, eng_cfg, factory=factory,
-                           controller_factory=controller_factory(cfg.method))  # fmt: skip
+    engine = SessionEngine(
+        parts, ctrl_cfg, eng_cfg, factory=factory, controller_factory=controller_factory(cfg.method)
+    )
     for sink in sinks:
         engine.add_sink(sink)
     recorder = None

@@ -71,8 +71,16 @@ def _contact_bar(ax, steps: Sequence[int], contact: Sequence[bool]) -> None:
     """True contact as a dark strip along the bottom of an axis (axes fraction 0..0.04)."""
     xs = [s for s, c in zip(steps, contact, strict=False) if c]
     if xs:
-        ax.scatter(xs, [0.02] * len(xs), transform=ax.get_xaxis_transform(), marker="|",
-                   s=30, color="k", lw=1, label="true contact")  # fmt: skip
+        ax.scatter(
+            xs,
+            [0.02] * len(xs),
+            transform=ax.get_xaxis_transform(),
+            marker="|",
+            s=30,
+            color="k",
+            lw=1,
+            label="true contact",
+        )
 
 
 def _positive(values: Sequence[float]) -> np.ndarray:
@@ -131,23 +139,38 @@ def experiment_figure(
     shade_phases(b, tr["step"], tr["phase"])
     for r in rows:
         t = r["trace"]
-        b.plot(t["step"], _positive(t["ede"]), color=METHOD_COLOURS.get(r["label"]),
-               lw=2.0 if r is primary else 0.9, label=r["label"])  # fmt: skip
-        c.plot(t["step"], _positive(t["ymm"]), color=METHOD_COLOURS.get(r["label"]),
-               lw=2.0 if r is primary else 0.9, label=r["label"])  # fmt: skip
+        b.plot(
+            t["step"],
+            _positive(t["ede"]),
+            color=METHOD_COLOURS.get(r["label"]),
+            lw=2.0 if r is primary else 0.9,
+            label=r["label"],
+        )
+        c.plot(
+            t["step"],
+            _positive(t["ymm"]),
+            color=METHOD_COLOURS.get(r["label"]),
+            lw=2.0 if r is primary else 0.9,
+            label=r["label"],
+        )
     _log_limits(c, [_positive(r["trace"]["ymm"]) for r in rows])
     _contact_bar(b, tr["step"], tr["contact"])
     b.axhline(primary.get("eps_px") or 1.0, color="k", ls=":", lw=0.8)
-    b.set(title=f"(b) EDE, phases of {primary['label']}", xlabel="step", ylabel="EDE [px]",
-          yscale="log")  # fmt: skip
+    b.set(
+        title=f"(b) EDE, phases of {primary['label']}",
+        xlabel="step",
+        ylabel="EDE [px]",
+        yscale="log",
+    )
     b.legend(fontsize=6, loc="upper right")
     c.set(title="(c) YMM of Ĵ", xlabel="step", ylabel="YMM", yscale="log")
     fig.suptitle(f"{title} (seed {primary['seed']})", fontsize=10)
     return save_small(fig, path)
 
 
-def study_figure(title: str, rows: Sequence[dict[str, Any]], path: pathlib.Path,
-                 order: Sequence[str]) -> pathlib.Path:  # fmt: skip
+def study_figure(
+    title: str, rows: Sequence[dict[str, Any]], path: pathlib.Path, order: Sequence[str]
+) -> pathlib.Path:
     """A parameter study, one seed: EDE vs step and YMM vs step per variant (paper Figs. 16/17)."""
     plt = _plt()
     traced = {r["label"]: r for r in rows if r.get("trace")}
@@ -169,8 +192,13 @@ def study_figure(title: str, rows: Sequence[dict[str, Any]], path: pathlib.Path,
     return save_small(fig, path)
 
 
-def steps_bar_figure(title: str, labels: Sequence[str], medians: Sequence[float],
-                     p90: Sequence[float], path: pathlib.Path) -> pathlib.Path:  # fmt: skip
+def steps_bar_figure(
+    title: str,
+    labels: Sequence[str],
+    medians: Sequence[float],
+    p90: Sequence[float],
+    path: pathlib.Path,
+) -> pathlib.Path:
     """Median (bar) and p90 (tick) steps to ε per variant, over all seeds."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 3))

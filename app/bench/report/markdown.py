@@ -39,15 +39,19 @@ def cell_table(stats: Sequence[MethodStats], *, detection: bool = True) -> list[
     out = [head, sep]
     for s in sorted(stats, key=lambda s: _order(s.label)):
         err = f" ({s.errors} err)" if s.errors else ""
-        line = (f"| {s.label} | {s.runs}{err} | {_pct(s.success)} | {_f(s.median_steps)} | "
-                f"{_f(s.p90_steps)} | {_f(s.median_final_ede, 2)} | {_f(s.rel_oracle, 2)} |")  # fmt: skip
+        line = (
+            f"| {s.label} | {s.runs}{err} | {_pct(s.success)} | {_f(s.median_steps)} | "
+            f"{_f(s.p90_steps)} | {_f(s.median_final_ede, 2)} | {_f(s.rel_oracle, 2)} |"
+        )
         if detection:
             d = s.detection
             a = s.detection_armed
             armed = f"{_pct(a.recall)} of {a.true_contacts}" if a.true_contacts else "–"
-            line += (f" {d.true_contacts} | {_pct(d.precision)} | "
-                     f"{_pct(d.recall) if d.true_contacts else '–'} | {armed} | "
-                     f"{_f(s.median_delay)} | {_f(d.false_alarms_per_1000, 2)} |")  # fmt: skip
+            line += (
+                f" {d.true_contacts} | {_pct(d.precision)} | "
+                f"{_pct(d.recall) if d.true_contacts else '–'} | {armed} | "
+                f"{_f(s.median_delay)} | {_f(d.false_alarms_per_1000, 2)} |"
+            )
         out.append(line)
     return out
 
@@ -91,11 +95,16 @@ def _study(title: str, group: str, rows, out: pathlib.Path, order: Sequence[str]
     by = {s.label: s for s in stats}
     labels = [lab for lab in order if lab in by] + sorted(set(by) - set(order))
     lines = [f"## {title}", "", *cell_table([by[lab] for lab in labels], detection=False), ""]
-    fig = figures.study_figure(title, [r for r in rows if r.get("group") == group],
-                               out / f"{group}_study.png", labels)  # fmt: skip
-    bar = figures.steps_bar_figure(title, labels, [by[lab].median_steps for lab in labels],
-                                   [by[lab].p90_steps for lab in labels],
-                                   out / f"{group}_steps.png")  # fmt: skip
+    fig = figures.study_figure(
+        title, [r for r in rows if r.get("group") == group], out / f"{group}_study.png", labels
+    )
+    bar = figures.steps_bar_figure(
+        title,
+        labels,
+        [by[lab].median_steps for lab in labels],
+        [by[lab].p90_steps for lab in labels],
+        out / f"{group}_steps.png",
+    )
     lines += [f"![{title}]({fig.name})", "", f"![{title}: steps]({bar.name})", ""]
     return lines
 
@@ -114,10 +123,13 @@ def _partial(rows: Sequence[dict], meta: dict[str, Any]) -> list[str]:
     if not planned or len(rows) >= planned:
         return []
     seeds = sorted({r["seed"] for r in rows if r.get("group") == "main"})
-    return [f"**Partial battery: {len(rows)} of {planned} planned runs** (interrupted; "
-            "`--resume` runs the rest). Runs go in seed order, so every table has fewer "
-            f"seeds than asked: main-table seeds logged {seeds[:1] + seeds[-1:] if seeds else []}"
-            " (the last one partly).", ""]  # fmt: skip
+    return [
+        f"**Partial battery: {len(rows)} of {planned} planned runs** (interrupted; "
+        "`--resume` runs the rest). Runs go in seed order, so every table has fewer "
+        f"seeds than asked: main-table seeds logged {seeds[:1] + seeds[-1:] if seeds else []}"
+        " (the last one partly).",
+        "",
+    ]
 
 
 def _errors(rows: Sequence[dict]) -> list[str]:
@@ -132,8 +144,12 @@ def _errors(rows: Sequence[dict]) -> list[str]:
     return out + [""]
 
 
-def write_report(rows: Sequence[dict], out: pathlib.Path, meta: dict[str, Any],
-                 study_orders: dict[str, Sequence[str]]) -> pathlib.Path:  # fmt: skip
+def write_report(
+    rows: Sequence[dict],
+    out: pathlib.Path,
+    meta: dict[str, Any],
+    study_orders: dict[str, Sequence[str]],
+) -> pathlib.Path:
     """Write ``results.json``, the figures and ``report.md`` into ``out``; returns report.md."""
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(
@@ -144,10 +160,12 @@ def write_report(rows: Sequence[dict], out: pathlib.Path, meta: dict[str, Any],
     main = summarize(rows, "main")
     figs = _figures_for("main", rows, out)
     lines = [
-        "# DD-PMI benchmark battery", "",
+        "# DD-PMI benchmark battery",
+        "",
         f"`{meta.get('command', 'ddpmi bench battery')}` on {meta.get('machine', '?')}, "
         f"{meta.get('date', '')}: {len(rows)} runs in {meta.get('wall_s', 0) / 60:.1f} min "
-        f"({meta.get('executor', 'local')}, {meta.get('workers', 2)} workers).", "",
+        f"({meta.get('executor', 'local')}, {meta.get('workers', 2)} workers).",
+        "",
         *_partial(rows, meta),
         "Conventions: success = EDE <= ε (1 px) within the step budget "
         f"({meta.get('max_steps', 1500)} steps); failed or crashed runs count the full budget "
@@ -157,13 +175,18 @@ def write_report(rows: Sequence[dict], out: pathlib.Path, meta: dict[str, Any],
         "recall (armed) counts only contacts that began after the detector left its learning "
         "phase; FA / 1000 = false alarms per 1000 contact-free steps; × oracle = median steps / "
         "the oracle's median steps on the same experiment, over the seeds the oracle ran. "
-        f"{meta.get('render_note', '')}", "",
+        f"{meta.get('render_note', '')}",
+        "",
         *_notes(rows),
-        "## Main table (success rate / median steps to ε)", "", *main_table(main), "",
-        *targets_section(main, rows=rows), "",
+        "## Main table (success rate / median steps to ε)",
+        "",
+        *main_table(main),
+        "",
+        *targets_section(main, rows=rows),
+        "",
         *reproduction_section(rows, main),
         *goals_section(rows, main, out),
-    ]  # fmt: skip
+    ]
     by_exp: dict[str, list[MethodStats]] = defaultdict(list)
     for s in main:
         by_exp[s.experiment].append(s)
@@ -177,8 +200,9 @@ def write_report(rows: Sequence[dict], out: pathlib.Path, meta: dict[str, Any],
         lines += ["## Candidates for the `ddpmi` default", "", *candidates_table(cand), ""]
     lines += _study("Ĵ(0) scale (β = 0.7)", "j0", rows, out, study_orders.get("j0", ()))
     lines += _study("β with the best Ĵ(0)", "beta", rows, out, study_orders.get("beta", ()))
-    lines += _study("Radius of curvature (cm3, free)", "radius", rows, out,
-                    study_orders.get("radius", ()))  # fmt: skip
+    lines += _study(
+        "Radius of curvature (cm3, free)", "radius", rows, out, study_orders.get("radius", ())
+    )
     rendered = summarize(rows, "rendered")
     if rendered:
         lines += ["## Rendered subset (camera + marker tracker in the loop)", ""]
@@ -196,13 +220,18 @@ def candidates_table(stats: Sequence[MethodStats]) -> list[str]:
     per: dict[str, list[MethodStats]] = defaultdict(list)
     for s in stats:
         per[s.label].append(s)
-    out = ["| candidate | experiments | runs | success (all) | worst experiment | "
-           "median of medians | worst p90 |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+    out = [
+        "| candidate | experiments | runs | success (all) | worst experiment | "
+        "median of medians | worst p90 |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for lab, ss in sorted(per.items()):
         runs = sum(s.runs for s in ss)
         succ = sum(s.success * s.runs for s in ss) / max(1, runs)
         worst = min(ss, key=lambda s: s.success)
         med = sorted(s.median_steps for s in ss)[len(ss) // 2]
-        out.append(f"| {lab} | {len(ss)} | {runs} | {_pct(succ)} | {worst.experiment} "
-                   f"({_pct(worst.success)}) | {_f(med)} | {_f(max(s.p90_steps for s in ss))} |")  # fmt: skip
+        out.append(
+            f"| {lab} | {len(ss)} | {runs} | {_pct(succ)} | {worst.experiment} "
+            f"({_pct(worst.success)}) | {_f(med)} | {_f(max(s.p90_steps for s in ss))} |"
+        )
     return out

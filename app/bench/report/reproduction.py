@@ -23,8 +23,14 @@ from app.bench.report.stats import MethodStats, steps_of
 
 #: File of the earlier battery's goal figures, looked for in the report folder.
 BEFORE_FILE = "before_plant.json"
-OBSTRUCTED_5MM = ("rigid_flat", "rigid_convex", "deformable_flat", "deformable_convex",
-                  "air_cushion", "heart_phantom")  # fmt: skip
+OBSTRUCTED_5MM = (
+    "rigid_flat",
+    "rigid_convex",
+    "deformable_flat",
+    "deformable_convex",
+    "air_cushion",
+    "heart_phantom",
+)
 
 
 def _median(xs: Sequence[float]) -> float:
@@ -52,8 +58,13 @@ def learning_end(row: dict[str, Any]) -> float:
 
 
 def _cells(rows: Sequence[dict], group: str, label: str, experiments) -> list[dict]:
-    return [r for r in rows if r.get("group") == group and r.get("label") == label
-            and r.get("experiment") in experiments]  # fmt: skip
+    return [
+        r
+        for r in rows
+        if r.get("group") == group
+        and r.get("label") == label
+        and r.get("experiment") in experiments
+    ]
 
 
 def reproduction_section(rows: Sequence[dict], main: Sequence[MethodStats]) -> list[str]:
@@ -62,11 +73,18 @@ def reproduction_section(rows: Sequence[dict], main: Sequence[MethodStats]) -> l
     free5 = _cells(rows, "main", "paper", ("endowrist5/free",))
     dist5 = _median([d for r in free5 if math.isfinite(d := start_distance(r))])
     learn5 = _median([x for r in free5 if math.isfinite(x := learning_end(r))])
-    j0 = {lab: _median([steps_of(r) for r in rows if r.get("group") == "j0"
-                        and r.get("label") == lab]) for lab in ("J0 x1", "J0 x100")}  # fmt: skip
+    j0 = {
+        lab: _median(
+            [steps_of(r) for r in rows if r.get("group") == "j0" and r.get("label") == lab]
+        )
+        for lab in ("J0 x1", "J0 x100")
+    }
     shape = by.get(("cm3/free shape", "paper"))
-    obst = [by[(f"endowrist5/{s}", "paper")] for s in OBSTRUCTED_5MM
-            if (f"endowrist5/{s}", "paper") in by]  # fmt: skip
+    obst = [
+        by[(f"endowrist5/{s}", "paper")]
+        for s in OBSTRUCTED_5MM
+        if (f"endowrist5/{s}", "paper") in by
+    ]
     obst_rows = _cells(rows, "main", "paper", tuple(f"endowrist5/{s}" for s in OBSTRUCTED_5MM))
     dist_obst = _median([d for r in obst_rows if math.isfinite(d := start_distance(r))])
     cm3_flat = by.get(("cm3/rigid_flat", "paper"))
@@ -77,9 +95,11 @@ def reproduction_section(rows: Sequence[dict], main: Sequence[MethodStats]) -> l
         return "–" if not (math.isfinite(ours) and paper) else f"{ours / paper:.2f}"
 
     lines = [
-        "## Reproduction: the paper's figures beside our `paper` configuration", "",
+        "## Reproduction: the paper's figures beside our `paper` configuration",
+        "",
         "The paper's numbers are read off its text (Results); ours are medians of the `paper` "
-        "preset (Ĵ(0) = ones, β = 0.7, Λ = 2 1/s, 15 Hz, ε = 1 px) in this battery.", "",
+        "preset (Ĵ(0) = ones, β = 0.7, Λ = 2 1/s, 15 Hz, ε = 1 px) in this battery.",
+        "",
         "| paper's experiment | paper | ours | ratio | what in the simulator explains it |",
         "|---|---|---|---|---|",
         f"| learning phase, 5 mm free (Fig. c1) | ≈ 124 steps | {_f(learn5)} steps "
@@ -107,7 +127,7 @@ def reproduction_section(rows: Sequence[dict], main: Sequence[MethodStats]) -> l
         f"| {ratio(cm3_flat.median_steps if cm3_flat else math.nan, 157)} | short moves as "
         "above; slack shows as dead steps where the loose cable is pulled |",
         "",
-    ]  # fmt: skip
+    ]
     return lines
 
 
@@ -143,14 +163,16 @@ def goals_section(
     old = before.get("experiments", {})
     by = {(s.experiment, s.label): s for s in main}
     lines = [
-        "## Goals and the oracle, before and after the cm3's cable-pair coupling", "",
+        "## Goals and the oracle, before and after the cm3's cable-pair coupling",
+        "",
         f"Before: {before.get('source', 'no earlier battery in the report folder')}. "
         "Distance: median over seeds of |target − start tip| (tip targets); contact: share of "
-        "all main runs (every method) in which the robot touched an obstacle.", "",
+        "all main runs (every method) in which the robot touched an obstacle.",
+        "",
         "| experiment | start-to-target px (before / now) | runs with contact (before / now) "
         "| oracle success (before / now) | oracle median steps (before / now) |",
         "|---|---|---|---|---|",
-    ]  # fmt: skip
+    ]
 
     def pct(x) -> str:
         return "–" if x is None or not math.isfinite(x) else f"{100 * x:.0f} %"

@@ -96,9 +96,7 @@ def _cell(experiment: str, label: str, rows: Sequence[dict]) -> MethodStats:
         label=label,
         runs=len(rows),
         errors=len(rows) - len(ok),
-        success=float(
-            np.mean([bool(r.get("converged")) and r.get("error") is None for r in rows])
-        ),  # fmt: skip
+        success=float(np.mean([bool(r.get("converged")) and r.get("error") is None for r in rows])),
         median_steps=float(np.median(steps)),
         p90_steps=float(np.percentile(steps, 90)),
         median_final_ede=float(np.median(ede)) if ede else math.nan,

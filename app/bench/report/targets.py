@@ -44,8 +44,9 @@ def targets_section(
     if not mine:
         return []
     by = {(s.experiment, s.label): s for s in stats}
-    short_success = [f"{s.experiment} {100 * s.success:.0f} %" for s in mine
-                     if s.success < SUCCESS_MIN]  # fmt: skip
+    short_success = [
+        f"{s.experiment} {100 * s.success:.0f} %" for s in mine if s.success < SUCCESS_MIN
+    ]
     ratios_o, short_o, short_s, met_s = [], [], [], 0
     for s in mine:
         o, p = by.get((s.experiment, "oracle")), by.get((s.experiment, "paper"))
@@ -59,30 +60,64 @@ def targets_section(
                 met_s += 1
             else:
                 short_s.append(f"{s.experiment} {s.median_steps:.0f} > {bound:.0f}")
-    free = [r for r in rows if r.get("group") == "main" and r.get("label") == method
-            and r.get("scene") == "free"]  # fmt: skip
+    free = [
+        r
+        for r in rows
+        if r.get("group") == "main" and r.get("label") == method and r.get("scene") == "free"
+    ]
     clean = sum(clean_after_learning(r) for r in free)
     det = pool(s.detection for s in mine)
     armed = pool(s.detection_armed for s in mine)
     delay = float(np.median(det.delays)) if det.delays else math.nan
     table = [
-        ("success", f"{sum(s.success >= SUCCESS_MIN for s in mine)}/{len(mine)} experiments "
-         f"at >= {100 * SUCCESS_MIN:.0f} %", not short_success, short_success),
-        ("steps", f"{met_s}/{met_s + len(short_s)} experiments", bool(met_s) and not short_s,
-         short_s),
-        ("oracle", f"median ratio {np.median(ratios_o):.2f}, worst {max(ratios_o):.2f}"
-         if ratios_o else "no oracle runs", bool(ratios_o) and not short_o, short_o),
-        ("recall", f"{100 * det.recall:.0f} % of {det.true_contacts} contacts "
-         f"({100 * armed.recall:.0f} % of the {armed.true_contacts} made after arming)",
-         det.true_contacts > 0 and det.recall >= 0.9, []),
+        (
+            "success",
+            f"{sum(s.success >= SUCCESS_MIN for s in mine)}/{len(mine)} experiments "
+            f"at >= {100 * SUCCESS_MIN:.0f} %",
+            not short_success,
+            short_success,
+        ),
+        (
+            "steps",
+            f"{met_s}/{met_s + len(short_s)} experiments",
+            bool(met_s) and not short_s,
+            short_s,
+        ),
+        (
+            "oracle",
+            f"median ratio {np.median(ratios_o):.2f}, worst {max(ratios_o):.2f}"
+            if ratios_o
+            else "no oracle runs",
+            bool(ratios_o) and not short_o,
+            short_o,
+        ),
+        (
+            "recall",
+            f"{100 * det.recall:.0f} % of {det.true_contacts} contacts "
+            f"({100 * armed.recall:.0f} % of the {armed.true_contacts} made after arming)",
+            det.true_contacts > 0 and det.recall >= 0.9,
+            [],
+        ),
         ("delay", f"{delay:g} steps", math.isfinite(delay) and delay <= 5, []),
-        ("fa", f"{det.false_alarms_per_1000:.2f} (precision {100 * det.precision:.0f} %)",
-         det.false_alarms_per_1000 <= 1.0, []),
-        ("free", f"{clean}/{len(free)} runs" if free else "no free-space runs",
-         bool(free) and clean >= 0.95 * len(free), []),
-    ]  # fmt: skip
-    out = [f"## Targets for `{method}` (reported, not asserted)", "",
-           "| target | measured | | short in |", "|---|---|---|---|"]  # fmt: skip
+        (
+            "fa",
+            f"{det.false_alarms_per_1000:.2f} (precision {100 * det.precision:.0f} %)",
+            det.false_alarms_per_1000 <= 1.0,
+            [],
+        ),
+        (
+            "free",
+            f"{clean}/{len(free)} runs" if free else "no free-space runs",
+            bool(free) and clean >= 0.95 * len(free),
+            [],
+        ),
+    ]
+    out = [
+        f"## Targets for `{method}` (reported, not asserted)",
+        "",
+        "| target | measured | | short in |",
+        "|---|---|---|---|",
+    ]
     for key, measured, ok, short in table:
         where = "; ".join(short[:17]) + (" …" if len(short) > 17 else "")
         out.append(f"| {TARGETS[key]} | {measured} | {_mark(ok)} | {where} |")

@@ -85,8 +85,9 @@ def min_effort_step(
     """
     w = np.asarray(weights, dtype=float)
     R, c = min_effort_problem(J, dx_d, w, rho)
-    res = constrained_step(R * w, c, lb / w, ub / w, None if G is None else G * w, h,
-                           backend=backend)  # fmt: skip
+    res = constrained_step(
+        R * w, c, lb / w, ub / w, None if G is None else G * w, h, backend=backend
+    )
     return res._replace(dtheta=res.dtheta * w)
 
 
@@ -95,14 +96,22 @@ def ddpmi_form(config: YipConfig) -> ControllerConfig:
     the actuator gate, stall re-wiggle as re-probe (filter, ε, bounds and solver shared)."""
     return ControllerConfig(
         beta=config.alpha,
-        j0=J0Config(mode="probe", probe_settle_calls=config.probe_settle_calls,
-                    probe_min_motion=config.probe_min_motion),
-        eps=config.eps, filter_lambda=config.filter_lambda, period_s=config.period_s,
-        step_max=tuple(config.step_max), qp_backend=config.qp_backend,
-        gate_fraction=config.gate_fraction, stall_reprobe=config.stall_rewiggle,
-        stall_window=config.stall_window, stall_improvement=config.stall_improvement,
+        j0=J0Config(
+            mode="probe",
+            probe_settle_calls=config.probe_settle_calls,
+            probe_min_motion=config.probe_min_motion,
+        ),
+        eps=config.eps,
+        filter_lambda=config.filter_lambda,
+        period_s=config.period_s,
+        step_max=tuple(config.step_max),
+        qp_backend=config.qp_backend,
+        gate_fraction=config.gate_fraction,
+        stall_reprobe=config.stall_rewiggle,
+        stall_window=config.stall_window,
+        stall_improvement=config.stall_improvement,
         max_consecutive_solver_failures=config.max_consecutive_solver_failures,
-    )  # fmt: skip
+    )
 
 
 class YipCamarilloController(DDPMIController):
@@ -147,10 +156,13 @@ class YipCamarilloController(DDPMIController):
         if not isinstance(config, YipConfig):
             step_max = config.step_max if config.step_max is not None else self._yip.step_max
             config = dataclasses.replace(
-                self._yip, eps=config.eps, filter_lambda=config.filter_lambda,
-                period_s=config.period_s, step_max=tuple(step_max),
+                self._yip,
+                eps=config.eps,
+                filter_lambda=config.filter_lambda,
+                period_s=config.period_s,
+                step_max=tuple(step_max),
                 qp_backend=config.qp_backend,
-            )  # fmt: skip
+            )
         if len(config.step_max) != self._n:
             raise ValueError(f"step_max has {len(config.step_max)} entries for {self._n} joints")
         self._yip = config
@@ -169,5 +181,6 @@ class YipCamarilloController(DDPMIController):
         cfg = self._yip
         dx_d = task_step(e, cfg.kp, cfg.max_task_step)
         w = np.asarray(cfg.step_max, dtype=float)
-        return min_effort_step(self._J, dx_d, w, cfg.rho, bounds.lb, bounds.ub, G, h,
-                               backend=cfg.qp_backend)  # fmt: skip
+        return min_effort_step(
+            self._J, dx_d, w, cfg.rho, bounds.lb, bounds.ub, G, h, backend=cfg.qp_backend
+        )

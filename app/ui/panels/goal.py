@@ -19,9 +19,11 @@ from app.ui.panels.path import build_path_section
 from app.ui.panels.sensor import build_sensor_section
 from app.ui.panels.shape import build_shape_section
 
-_HELP = ("Click the camera image: **target** sets the tip's goal; **waypoints** collects "
-         "targets visited in order; **no-go** takes two opposite corners; **mixed** picks the "
-         "tip of a mixed goal; **path** adds a vertex of a moving target's path.")  # fmt: skip
+_HELP = (
+    "Click the camera image: **target** sets the tip's goal; **waypoints** collects "
+    "targets visited in order; **no-go** takes two opposite corners; **mixed** picks the "
+    "tip of a mixed goal; **path** adds a vertex of a moving target's path."
+)
 
 
 def _mode_text(mode: str) -> str:

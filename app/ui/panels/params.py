@@ -86,8 +86,11 @@ def current_params_html(cfg: Any) -> str:
         ("Λ", f"{cfg.filter_lambda:g} 1/s"),
         ("QP", str(cfg.qp_backend)),
     ]
-    body = "".join(f"<tr><td style='color:#868e96;padding-right:8px'>{k}</td>"
-                   f"<td data-param='{k}'>{html.escape(v)}</td></tr>" for k, v in rows)  # fmt: skip
+    body = "".join(
+        f"<tr><td style='color:#868e96;padding-right:8px'>{k}</td>"
+        f"<td data-param='{k}'>{html.escape(v)}</td></tr>"
+        for k, v in rows
+    )
     return f"<div style='font-size:0.85em'><b>Current</b><table>{body}</table></div>"
 
 
@@ -99,8 +102,9 @@ def build_params_tab(gui: viser.GuiApi, s: ClientSession) -> None:
     current = gui.add_html(current_params_html(cfg))
     with gui.add_form("Controller parameters") as form:
         beta = gui.add_number("β (Broyden rate)", cfg.beta, min=0.0, max=1.0, step=0.01)
-        j0_mode = gui.add_dropdown("Ĵ(0) mode", J0_MODES,
-                                   initial_value=cfg.j0.mode if cfg.j0.mode in J0_MODES else "ones")  # fmt: skip
+        j0_mode = gui.add_dropdown(
+            "Ĵ(0) mode", J0_MODES, initial_value=cfg.j0.mode if cfg.j0.mode in J0_MODES else "ones"
+        )
         j0_scale = gui.add_number("Ĵ(0) scale", cfg.j0.scale, step=0.1)
         step_max = gui.add_text(
             "Δθmax per joint", ", ".join(f"{x:g}" for x in (cfg.step_max or (0.01,) * n))
@@ -112,8 +116,14 @@ def build_params_tab(gui: viser.GuiApi, s: ClientSession) -> None:
 
     @form.on_submit
     def _(_: Any) -> None:
-        raw = {"beta": beta.value, "j0_mode": j0_mode.value, "j0_scale": j0_scale.value,
-               "step_max": step_max.value, "eps_px": eps.value, "filter_lambda": lam.value}  # fmt: skip
+        raw = {
+            "beta": beta.value,
+            "j0_mode": j0_mode.value,
+            "j0_scale": j0_scale.value,
+            "step_max": step_max.value,
+            "eps_px": eps.value,
+            "filter_lambda": lam.value,
+        }
         try:
             cmd = params_command(raw, n, s.source)
         except ValueError as exc:

@@ -59,10 +59,19 @@ def build_path_section(gui: viser.GuiApi, s: ClientSession) -> None:
     drawable = engine.snapshot(events=0).point_dim == 2
     with gui.add_folder("Path: a moving target"):
         info = gui.add_markdown(tool.path.summary(5.0, drawable=drawable))
-        speed = gui.add_number("Speed (px/s)", 5.0, min=SPEED_RANGE_PX_S[0], max=SPEED_RANGE_PX_S[1],
-                               step=0.5, hint="Drawn paths are timed at this speed")  # fmt: skip
-        dynamic = gui.add_checkbox("Dynamic Broyden", True,
-                                   hint="Feed-forward of the path's velocity (off: the static loop)")  # fmt: skip
+        speed = gui.add_number(
+            "Speed (px/s)",
+            5.0,
+            min=SPEED_RANGE_PX_S[0],
+            max=SPEED_RANGE_PX_S[1],
+            step=0.5,
+            hint="Drawn paths are timed at this speed",
+        )
+        dynamic = gui.add_checkbox(
+            "Dynamic Broyden",
+            True,
+            hint="Feed-forward of the path's velocity (off: the static loop)",
+        )
         send = gui.add_button("Send path", color="violet", icon=viser.Icon.ROUTE)
         clear = gui.add_button("Clear path draft", color="gray")
         upload = gui.add_upload_button(
@@ -86,8 +95,11 @@ def build_path_section(gui: viser.GuiApi, s: ClientSession) -> None:
             tool.path.clear()
             show()
 
-        s.submit(c.SetPath(points=rows, dynamic=bool(dynamic.value), source=s.source),
-                 ok="=", on_ok=accepted)  # fmt: skip
+        s.submit(
+            c.SetPath(points=rows, dynamic=bool(dynamic.value), source=s.source),
+            ok="=",
+            on_ok=accepted,
+        )
 
     def on_clear(_: Any) -> None:
         tool.path.clear()
@@ -103,8 +115,12 @@ def build_path_section(gui: viser.GuiApi, s: ClientSession) -> None:
         tool.path.load(path)
         tool.set_mode("path")
         show()
-        s.notify("Path loaded", f"{f.name}: {tool.path.summary(speed.value)} Send path to follow it.",
-                 "ok", 5)  # fmt: skip
+        s.notify(
+            "Path loaded",
+            f"{f.name}: {tool.path.summary(speed.value)} Send path to follow it.",
+            "ok",
+            5,
+        )
 
     def on_save(_: Any) -> None:
         try:

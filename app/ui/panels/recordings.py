@@ -39,11 +39,21 @@ class ReplayView:
         res = data.resolution if data.resolution[0] else plane.resolution
         scale = w / res[0]
         self.node = s.client.scene.add_image(
-            REPLAY_NODE, np.zeros((res[1], res[0], 3), np.uint8), w, res[1] * scale,
-            format="jpeg", jpeg_quality=live.jpeg_quality, cast_shadow=False,
-            receive_shadow=False, wxyz=plane.wxyz,
-            position=tuple(plane.pixel_to_world(plane.resolution[0] / 2, plane.resolution[1] / 2,
-                                                lift=0.001 * w)))  # fmt: skip
+            REPLAY_NODE,
+            np.zeros((res[1], res[0], 3), np.uint8),
+            w,
+            res[1] * scale,
+            format="jpeg",
+            jpeg_quality=live.jpeg_quality,
+            cast_shadow=False,
+            receive_shadow=False,
+            wxyz=plane.wxyz,
+            position=tuple(
+                plane.pixel_to_world(
+                    plane.resolution[0] / 2, plane.resolution[1] / 2, lift=0.001 * w
+                )
+            ),
+        )
         self.frames_shown = 0
 
     def seek(self, k: int) -> None:
@@ -76,7 +86,8 @@ class ReplayView:
         panel.status.content = (
             f'<div style="font-size:0.9em" data-replay="{k}"><b>REPLAY</b> {d.name}<br>'
             f"step {int(d.steps[k])} · t {d.t[k]:.2f} s · {d.state[k]} · phase {d.phase[k]} · "
-            f"EDE {'–' if not np.isfinite(ede) else f'{ede:.2f}'} px</div>")  # fmt: skip
+            f"EDE {'–' if not np.isfinite(ede) else f'{ede:.2f}'} px</div>"
+        )
         if not playing:
             self.play_btn.label = "Play"
 

@@ -65,8 +65,14 @@ def _build_jog(gui: viser.GuiApi, s: ClientSession) -> None:
     names = snap.joint_names
     step_max = snap.controller_config.step_max or (0.01,) * len(names)
     with gui.add_folder("Teleop jog", expand_by_default=False):
-        size = gui.add_number("Jog × Δθmax", 5.0, min=JOG_RANGE[0], max=JOG_RANGE[1], step=0.1,
-                              hint="Increment per click, in multiples of the per-step bound")  # fmt: skip
+        size = gui.add_number(
+            "Jog × Δθmax",
+            5.0,
+            min=JOG_RANGE[0],
+            max=JOG_RANGE[1],
+            step=0.1,
+            hint="Increment per click, in multiples of the per-step bound",
+        )
         s.register(size)
         for i, name in enumerate(names):
             group = gui.add_button_group(name, ("−", "+"), hint=f"Δθmax = {step_max[i]:g} per step")

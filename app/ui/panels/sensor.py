@@ -56,8 +56,10 @@ def build_sensor_section(gui: viser.GuiApi, s: ClientSession) -> None:
     """The sensor-goal form, in the current container."""
     engine = s.console.engine
     kind = engine.snapshot(events=0).feedback
-    gui.add_markdown(f"**3-D feedback ({kind}, mm)**: image clicks set nothing; give the tip's"
-                     " goal in the sensor's own frame.")  # fmt: skip
+    gui.add_markdown(
+        f"**3-D feedback ({kind}, mm)**: image clicks set nothing; give the tip's"
+        " goal in the sensor's own frame."
+    )
     start = current_tip(engine.snapshot(events=0)) or (0.0, 0.0, 0.0)
     with gui.add_form("Sensor target (mm)") as form:
         x = gui.add_number("x (mm)", round(start[0], 2), step=0.01)

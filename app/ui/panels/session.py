@@ -51,8 +51,10 @@ def _robot_step_bounds(s: ClientSession) -> None:
     snap = s.console.engine.snapshot(events=0)
     bounds = step_max_for(snap.robot, len(snap.joint_names))
     if tuple(snap.controller_config.step_max or ()) != bounds:
-        s.submit(c.SetParams(step_max=bounds, source=s.source),
-                 ok=f"step bounds for {snap.robot}: {', '.join(f'{x:g}' for x in bounds)}")  # fmt: skip
+        s.submit(
+            c.SetParams(step_max=bounds, source=s.source),
+            ok=f"step bounds for {snap.robot}: {', '.join(f'{x:g}' for x in bounds)}",
+        )
 
 
 def build_session_tab(gui: viser.GuiApi, s: ClientSession) -> None:

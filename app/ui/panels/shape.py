@@ -19,8 +19,13 @@ from app.ui.client import ClientSession
 CURVATURE_UNITS = ("radius (px)", "κ (1/px)")
 #: The mixed goal's curvature weight slider, px per 1/kpx.
 WEIGHT_RANGE = (0.5, 8.0)
-_STRAIGHT = {"inf": math.inf, "+inf": math.inf, "-inf": -math.inf, "∞": math.inf,
-             "straight": math.inf}  # fmt: skip
+_STRAIGHT = {
+    "inf": math.inf,
+    "+inf": math.inf,
+    "-inf": -math.inf,
+    "∞": math.inf,
+    "straight": math.inf,
+}
 
 
 def curvature_command(unit: str, value: Any, source: str) -> c.SetCurvature:
@@ -95,8 +100,9 @@ def parse_tip(text: Any, resolution: tuple[int, int]) -> tuple[float, float]:
     return u, v
 
 
-def mixed_command(tip: Any, radius: Any, weight: Any, resolution: tuple[int, int],
-                  source: str) -> c.SetMixed:  # fmt: skip
+def mixed_command(
+    tip: Any, radius: Any, weight: Any, resolution: tuple[int, int], source: str
+) -> c.SetMixed:
     """``SetMixed`` from the tip text, the radius px and the weight (px per 1/kpx).
 
     Raises:
@@ -133,8 +139,11 @@ def _curvature_form(gui: viser.GuiApi, s: ClientSession) -> None:
         value = gui.add_number("Value", 300.0, step=0.0001, hint="Radius px (paper: 300) or κ 1/px")
         apply = gui.add_button("Apply curvature", color="blue")
     apply.on_click(lambda _: form.submit())
-    form.on_submit(lambda _: _apply(s, "Curvature goal",
-                                    lambda: curvature_command(unit.value, value.value, s.source)))  # fmt: skip
+    form.on_submit(
+        lambda _: _apply(
+            s, "Curvature goal", lambda: curvature_command(unit.value, value.value, s.source)
+        )
+    )
     s.register(unit, value, apply)
 
 
@@ -149,8 +158,9 @@ def _s_shape_form(gui: viser.GuiApi, s: ClientSession) -> None:
         r2 = gui.add_text("R2 (px)", "-300", hint="Tip segment; opposite sign to R1 makes an S")
         apply = gui.add_button("Apply S-shape", color="blue")
     apply.on_click(lambda _: form.submit())
-    form.on_submit(lambda _: _apply(s, "S-shape goal",
-                                    lambda: s_shape_command(r1.value, r2.value, s.source)))  # fmt: skip
+    form.on_submit(
+        lambda _: _apply(s, "S-shape goal", lambda: s_shape_command(r1.value, r2.value, s.source))
+    )
     s.register(r1, r2, apply)
 
 
@@ -161,13 +171,23 @@ def _mixed_form(gui: viser.GuiApi, s: ClientSession) -> None:
         radius = gui.add_number(
             "Radius (px)", 300.0, min=RADIUS_RANGE_PX[0], max=RADIUS_RANGE_PX[1], step=1.0
         )
-        weight = gui.add_slider("Curvature weight w", min=WEIGHT_RANGE[0], max=WEIGHT_RANGE[1], step=0.1,
-                                initial_value=MIXED_CURVATURE_WEIGHT,
-                                hint="px of tip error per 1/kpx of curvature error")  # fmt: skip
+        weight = gui.add_slider(
+            "Curvature weight w",
+            min=WEIGHT_RANGE[0],
+            max=WEIGHT_RANGE[1],
+            step=0.1,
+            initial_value=MIXED_CURVATURE_WEIGHT,
+            hint="px of tip error per 1/kpx of curvature error",
+        )
         apply = gui.add_button("Apply mixed goal", color="blue")
     apply.on_click(lambda _: form.submit())
-    form.on_submit(lambda _: _apply(s, "Mixed goal", lambda: mixed_command(
-        tip.value, radius.value, weight.value, res, s.source)))  # fmt: skip
+    form.on_submit(
+        lambda _: _apply(
+            s,
+            "Mixed goal",
+            lambda: mixed_command(tip.value, radius.value, weight.value, res, s.source),
+        )
+    )
     s.register(tip, radius, weight, apply)
 
     def show_tip() -> None:

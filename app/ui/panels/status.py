@@ -47,8 +47,10 @@ class StatusPanel:
         with gui.add_folder("Event log"):
             self.events = gui.add_html(events_html([]))
         if rerun_url:
-            gui.add_html(f'<div style="font-size:0.85em">Rerun viewer: <a href="{html.escape(rerun_url)}" '
-                         f'target="_blank" rel="noopener" data-rerun>{html.escape(rerun_url)}</a></div>')  # fmt: skip
+            gui.add_html(
+                f'<div style="font-size:0.85em">Rerun viewer: <a href="{html.escape(rerun_url)}" '
+                f'target="_blank" rel="noopener" data-rerun>{html.escape(rerun_url)}</a></div>'
+            )
         else:
             gui.add_html(
                 f'<div style="font-size:0.85em;color:#868e96">Rerun viewer: {html.escape(rerun_note)}</div>'

@@ -26,13 +26,33 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.a
 @pytest.fixture(scope="module")
 def dvrk_sim(tmp_path_factory):
     uri = f"http://127.0.0.1:{free_port()}"
-    env = {**os.environ, "ROS_MASTER_URI": uri, "ROS_IP": "127.0.0.1", "ROS_HOSTNAME": "127.0.0.1",
-           "ROS_HOME": str(tmp_path_factory.mktemp("ros_home"))}  # fmt: skip
+    env = {
+        **os.environ,
+        "ROS_MASTER_URI": uri,
+        "ROS_IP": "127.0.0.1",
+        "ROS_HOSTNAME": "127.0.0.1",
+        "ROS_HOME": str(tmp_path_factory.mktemp("ros_home")),
+    }
     proc = subprocess.Popen(
-        [sys.executable, "-m", "app.cli", "dvrk-sim", "--robot", "endowrist5", "--scene", "free",
-         "--start-master", "--ros-master-uri", uri],
-        cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "app.cli",
+            "dvrk-sim",
+            "--robot",
+            "endowrist5",
+            "--scene",
+            "free",
+            "--start-master",
+            "--ros-master-uri",
+            uri,
+        ],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 120
     for line in proc.stdout:
         if line.strip() == "dvrk-sim: ready" or time.monotonic() > deadline:
@@ -46,10 +66,31 @@ def dvrk_sim(tmp_path_factory):
 @pytest.mark.parametrize("render", ["--render", "--no-render"])
 def test_run_converges_through_the_bridge(dvrk_sim, render) -> None:
     out = subprocess.run(
-        [sys.executable, "-m", "app.cli", "run", "--arm", "crtk", "--robot", "endowrist5", "--scene", "free",
-         "--target", "170,95", "--max-steps", "600", render, "--json"],
-        cwd=ROOT, env=dvrk_sim, capture_output=True, text=True, timeout=150, check=False,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "app.cli",
+            "run",
+            "--arm",
+            "crtk",
+            "--robot",
+            "endowrist5",
+            "--scene",
+            "free",
+            "--target",
+            "170,95",
+            "--max-steps",
+            "600",
+            render,
+            "--json",
+        ],
+        cwd=ROOT,
+        env=dvrk_sim,
+        capture_output=True,
+        text=True,
+        timeout=150,
+        check=False,
+    )
     assert out.returncode == 0, out.stderr
     result = json.loads(out.stdout.strip().splitlines()[-1])
     assert result["converged"], result

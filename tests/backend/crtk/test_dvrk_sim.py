@@ -22,8 +22,12 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.a
 def start_sim(env: dict[str, str], *args: str) -> tuple[subprocess.Popen, dict[str, str]]:
     proc = subprocess.Popen(
         [sys.executable, "-m", "app.cli", "dvrk-sim", *args],
-        cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     info: dict[str, str] = {}
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
@@ -65,10 +69,27 @@ def test_kinematic_sim_over_both_transports(ros_master, arm_ns) -> None:
                 time.sleep(0.01)
             assert bridged.operating_state().ready
             smoke = subprocess.run(
-                [sys.executable, "-m", "app.backend.crtk.smoke", "--arm", arm_ns, "--duration-s", "0.5", "--json",
-                 "--transport", "rosbridge", "--rosbridge-url", info["rosbridge"]],
-                cwd=ROOT, env=env, capture_output=True, text=True, timeout=60, check=False,
-            )  # fmt: skip
+                [
+                    sys.executable,
+                    "-m",
+                    "app.backend.crtk.smoke",
+                    "--arm",
+                    arm_ns,
+                    "--duration-s",
+                    "0.5",
+                    "--json",
+                    "--transport",
+                    "rosbridge",
+                    "--rosbridge-url",
+                    info["rosbridge"],
+                ],
+                cwd=ROOT,
+                env=env,
+                capture_output=True,
+                text=True,
+                timeout=60,
+                check=False,
+            )
             report = json.loads(smoke.stdout)
             assert smoke.returncode == 0 and report["ok"], report
             assert (
@@ -86,7 +107,12 @@ def test_without_a_master_it_says_how_to_start_one(tmp_path) -> None:
     env = {**os.environ, "ROS_MASTER_URI": "http://127.0.0.1:9", "ROS_HOME": str(tmp_path)}
     out = subprocess.run(
         [sys.executable, "-m", "app.cli", "dvrk-sim", "--physics", "kinematic"],
-        cwd=ROOT, env=env, capture_output=True, text=True, timeout=60, check=False,
-    )  # fmt: skip
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
     assert out.returncode == 2
     assert "rosmaster --core -p 9" in out.stderr

@@ -27,8 +27,13 @@ def test_crtk_msgs_are_generated_with_the_real_md5(conv) -> None:
 
 def test_joint_state_round_trip(conv) -> None:
     cls = conv.message_class("sensor_msgs/JointState")
-    d = {"header": {"seq": 0, "stamp": {"secs": 12, "nsecs": 500}, "frame_id": "f"}, "name": ["a"],
-         "position": [1.5], "velocity": [], "effort": []}  # fmt: skip
+    d = {
+        "header": {"seq": 0, "stamp": {"secs": 12, "nsecs": 500}, "frame_id": "f"},
+        "name": ["a"],
+        "position": [1.5],
+        "velocity": [],
+        "effort": [],
+    }
     msg = conv.from_dict(cls, d)
     assert msg.header.stamp.secs == 12 and msg.position == [1.5]
     assert conv.to_dict(msg) == d
@@ -41,8 +46,10 @@ def test_bytes_and_nested_arrays(conv) -> None:
         conv.message_class("sensor_msgs/CompressedImage"), {"format": "jpeg", "data": "AQI="}
     )
     assert img.data == b"\x01\x02" and conv.to_dict(img)["data"] == b"\x01\x02"
-    poly = conv.from_dict(conv.message_class("geometry_msgs/PolygonStamped"),
-                          {"polygon": {"points": [{"x": 1.0, "y": 2.0, "z": 1.0}]}})  # fmt: skip
+    poly = conv.from_dict(
+        conv.message_class("geometry_msgs/PolygonStamped"),
+        {"polygon": {"points": [{"x": 1.0, "y": 2.0, "z": 1.0}]}},
+    )
     assert poly.polygon.points[0].y == 2.0
     assert conv.to_dict(poly)["polygon"]["points"] == [{"x": 1.0, "y": 2.0, "z": 1.0}]
 

@@ -77,8 +77,19 @@ def test_full_disk_while_writing_is_counted_reported_and_closes(tmp_path, start_
     d = tmp_path / "rec"
     # MCAP only and lossless: the MCAP (not the .rrd) is what fills the "disk" (the
     # process's file-size limit), at a step that does not depend on timing
-    proc = start_child(d, "--fsize", "400000", "--steps", "400", "--hz", "400", "--flush",
-                       "0.2", "--no-rrd", "--lossless")  # fmt: skip
+    proc = start_child(
+        d,
+        "--fsize",
+        "400000",
+        "--steps",
+        "400",
+        "--hz",
+        "400",
+        "--flush",
+        "0.2",
+        "--no-rrd",
+        "--lossless",
+    )
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
     lines = dict(line.split(" ", 1) for line in out.splitlines() if " " in line)

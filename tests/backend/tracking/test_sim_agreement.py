@@ -29,9 +29,14 @@ def random_pose(home: np.ndarray, lower: np.ndarray, upper: np.ndarray, names, r
 @pytest.mark.parametrize("robot", sim.ROBOTS)
 def test_marker_tracker_matches_true_projection_in_free_space(robot):
     world = sim.SimWorld(
-        sim.load_scene("free"), robot=robot, seed=0, render=True, realtime=False,
-        control_period_s=1 / 15, resolution=(320, 240),
-    )  # fmt: skip
+        sim.load_scene("free"),
+        robot=robot,
+        seed=0,
+        render=True,
+        realtime=False,
+        control_period_s=1 / 15,
+        resolution=(320, 240),
+    )
     try:
         arm = world.arm
         arm.enable()

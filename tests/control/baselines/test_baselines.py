@@ -61,8 +61,7 @@ def test_pmd_with_an_exact_model_converges_and_a_wrong_model_does_worse():
     k_exact, _ = _run(exact, goal)
     # a model whose second column points the wrong way (a mis-modelled actuator)
     wrong_A = A * np.array([1.0, -1.0, 1.0])
-    wrong = pmd_controller(cfg, Overlay(1), 3, lambda th: (P0 + wrong_A @ th).reshape(1, 2),
-                           LIMITS)  # fmt: skip
+    wrong = pmd_controller(cfg, Overlay(1), 3, lambda th: (P0 + wrong_A @ th).reshape(1, 2), LIMITS)
     k_wrong, _ = _run(wrong, goal)
     assert k_exact is not None and k_exact < 120
     assert k_wrong is None or k_wrong > k_exact
@@ -79,8 +78,9 @@ def test_model_jacobian_chains_the_feature_jacobian():
     feat = RadiusOfCurvature()
     J = model_jacobian(pts, feat, np.full(3, 1e-5))(np.zeros(3))
     h = 1e-6
-    fd = np.array([(feat(pts(h * e)).gamma - feat(pts(-h * e)).gamma) / (2 * h)
-                   for e in np.eye(3)]).T  # fmt: skip
+    fd = np.array(
+        [(feat(pts(h * e)).gamma - feat(pts(-h * e)).gamma) / (2 * h) for e in np.eye(3)]
+    ).T
     np.testing.assert_allclose(J, fd, rtol=1e-4)
 
 
@@ -107,8 +107,9 @@ def test_yip_wiggles_first_then_converges_with_noise():
     ctrl.set_goal(P0 + A @ np.array([0.25, 0.15, -0.1]))
     assert ctrl.step(np.zeros(3), _plant(np.zeros(3))).status == "probing"
     ctrl.reset()
-    k, _ = _run(ctrl, P0 + A @ np.array([0.25, 0.15, -0.1]), rng=np.random.default_rng(0),
-                noise=0.3)  # fmt: skip
+    k, _ = _run(
+        ctrl, P0 + A @ np.array([0.25, 0.15, -0.1]), rng=np.random.default_rng(0), noise=0.3
+    )
     assert k is not None and k < 400
     assert np.linalg.norm(ctrl.state.J - A) < 0.5 * np.linalg.norm(A)
 
@@ -144,8 +145,11 @@ def test_min_effort_step_solves_joints_in_mixed_units():
 
 
 @settings(deadline=None, max_examples=30)
-@given(st.lists(st.floats(-500, 500), min_size=2, max_size=2), st.floats(0.1, 2.0),
-       st.floats(1.0, 30.0))  # fmt: skip
+@given(
+    st.lists(st.floats(-500, 500), min_size=2, max_size=2),
+    st.floats(0.1, 2.0),
+    st.floats(1.0, 30.0),
+)
 def test_task_step_is_proportional_and_saturated(e, kp, s_max):
     dx = task_step(np.array(e), kp, s_max)
     assert np.linalg.norm(dx) <= s_max + 1e-9

@@ -137,8 +137,9 @@ class RosbridgeServer:
             self._loop = asyncio.get_running_loop()
             self._stopped = self._loop.create_future()
             origins = [None, *self.allowed_origins]  # None: no Origin header (not a browser)
-            async with serve(self._handle, self.host, self.port, max_size=2**25,
-                             origins=origins) as server:  # fmt: skip
+            async with serve(
+                self._handle, self.host, self.port, max_size=2**25, origins=origins
+            ) as server:
                 self.port = server.sockets[0].getsockname()[1]
                 ready.set()
                 await self._stopped
