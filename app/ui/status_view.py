@@ -191,7 +191,7 @@ def status_html(s: StatusView, role: str) -> str:
         rows.append(("θ", joints))
     table = "".join(
         f'<tr><td style="color:#868e96;padding-right:8px">{k}</td>'
-        f'<td data-status="{k}">{html.escape(v)}</td></tr>'
+        f'<td data-status="{k}">{html.escape(str(v))}</td></tr>'  # a field may be None mid-switch
         for k, v in rows
     )
     alert = ""
