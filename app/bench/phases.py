@@ -49,7 +49,8 @@ class PhasesConfig:
     max_steps: int = 1500
     """Step budget of one run (as the battery's)."""
     json: bool = False
-    """``score``: print one JSON object on stdout."""
+    """Print one JSON object on stdout (``record``: the folder and its run count; ``score``:
+    the figures)."""
 
 
 def _log_runs(specs: Sequence[Any], out: pathlib.Path) -> None:
@@ -233,6 +234,8 @@ def main(argv: list[str]) -> int:
     if cfg.action == "record":
         cfg.data.mkdir(parents=True, exist_ok=True)
         _log_runs(_specs(cfg), cfg.data)
+        if cfg.json:
+            print(json.dumps({"data": str(cfg.data), "runs": len(load_runs(cfg.data))}))
         return 0
     runs = load_runs(cfg.data)
     if not runs:

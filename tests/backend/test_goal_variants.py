@@ -56,7 +56,7 @@ def _sensor_engine(robot: str, feedback: str, seed: int, method: str = "paper"):
 
 @pytest.mark.parametrize("feedback", ["em", "fbg"])
 @pytest.mark.parametrize(
-    ("robot", "seed", "method"), [("cm3", 1, "paper"), ("endowrist5", 0, "ddpmi")]
+    ("robot", "seed", "method"), [("cm3", 1, "ddpmi"), ("endowrist5", 0, "paper")]
 )
 def test_sensor_feedback_converges_in_mm(robot, seed, method, feedback):
     """The same controller on 3-D points in the sensor's unknown frame: the sampled target is

@@ -29,6 +29,12 @@ COMMANDS = [
     ),
     ("bench-perf", "bench perf --json --only step", ()),
     (
+        "bench-phases",
+        "bench phases record --json --seeds 100 --robots endowrist5 --scenes free"
+        " --max-steps 20 --data {tmp}/phases",
+        (),
+    ),
+    (
         "bench-beyond",
         "bench beyond --json --seeds 1 --max-steps 20 --experiments s_shape --out {tmp}/beyond",
         (),
