@@ -162,3 +162,23 @@ def test_a_camera_that_stops_answering_faults_after_the_stall_limit(realtime):
     assert _wait(lambda: engine.state is EngineState.FAULT)
     assert "has not answered" in engine.fault_reason, engine.fault_reason
     camera.hang.clear()
+
+
+def test_a_frame_used_after_newer_reads_keeps_its_age_at_acquisition():
+    """The control thread, starved, may use a frame after the camera loop has read newer
+    ones: its age is still the one taken when it was read, not the time it waited for us."""
+    parts, factory = build_parts(
+        "sim", "endowrist5", "free", 0, render=False, realtime=True, control_hz=15.0
+    )
+    cfg = method_config("paper", "endowrist5", len(parts.arm.joint_names), period_s=1 / 15)
+    engine = SessionEngine(parts, cfg, EngineConfig(method="paper"), factory=factory)
+    try:
+        first = engine._read_source()
+        newer = [engine._read_source() for _ in range(3)]
+        assert first is not None and all(s is not None for s in newer)
+        acquired = engine.frame_age(first, first.stamp_s)
+        much_later = first.stamp_s + 5.0  # the arm's clock when the control thread got to it
+        assert engine.frame_age(first, much_later) == acquired
+        assert acquired < 1.0
+    finally:
+        engine.close()

@@ -21,6 +21,7 @@ Public API: :meth:`~SessionEngine.submit` / :meth:`~SessionEngine.submit_wait` (
 
 from __future__ import annotations
 
+import collections
 import concurrent.futures
 import dataclasses
 import logging
@@ -104,7 +105,11 @@ class SessionEngine:
         self._sinks: list[StepSink] = []
         # (command, its future, whether control ownership applies: not to the engine's own)
         self._queue: queue.Queue[tuple[c.Command, concurrent.futures.Future, bool]] = queue.Queue()
-        self._sample_age: tuple[int, float] | None = None  # (index, age at acquisition s)
+        # Age at acquisition of the camera loop's latest frames, s, by frame index: the
+        # control thread may use a frame after the camera loop has read newer ones.
+        self._sample_ages: collections.OrderedDict[tuple[int, int], float] = (
+            collections.OrderedDict()
+        )
         self._estop = threading.Event()
         self._events = EventLog(self.config.event_history)
         self._latest: StepRecord | None = None
@@ -534,7 +539,7 @@ class SessionEngine:
             raise
         self.watchdogs.camera_watch.read(sample is not None, time.monotonic())
         if sample is not None:
-            self._sample_age = (sample.index, asked_s - sample.stamp_s)
+            self._remember_age((id(self.parts.source), sample.index), asked_s - sample.stamp_s)
         return sample
 
     def _arm_clock(self) -> float:
@@ -549,10 +554,19 @@ class SessionEngine:
         camera loop asked for it minus its stamp (what the camera and its link added, not
         our own rendering, tracking and scheduling); in lockstep, or for a sample of unknown
         origin, ``arm_stamp_s`` minus its stamp."""
-        known = self._sample_age
-        if known is not None and known[0] == sample.index and math.isfinite(known[1]):
-            return known[1]
+        known = self._sample_ages.get((id(self.parts.source), sample.index))
+        if known is not None and math.isfinite(known):
+            return known
         return arm_stamp_s - sample.stamp_s
+
+    def _remember_age(self, key: tuple[int, int], age_s: float, keep: int = 64) -> None:
+        """Keep the age at acquisition of the last ``keep`` frames (camera thread only;
+        the control thread's ``get`` of one entry needs no lock). ``key`` is the source's
+        id and the frame index: a new source may count its frames from 0 again."""
+        ages = self._sample_ages
+        ages[key] = age_s
+        while len(ages) > keep:
+            ages.popitem(last=False)
 
     def _camera_sample(self, sample: FeatureSample) -> None:
         """A sample of the camera loop: publish it, wake the viewers, feed the frame sinks."""
