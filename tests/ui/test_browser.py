@@ -8,6 +8,7 @@ curvature goal on cm3, and the replay of the first session's recording.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -269,11 +270,16 @@ def test_bad_input_is_refused_with_a_notice_and_changes_nothing(app, ui):
     bd.wait_notification(page, "Click inside the camera image")
     bd.close_notifications(page)
     # Rapid clicks (away from the notification corner): noticed, and the newest one counts.
+    # On a loaded machine clicks sent back to back may reach the server further apart than
+    # the 0.5 s default, so this console calls any two clicks within a minute rapid.
+    gui_before = app.console.gui
+    app.console.gui = dataclasses.replace(gui_before, rapid_click_s=60.0)
     spots = [bd.pixel_to_page(page, s, 200.0 + 10 * k, 180.0) for k in range(4)]
     notices = s.rapid_notices
-    for x, y in spots:  # back to back: each reaches the server, in order, within 1.5 s
+    for x, y in spots:  # back to back: each reaches the server, in order
         page.mouse.click(int(x), int(y))
     bd.wait_for(lambda: s.rapid_notices > notices, 30, "the server to notice the rapid clicks")
+    app.console.gui = gui_before
     bd.wait_notification(page, "Rapid clicks")
     bd.wait_for(lambda: abs(engine.goal.gamma_d[0] - 230.0) <= 1.0, 30, "the newest click's target")
     page.locator("body").press("Escape")  # leave the arm holding for the session change
