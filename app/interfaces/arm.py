@@ -10,6 +10,8 @@ Conventions:
     * Stamps are seconds on the arm's own clock (simulation time in the simulator,
       the ROS header stamp for CRTK); ``received_s`` is the local ``time.monotonic()``
       at which the data arrived, used for staleness checks.
+    * An arm whose joints are more than the inputs (a dVRK PSM) may also implement
+      :class:`PublishesAllJoints`, so recordings hold its joints as it names them.
 """
 
 from __future__ import annotations
@@ -59,6 +61,24 @@ class JointState:
     """Time of the measurement on the arm's clock, s."""
     received_s: float
     """Local ``time.monotonic()`` when this state arrived, s."""
+    velocity: np.ndarray | None = None
+    """Shape ``(n,)`` rad/s or m/s, when the arm reports it (None: not reported)."""
+    effort: np.ndarray | None = None
+    """Shape ``(n,)`` N m or N, when the arm reports it (None: not reported)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ArmJointStates:
+    """Every joint of the arm as the arm itself publishes it (a dVRK PSM: all ``N`` joints
+    under the dVRK's names), not only the controller's ``n`` inputs."""
+
+    measured: JointState
+    """The arm's latest ``measured_js``."""
+    setpoint: JointState
+    """The arm's latest ``setpoint_js``."""
+    servo: JointState | None = None
+    """The latest ``servo_jp`` sent to the arm (all its joints; ``stamp_s`` is Unix send
+    time), or None before the first."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -208,6 +228,15 @@ class Arm(Protocol):
 
     def close(self) -> None:
         """Release resources (threads, connections, renderers); idempotent."""
+        ...
+
+
+@runtime_checkable
+class PublishesAllJoints(Protocol):
+    """Optional: an arm with more joints than the controller's inputs (a dVRK PSM)."""
+
+    def all_joint_states(self) -> ArmJointStates | None:
+        """Every joint as the arm publishes it; None before its first ``measured_js``."""
         ...
 
 

@@ -30,7 +30,15 @@ from app.backend.crtk.move import CrtkMoveHandle
 from app.backend.crtk.msgconv import stamp_to_dict
 from app.backend.crtk.safety import check_finite
 from app.backend.crtk.streamer import ServoStreamer
-from app.interfaces.arm import ArmEvent, ArmFault, ArmState, JointLimits, JointState, OperatingState
+from app.interfaces.arm import (
+    ArmEvent,
+    ArmFault,
+    ArmJointStates,
+    ArmState,
+    JointLimits,
+    JointState,
+    OperatingState,
+)
 
 
 class CrtkArm:
@@ -68,6 +76,7 @@ class CrtkArm:
             send_hold=lambda: self._pub["hold"].publish({}),
         )
         self._closed = False
+        self._last_servo: JointState | None = None
         self._owns_transport = transport is None
         self._transport = transport or self.config.open_transport(self.config.connect_timeout_s)
         try:
@@ -195,6 +204,14 @@ class CrtkArm:
         """The latest ``setpoint_js`` with all ``N`` joints (None before the first)."""
         return self.fb.setpoint
 
+    def all_joint_states(self) -> ArmJointStates | None:
+        """All ``N`` joints as the PSM publishes them, and the last ``servo_jp`` sent
+        (:class:`~app.interfaces.arm.PublishesAllJoints`); None before the first feedback."""
+        m, sp = self.fb.measured, self.fb.setpoint
+        if m is None or sp is None:
+            return None
+        return ArmJointStates(_full(m), _full(sp), self._last_servo)
+
     def operating_state(self) -> OperatingState:
         state = self.fb.state
         if state is None:
@@ -220,16 +237,22 @@ class CrtkArm:
         with self.streamer.lock:
             command = self.streamer.plan(u, self.full_joint_names)
             if command is not None:
-                self._publish_js("servo_jp", command)
+                sent_s = self._publish_js("servo_jp", command)
+                self._last_servo = JointState(
+                    self.full_joint_names, np.array(command, float), sent_s, time.monotonic()
+                )
 
-    def _publish_js(self, topic: str, q: np.ndarray) -> None:
+    def _publish_js(self, topic: str, q: np.ndarray) -> float:
+        """Publish a full joint command; returns its header stamp (Unix time, s)."""
+        now = time.time()
         self._pub[topic].publish(
             {
-                "header": {"stamp": stamp_to_dict(time.time()), "frame_id": ""},
+                "header": {"stamp": stamp_to_dict(now), "frame_id": ""},
                 "name": list(self.full_joint_names),
                 "position": [float(v) for v in q],
             }
         )
+        return now
 
     def hold(self) -> None:
         with self.streamer.lock:
@@ -298,3 +321,7 @@ class CrtkArm:
             handle.close()
         if self._owns_transport:
             self._transport.close()
+
+
+def _full(js: FullJointState) -> JointState:
+    return JointState(js.name, js.position, js.stamp_s, js.received_s, js.velocity, js.effort)

@@ -32,6 +32,19 @@ class FullJointState(NamedTuple):
     """Header stamp, s (robot clock)."""
     received_s: float
     """Local ``time.monotonic()`` at arrival, s."""
+    velocity: np.ndarray | None = None
+    """``(N,)`` rad/s or m/s when the message carries all ``N`` (else None)."""
+    effort: np.ndarray | None = None
+    """``(N,)`` N m or N when the message carries all ``N`` (else None)."""
+
+
+def _optional(values: object, n: int) -> np.ndarray | None:
+    """A finite ``(n,)`` vector, or None (CRTK leaves velocity/effort empty when unknown)."""
+    try:
+        a = np.asarray(values if values is not None else (), dtype=float)
+    except (TypeError, ValueError):
+        return None
+    return a if a.shape == (n,) and np.all(np.isfinite(a)) else None
 
 
 class FeedbackStore:
@@ -115,7 +128,14 @@ class FeedbackStore:
             if self.style is None:
                 self.style = style
             self.names_ok = style == self.style
-            snapshot = FullJointState(names, position, stamp, now)
+            snapshot = FullJointState(
+                names,
+                position,
+                stamp,
+                now,
+                _optional(msg.get("velocity"), len(names)),
+                _optional(msg.get("effort"), len(names)),
+            )
             if kind == "measured":
                 self.measured = snapshot
             else:

@@ -9,6 +9,7 @@ way, path following (:mod:`app.backend.engine.path_following`) moves the goal.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import Any
 
@@ -21,7 +22,13 @@ from app.backend.engine.telemetry import EngineState, Phase, StepRecord
 from app.backend.engine.watchdogs import Watchdogs
 from app.control.constraints import NoGoRect
 from app.control.phases import CONTACT, CONVERGED, CONVERGING, LEARNING, PhaseDetector
-from app.interfaces.arm import ArmState, JointState, OperatingState
+from app.interfaces.arm import (
+    ArmJointStates,
+    ArmState,
+    JointState,
+    OperatingState,
+    PublishesAllJoints,
+)
 from app.interfaces.features import FeatureSample
 
 _PHASES = {
@@ -51,6 +58,7 @@ class ControlStep:
         self.loop_hz = 0.0
         """Measured control-loop rate (exponential average), Hz."""
         self._last_tick: float | None = None
+        self._last_servo_s: float | None = None
 
     # ---------------------------------------------------------------- measurement
     def _measure(self) -> tuple[JointState, JointState, OperatingState]:
@@ -113,7 +121,24 @@ class ControlStep:
         theta_cmd = (
             ctx.parts.arm.joint_limits.clip(sp.position + dtheta) if sent else sp.position.copy()
         )
-        return self.record(js, sp, sample, theta_cmd, dtheta, status, updated, contact)
+        record = self.record(js, sp, sample, theta_cmd, dtheta, status, updated, contact)
+        return dataclasses.replace(record, arm_joints=self._arm_joints(js, sp, theta_cmd, sent))
+
+    def _arm_joints(
+        self, js: JointState, sp: JointState, theta_cmd: np.ndarray, sent: bool
+    ) -> ArmJointStates:
+        """The arm's own joints this step: all of a PSM's, else the inputs themselves."""
+        arm = self.ctx.parts.arm
+        full = arm.all_joint_states() if isinstance(arm, PublishesAllJoints) else None
+        if full is None:
+            servo = JointState(js.name, np.array(theta_cmd, float), time.time(), time.monotonic())
+            return ArmJointStates(js, sp, servo if sent else None)
+        servo = full.servo
+        if servo is not None and (not sent or servo.received_s == self._last_servo_s):
+            servo = None  # nothing went out this step (the bridge held or dropped it)
+        if servo is not None:
+            self._last_servo_s = servo.received_s
+        return dataclasses.replace(full, servo=servo)
 
     def _send(self, ref: np.ndarray, dtheta: np.ndarray) -> tuple[bool, np.ndarray]:
         """Stream ``ref + Δθ`` clipped to the arm's limits; returns (sent, the Δθ really

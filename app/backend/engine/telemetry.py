@@ -11,6 +11,7 @@ import enum
 
 import numpy as np
 
+from app.interfaces.arm import ArmJointStates
 from app.interfaces.camera import Frame
 
 
@@ -108,3 +109,6 @@ class StepRecord:
     """Simulation only: the simulator's contact flag for the robot this step."""
     events: tuple[SessionEvent, ...] = ()
     """Events raised during this step."""
+    arm_joints: ArmJointStates | None = None
+    """Every joint as the arm publishes it (a PSM's ``N`` joints under the dVRK's names);
+    ``servo`` only when a command went out this step. None: the inputs are the arm's joints."""

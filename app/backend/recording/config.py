@@ -34,8 +34,9 @@ class RecorderConfig:
     when the queue is full: for lockstep/headless runs whose time is simulated."""
     lossless_timeout_s: float = 10.0
     """Longest wait in lossless mode before a step is dropped after all, s."""
-    flush_interval_s: float = 1.0
-    """The MCAP is flushed at least this often, s: what a SIGKILL can lose."""
+    flush_interval_s: float = 0.2
+    """The MCAP is flushed at least this often while data is pending, s: about what a
+    SIGKILL can lose (plus the steps still queued for the logger)."""
     start_timeout_s: float = 60.0
     """Longest wait for the logger process to start or open a session, s."""
     close_timeout_s: float = 30.0

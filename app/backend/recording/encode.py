@@ -1,9 +1,11 @@
 """Turn a :class:`StepRecord` into the ROS 2 messages of ``session.mcap`` (plain dicts).
 
-Stamps (docs/design/recording.md): the MCAP ``log_time`` of every per-step message
-is the step's wall time (when the engine received the data); ``header.stamp`` carries the
-data's own capture time where one exists (the camera frame's stamp on the camera clock) and
-the step's wall time otherwise. ``sequence`` is the step index. All floats are float64.
+One clock (docs/recordings.md, "Clocks"): every ``header.stamp`` and every MCAP
+``log_time`` is Unix wall time of the recording host. Per-step messages carry the step's
+wall time (when the engine had the data), the arm's ``servo_jp`` its send time, events their
+own wall time. The sources' own clocks are kept in bodies: the camera's capture stamp in
+``/ddpmi/features.frame_stamp_s``, the arm's ``measured_js`` stamp in
+``/ddpmi/phase.arm_stamp_s``. ``sequence`` is the step index. All floats are float64.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import numpy as np
 
 from app.backend.engine.telemetry import SessionEvent, StepRecord
 from app.backend.recording import msgdefs as md
+from app.interfaces.arm import ArmJointStates, JointState
 
 
 class Outgoing(NamedTuple):
@@ -63,6 +66,41 @@ def _joint_state(t_s: float, names: tuple[str, ...], q: np.ndarray) -> dict[str,
     }
 
 
+def _arm_state(t_s: float, js: JointState) -> dict[str, Any]:
+    msg = _joint_state(t_s, tuple(js.name), js.position)
+    msg["velocity"], msg["effort"] = _floats(js.velocity), _floats(js.effort)
+    return msg
+
+
+def _arm_joints(rec: StepRecord, joint_names: tuple[str, ...]) -> ArmJointStates:
+    """The arm's joints of ``rec``; records without them (synthetic, replayed, format 1)
+    fall back to the inputs, whose command counts as sent when ``dtheta`` is non-zero."""
+    if rec.arm_joints is not None:
+        return rec.arm_joints
+    t = rec.wall_time_s
+
+    def js(q: np.ndarray) -> JointState:
+        return JointState(joint_names, np.asarray(q, float), t, 0.0)
+
+    sent = bool(np.any(np.asarray(rec.dtheta) != 0.0))
+    return ArmJointStates(js(rec.theta), js(rec.theta_ref), js(rec.theta_cmd) if sent else None)
+
+
+def arm_messages(rec: StepRecord, joint_names: tuple[str, ...], arm: md.ArmTopics) -> list[Outgoing]:
+    """``/<arm>/measured_js``, ``setpoint_js`` and (when a command went out) ``servo_jp``."""
+    joints = _arm_joints(rec, joint_names)
+    wall, t_ns, seq = rec.wall_time_s, to_ns(rec.wall_time_s), rec.step
+    out = [
+        Outgoing(arm.measured_js, md.JOINT_STATE, _arm_state(wall, joints.measured), t_ns, seq),
+        Outgoing(arm.setpoint_js, md.JOINT_STATE, _arm_state(wall, joints.setpoint), t_ns, seq),
+    ]
+    if joints.servo is not None:
+        sent = joints.servo.stamp_s if joints.servo.stamp_s > 0 else wall
+        msg = _arm_state(sent, joints.servo)
+        out.append(Outgoing(arm.servo_jp, md.JOINT_STATE, msg, t_ns, seq))
+    return out
+
+
 def _contact(flag: bool | None) -> int:
     return -1 if flag is None else int(bool(flag))
 
@@ -79,7 +117,8 @@ def step_messages(
         arm: the arm's topic names.
 
     Returns:
-        Messages for the three arm topics and ``/ddpmi/{features,target,error,jacobian,phase}``.
+        Messages for the arm topics (:func:`arm_messages`), the inputs
+        (:data:`.msgdefs.INPUT_TOPICS`) and ``/ddpmi/{features,target,error,jacobian,phase}``.
     """
     t_ns, wall, seq = to_ns(rec.wall_time_s), rec.wall_time_s, rec.step
     base = {"step": rec.step, "t_s": float(rec.t_s)}
@@ -88,7 +127,7 @@ def step_messages(
     truth = None if rec.true_points is None else np.asarray(rec.true_points).reshape(-1, 2)
     frame = rec.frame
     features = {
-        "header": _header(frame.stamp_s if frame is not None else wall, "camera"),
+        "header": _header(wall, "camera"),
         **base,
         "name": names,
         "u": pts[:, 0].tolist(),
@@ -106,10 +145,12 @@ def step_messages(
     error = (np.asarray(gamma) - np.asarray(gamma_d)).tolist() if same else []
     jac = np.asarray(rec.jacobian, dtype=np.float64)
     jac = jac.reshape(1, -1) if jac.ndim == 1 else jac
+    inputs = md.INPUT_TOPICS
+    arm_stamp = rec.arm_joints.measured.stamp_s if rec.arm_joints is not None else math.nan
     out = [
-        (arm.measured_js, md.JOINT_STATE, _joint_state(wall, joint_names, rec.theta)),
-        (arm.setpoint_js, md.JOINT_STATE, _joint_state(wall, joint_names, rec.theta_ref)),
-        (arm.servo_jp, md.JOINT_STATE, _joint_state(wall, joint_names, rec.theta_cmd)),
+        (inputs.measured_js, md.JOINT_STATE, _joint_state(wall, joint_names, rec.theta)),
+        (inputs.setpoint_js, md.JOINT_STATE, _joint_state(wall, joint_names, rec.theta_ref)),
+        (inputs.servo_jp, md.JOINT_STATE, _joint_state(wall, joint_names, rec.theta_cmd)),
         (md.FEATURES_TOPIC, md.FEATURES, features),
         (
             md.TARGET_TOPIC,
@@ -152,16 +193,18 @@ def step_messages(
                 "mode": rec.mode,
                 "loop_hz": float(rec.loop_hz),
                 "contact_true": _contact(rec.contact_true),
+                "arm_stamp_s": float(arm_stamp),
             },
         ),
     ]
-    return [Outgoing(topic, typ, msg, t_ns, seq) for topic, typ, msg in out]
+    msgs = [Outgoing(topic, typ, msg, t_ns, seq) for topic, typ, msg in out]
+    return arm_messages(rec, joint_names, arm) + msgs
 
 
 def image_message(rec: StepRecord, jpeg: bytes) -> Outgoing:
     """``/camera/image/compressed`` for the step's frame, JPEG bytes already encoded."""
     assert rec.frame is not None
-    msg = {"header": _header(rec.frame.stamp_s, "camera"), "format": "jpeg", "data": jpeg}
+    msg = {"header": _header(rec.wall_time_s, "camera"), "format": "jpeg", "data": jpeg}
     return Outgoing(md.CAMERA_TOPIC, md.COMPRESSED_IMAGE, msg, to_ns(rec.wall_time_s), rec.step)
 
 

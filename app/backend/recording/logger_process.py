@@ -107,10 +107,10 @@ class _Loop:
             self.counters[i] = 0
         return ("opened", {"directory": directory})
 
-    def finish(self, outcome: dict, extra: dict) -> dict | None:
+    def finish(self, outcome: dict, extra: dict, cut_reason: str | None = None) -> dict | None:
         if self.session is None:
             return None
-        manifest = self.session.finish(outcome, extra)
+        manifest = self.session.finish(outcome, extra, cut_reason=cut_reason)
         self.session = None
         return manifest
 
@@ -212,6 +212,7 @@ def logger_main(
             loop.pump(timeout=0.01)
             if loop.stop_reason != before:
                 break  # the data pipe ended
-        loop.finish({"status": status, "reason": reason}, {})
+        steps = loop.session.stats.steps_written
+        loop.finish({"status": status, "reason": reason, "steps": steps}, {}, cut_reason=reason)
     if loop.live is not None:
         loop.live.close()

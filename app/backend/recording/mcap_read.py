@@ -14,7 +14,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from mcap.exceptions import McapError
+from mcap.exceptions import EndOfFile, McapError
 from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
@@ -53,6 +53,10 @@ class McapScan:
     """True when the footer was reached (the file was closed properly)."""
     problem: str | None
     """Why reading stopped early (truncation, damage), or None."""
+    readable_bytes: int = 0
+    """Bytes from the start up to the end of the last record read whole."""
+    file_bytes: int = 0
+    """Size of the file, bytes."""
 
 
 def check_magic(path: Path) -> None:
@@ -94,11 +98,12 @@ def scan(
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     decoders: dict[int, Callable[[bytes], Any] | None] = {}
-    out = McapScan([], {}, {}, {}, False, None)
+    out = McapScan([], {}, {}, {}, False, None, file_bytes=path.stat().st_size)
     with open(path, "rb") as f:
         records = StreamReader(f, skip_magic=False, validate_crcs=True).records
         try:
             for rec in records:
+                out.readable_bytes = f.tell()
                 if isinstance(rec, Schema):
                     schemas[rec.id] = rec
                 elif isinstance(rec, Channel):
@@ -124,17 +129,34 @@ def scan(
                     out.attachments[rec.name] = bytes(rec.data)
                 elif isinstance(rec, Footer):
                     out.complete = True
-        except (McapError, struct.error, EOFError, ValueError, KeyError) as exc:
+        except (EndOfFile, struct.error, EOFError) as exc:
+            out.problem = _cut_message(path, out, exc)
+        except (McapError, ValueError, KeyError) as exc:
             out.problem = (
-                f"{path} is truncated or damaged after byte {f.tell()} "
-                f"({type(exc).__name__}: {exc or 'end of file'}); "
-                "kept everything before that point"
+                f"{path} is damaged after byte {out.readable_bytes} of {out.file_bytes} "
+                f"({type(exc).__name__}: {exc or 'no detail'}); kept the "
+                f"{len(out.messages)} messages before that point"
             )
         except Exception as exc:  # zstd errors have no common base class
             if type(exc).__module__.split(".")[0] not in ("zstandard", "zstd", "lz4"):
                 raise
-            out.problem = f"{path}: a compressed chunk is damaged ({exc}); kept what precedes it"
+            out.problem = (
+                f"{path}: a compressed chunk after byte {out.readable_bytes} is damaged "
+                f"({exc}); kept the {len(out.messages)} messages before it"
+            )
     out.complete = out.complete and out.problem is None  # footer read, and the magic after it
     if not out.complete and out.problem is None:
         out.problem = f"{path} has no footer (the writer did not close it)"
     return out
+
+
+def _cut_message(path: Path, out: McapScan, exc: BaseException) -> str:
+    """What a file that ends inside a record means, in words (``EndOfFile`` has none)."""
+    detail = str(exc).strip()
+    why = f" ({type(exc).__name__}: {detail})" if detail else ""
+    return (
+        f"{path} is cut: it ends inside a record at byte {out.file_bytes}{why}, so the "
+        "session was not closed (process killed, power lost or disk full); kept the "
+        f"{len(out.messages)} messages in its first {out.readable_bytes} bytes (up to the "
+        "last chunk flushed)"
+    )

@@ -1,7 +1,7 @@
 """``session.mcap``: the durable record, written incrementally and crash-safe.
 
-Chunks are closed and the file flushed at least every ``flush_interval_s`` (1 s), so after
-a SIGKILL everything up to the last flush reads back with
+Chunks are closed and the file flushed at least every ``flush_interval_s`` (0.2 s) while
+data is pending, so after a SIGKILL everything up to the last flush reads back with
 :func:`app.backend.recording.mcap_read.iter_messages`. :meth:`McapSessionWriter.finish`
 writes the summary and footer (standard readers then seek by index).
 """
@@ -55,7 +55,7 @@ class McapSessionWriter:
         path: Path,
         meta: SessionMeta,
         *,
-        flush_interval_s: float = 1.0,
+        flush_interval_s: float = 0.2,
         chunk_size: int = 1 << 20,
     ) -> None:
         """Create ``path`` and write header, metadata and attachments (then flush).
@@ -69,6 +69,12 @@ class McapSessionWriter:
         self._schemas: dict[str, Any] = {}
         self._last_flush = time.monotonic()
         self._dirty = False
+        self.flushes = 0
+        """Flushes after the header (each closes a chunk)."""
+        self.flush_s_total = 0.0
+        """Time spent in those flushes (compressing the chunk, writing it), s."""
+        self.flush_s_max = 0.0
+        """Longest of them, s."""
         self._file: IO[bytes] | None = None
         try:
             self._file = open(self.path, "wb")  # closed in finish() or abort()
@@ -88,7 +94,7 @@ class McapSessionWriter:
                 self._w.add_attachment(
                     t_ns, t_ns, meta.scene_file_name, "text/plain", meta.scene_text.encode()
                 )
-            self.flush()
+            self._w.flush()
         except OSError as exc:
             self.abort()
             raise RecordingError(f"cannot write {self.path}: {exc.strerror or exc}") from exc
@@ -113,7 +119,12 @@ class McapSessionWriter:
 
     def flush(self) -> None:
         """Close the open chunk and push it to the OS (not fsync: a process crash is covered)."""
+        t0 = time.perf_counter()
         self._w.flush()
+        dt = time.perf_counter() - t0
+        self.flushes += 1
+        self.flush_s_total += dt
+        self.flush_s_max = max(self.flush_s_max, dt)
         self._last_flush = time.monotonic()
         self._dirty = False
 

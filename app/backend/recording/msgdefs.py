@@ -7,10 +7,16 @@ file (MCAP schema records), so every ROS 2 aware tool decodes them too.
 
 Every per-step message has ``sequence = step`` in its MCAP record; the ``ddpmi_msgs``
 messages also carry ``step`` and the monotonic session time ``t_s`` (s) in the body.
+
+``/<arm>/*`` (e.g. ``/PSM1/measured_js``) hold the arm's joints as the arm publishes them
+(a PSM: all its joints, the dVRK's names); the controller's ``n`` inputs are on
+``/ddpmi/measured_js``, ``/ddpmi/setpoint_js`` and ``/ddpmi/servo_jp`` (:data:`INPUT_TOPICS`).
+Recordings of format 1 had the inputs on the arm topics (:func:`input_topics` reads both).
 """
 
 from __future__ import annotations
 
+from collections.abc import Container
 from typing import NamedTuple
 
 _SEP = "=" * 80
@@ -105,7 +111,8 @@ PHASE = MsgType(
         "string state         # engine state (RUNNING, PAUSED ...)\n"
         "string mode          # autonomy, teleop, idle\n"
         "float64 loop_hz\n"
-        "int8 contact_true    # simulator contact flag: 1, 0, or -1 when unknown"
+        "int8 contact_true    # simulator contact flag: 1, 0, or -1 when unknown\n"
+        "float64 arm_stamp_s  # stamp of the arm's measured_js on the arm's own clock, s"
     ),
 )
 
@@ -128,14 +135,18 @@ EVENTS_TOPIC = "/ddpmi/events"
 
 
 class ArmTopics(NamedTuple):
-    """The CRTK joint topics of one arm."""
+    """Three CRTK-style joint topics: the arm's own, or the controller's inputs."""
 
     measured_js: str
-    """Measured controlled inputs θ."""
+    """Measured joints (inputs: θ)."""
     setpoint_js: str
-    """Command reference θ_ref (the arm's setpoint the command was built on)."""
+    """Setpoint (inputs: θ_ref, the setpoint the command was built on)."""
     servo_jp: str
-    """Absolute command sent, θ_ref + Δθ."""
+    """Absolute command sent (inputs: θ_ref + Δθ, every step; arm: when one went out)."""
+
+
+#: The controller's inputs θ, θ_ref, θ_cmd (``sensor_msgs/msg/JointState``, input names).
+INPUT_TOPICS = ArmTopics("/ddpmi/measured_js", "/ddpmi/setpoint_js", "/ddpmi/servo_jp")
 
 
 def arm_topics(namespace: str) -> ArmTopics:
@@ -145,10 +156,17 @@ def arm_topics(namespace: str) -> ArmTopics:
     )
 
 
+def input_topics(topics: Container[str], namespace: str) -> ArmTopics:
+    """Where a recording holds the controller's inputs: :data:`INPUT_TOPICS`, or the arm
+    topics in a format-1 recording (no ``/ddpmi/measured_js`` among ``topics``)."""
+    return INPUT_TOPICS if INPUT_TOPICS.measured_js in topics else arm_topics(namespace)
+
+
 def all_topics(namespace: str) -> tuple[str, ...]:
     """Every topic a session writes, arm topics first."""
     return (
         *arm_topics(namespace),
+        *INPUT_TOPICS,
         CAMERA_TOPIC,
         FEATURES_TOPIC,
         TARGET_TOPIC,

@@ -19,10 +19,18 @@ import pandas as pd
 from app.backend.engine.telemetry import SessionEvent
 from app.backend.recording import msgdefs as md
 from app.backend.recording.errors import RecordingDamagedError, RecordingMissingError
-from app.backend.recording.manifest import MCAP_FILE, RRD_FILE, read_manifest
+from app.backend.recording.manifest import (
+    MCAP_FILE,
+    RRD_FILE,
+    file_name,
+    mark_cut,
+    needs_cut_mark,
+    read_manifest,
+)
+from app.backend.recording.mcap_read import McapScan
 from app.backend.recording.mcap_read import scan
 from app.backend.recording.mcap_writer import META_ATTACHMENT
-from app.backend.recording.meta import SessionMeta
+from app.backend.recording.meta import SessionMeta, iso_utc
 from app.backend.recording.table import build_table, vector
 
 
@@ -150,14 +158,35 @@ def load_recording(directory: str | Path) -> Recording:
         raise RecordingMissingError(f"{mcap} is missing (the durable record of the session)")
     sc = scan(mcap, decode=lambda topic: topic != md.CAMERA_TOPIC)
     meta = _meta(sc.attachments, manifest, mcap)
-    arm = md.arm_topics(meta.arm_namespace)
+    if needs_cut_mark(manifest):
+        manifest = mark_cut(d, manifest, _cut(sc))
+    inputs = md.input_topics(sc.topics, meta.arm_namespace)
     problems = [sc.problem] if sc.problem else []
-    missing = [t for t in (*arm, md.FEATURES_TOPIC, md.JACOBIAN_TOPIC) if t not in sc.topics]
+    wanted = (*md.arm_topics(meta.arm_namespace)[:2], *inputs, md.FEATURES_TOPIC, md.JACOBIAN_TOPIC)
+    missing = [t for t in dict.fromkeys(wanted) if t not in sc.topics]
     if missing and any(sc.topics):
         problems.append(f"{mcap} lacks the topics {', '.join(missing)}")
-    if not (d / RRD_FILE).is_file() and manifest.get("files", {}).get("rrd"):
+    rrd = file_name((manifest.get("files") or {}).get("rrd"))
+    if not (d / RRD_FILE).is_file() and rrd:
         problems.append(f"{d / RRD_FILE} is missing (regenerate it with ddpmi replay --save)")
-    steps = build_table(sc.messages, arm)
+    steps = build_table(sc.messages, inputs)
     return Recording(
         d, manifest, meta, steps, _events(sc.messages), sc.attachments, sc.complete, problems
     )
+
+
+def _cut(sc: McapScan) -> dict[str, Any]:
+    """Where a killed session's MCAP ends (for the manifest's ``cut``)."""
+    last = max(sc.messages, key=lambda m: m.log_time_ns, default=None)
+    steps = {m.sequence for m in sc.messages if m.topic == md.FEATURES_TOPIC}
+    return {
+        "reason": "the session was never closed: every process writing it was killed "
+        "(or the machine stopped)",
+        "detected_by": "reader",
+        "last_step": None if last is None else int(last.sequence),
+        "last_time": None if last is None else iso_utc(last.log_time_ns / 1e9),
+        "steps_readable": len(steps),
+        "readable_bytes": sc.readable_bytes,
+        "file_bytes": sc.file_bytes,
+        "problem": sc.problem,
+    }

@@ -84,7 +84,7 @@ class Recorder:
         self._directory: Path | None = None
         self._given_dir_used = False
         self._accepting = self._closing = False
-        self._sent = self._steps_dropped = self._frames_dropped = 0
+        self._sent = self._steps_dropped = self._frames_dropped = self._steps_given = 0
         self._last_step = 0
         ref = weakref.ref(self)
         atexit.register(lambda: (r := ref()) is not None and r._at_exit())
@@ -150,7 +150,7 @@ class Recorder:
             raise RecordingError(info)
         self._given_dir_used = self._given_dir_used or self.config.directory is not None
         self._directory = directory
-        self._sent = self._steps_dropped = self._frames_dropped = 0
+        self._sent = self._steps_dropped = self._frames_dropped = self._steps_given = 0
         self._closing, self._accepting = False, True
 
     @property
@@ -163,6 +163,7 @@ class Recorder:
         if not self._accepting or self._client is None:
             return
         self._last_step = rec.step
+        self._steps_given += 1
         q, lossless = self._client.queue, self.config.lossless
         if rec.frame is not None and not lossless and q.qsize() >= self._strip_at:
             rec = dataclasses.replace(rec, frame=None)
@@ -195,6 +196,8 @@ class Recorder:
         if not self._accepting or self._closing or self._client is None:
             return None
         self._closing, self._accepting = True, False
+        # one meaning everywhere: the step records this session produced (sent to the logger)
+        outcome = {**outcome, "steps": self._steps_given}
         extra = {
             "steps_sent": self._sent,
             "steps_dropped": self._steps_dropped,
@@ -222,6 +225,7 @@ class Recorder:
                 end_time_s=time.time(),
                 outcome=dict(outcome),
                 stats=stats,
+                directory=self._directory,
             )
             write_manifest(self._directory, done)
             return done

@@ -57,6 +57,8 @@ def step_records(rec: Recording, *, frames: bool = True) -> Iterator[StepRecord]
             pending = next(frame_iter, None)
         if pending is not None and pending[0] == step:
             _, stamp_s, jpeg = pending
+            # the camera's own clock: frame_stamp_s (format 1 also had it in the image header)
+            stamp_s = float(_col(row, "frame_stamp_s", stamp_s))  # type: ignore[arg-type]
             frame = Frame(decode_jpeg(jpeg), stamp_s, int(_col(row, "frame_index", step)), jpeg)
             pending = next(frame_iter, None)
         big_n = int(_col(row, "gamma_dim", vec["gamma"].shape[1]))

@@ -26,7 +26,7 @@ from app.backend.recording.manifest import (
     write_manifest,
 )
 from app.backend.recording.mcap_writer import McapSessionWriter
-from app.backend.recording.meta import SessionMeta
+from app.backend.recording.meta import SessionMeta, iso_utc
 from app.backend.rerun_log.config import RerunLogConfig
 
 _log = logging.getLogger(__name__)
@@ -47,6 +47,8 @@ class SessionStats:
     steps_lost: int = 0
     rerun_errors: int = 0
     first_error: str | None = None
+    last_step: int | None = None
+    last_wall_time_s: float | None = None
 
 
 class SessionWriter:
@@ -140,6 +142,7 @@ class SessionWriter:
                     self._mcap.write(event_message(ev, rec.wall_time_s))
                     self.stats.events_written += 1
                 self.stats.steps_written += 1
+                self.stats.last_step, self.stats.last_wall_time_s = rec.step, rec.wall_time_s
                 self._mcap.flush_if_due()
             except OSError as exc:
                 self._mcap_error(exc)
@@ -200,9 +203,30 @@ class SessionWriter:
             self.report("warning", f"{path}: {problem}; kept as written")
         return "optimized" if problem is None else problem
 
-    def finish(self, outcome: dict[str, Any], extra_stats: dict[str, Any]) -> dict[str, Any]:
-        """Close both files and write the final manifest; returns it. Never raises."""
+    def _flush_stats(self) -> dict[str, Any]:
+        m = self._mcap
+        if m is None:
+            return {}
+        return {
+            "mcap_flushes": m.flushes,
+            "mcap_flush_ms_total": round(m.flush_s_total * 1e3, 3),
+            "mcap_flush_ms_max": round(m.flush_s_max * 1e3, 3),
+            "flush_interval_s": m.flush_interval_s,
+        }
+
+    def finish(
+        self, outcome: dict[str, Any], extra_stats: dict[str, Any], *, cut_reason: str | None = None
+    ) -> dict[str, Any]:
+        """Close both files and write the final manifest; returns it. Never raises.
+
+        Args:
+            outcome: the session's outcome (``steps`` = step records the session produced).
+            extra_stats: counters of the parent (``steps_sent`` ...).
+            cut_reason: set when the session ends without its owner's close (its parent
+                died, SIGTERM): the manifest's ``cut`` then says why and where.
+        """
         complete = self._mcap is not None
+        flush_stats = self._flush_stats()
         if self._mcap is not None:
             try:
                 self._mcap.finish()
@@ -212,12 +236,29 @@ class SessionWriter:
         rrd_note = self._close_rerun()
         stats = {
             **dataclasses.asdict(self.stats),
+            **flush_stats,
             **extra_stats,
             "mcap_complete": complete,
             "rrd": rrd_note,
         }
+        cut = None
+        if cut_reason is not None:
+            last_t = self.stats.last_wall_time_s
+            cut = {
+                "reason": cut_reason,
+                "detected_by": "logger",
+                "last_step": self.stats.last_step,
+                "last_time": None if last_t is None else iso_utc(last_t),
+                "steps_readable": self.stats.steps_written,
+            }
         self.manifest = finish_manifest(
-            self.manifest, end_time_s=time.time(), outcome=outcome, stats=stats
+            self.manifest,
+            end_time_s=time.time(),
+            outcome=outcome,
+            stats=stats,
+            directory=self.directory,
+            complete=complete,
+            cut=cut,
         )
         try:
             write_manifest(self.directory, self.manifest)

@@ -14,7 +14,38 @@ import numpy as np
 
 from app.backend.engine.telemetry import EngineState, Phase, SessionEvent, StepRecord
 from app.backend.recording.meta import SessionMeta
+from app.interfaces.arm import ArmJointStates, JointState
 from app.interfaces.camera import Frame
+
+#: The arm's own joints in synthetic sessions: a 5 mm snake PSM's, as the dVRK names them.
+PSM_JOINT_NAMES = (
+    "yaw",
+    "pitch",
+    "insertion",
+    "roll",
+    "wrist_pitch1",
+    "wrist_yaw1",
+    "wrist_yaw2",
+    "wrist_pitch2",
+)
+
+
+def _psm(theta: np.ndarray) -> np.ndarray:
+    """Inputs (bend_x, bend_y, insert) -> the PSM's joints (paired wrist joints equal)."""
+    bx, by, ins = theta
+    return np.array([0.01, -0.02, ins, 0.3, bx, by, by, bx], dtype=float)
+
+
+def _psm_joints(
+    theta: np.ndarray, ref: np.ndarray, cmd: np.ndarray, wall: float, t: float
+) -> ArmJointStates:
+    names, now = PSM_JOINT_NAMES, time.monotonic()
+    vel = np.linspace(-0.1, 0.1, len(names))
+    return ArmJointStates(
+        JointState(names, _psm(theta), t, now, vel, np.zeros(len(names))),
+        JointState(names, _psm(ref), t, now),
+        JointState(names, _psm(cmd), wall, now),
+    )
 
 _PHASES = (Phase.LEARNING, Phase.CONVERGING, Phase.CONTACT, Phase.CONVERGED)
 
@@ -138,4 +169,5 @@ def synthetic_steps(
             true_points=pts,
             contact_true=bool(k % 50 > 40),
             events=events,
+            arm_joints=_psm_joints(theta, theta_ref, theta, wall0 + k * dt_s, k * dt_s),
         )

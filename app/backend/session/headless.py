@@ -230,7 +230,13 @@ def run_session(
         if recorder is not None:
             from app.backend.session.recording import finish_recording
 
-            outcome = {"status": "converged" if result["converged"] else "not_converged", **result}
+            # the manifest's ``steps`` is the session's step count (the Recorder sets it);
+            # the run's own figure, steps from start to convergence, keeps its own name there
+            outcome = {
+                "status": "converged" if result["converged"] else "not_converged",
+                **result,
+                "steps_to_converge": result["steps"] if result["converged"] else None,
+            }
             result["recording"] = finish_recording(recorder, outcome)
             recorder = None
     finally:

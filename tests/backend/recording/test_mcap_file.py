@@ -1,5 +1,5 @@
-"""session.mcap opens with the standard mcap reader, every ROS 2 message decodes, and the
-recorded values are the input values bit for bit."""
+"""session.mcap opens with the standard mcap reader, every ROS 2 message decodes, the
+recorded values are the input values bit for bit, the arm topics hold the PSM's joints."""
 
 from __future__ import annotations
 
@@ -11,11 +11,15 @@ from mcap_ros2.decoder import DecoderFactory
 
 from app.backend.recording import msgdefs as md
 from app.backend.recording.manifest import MCAP_FILE
+from app.backend.recording.synthetic import PSM_JOINT_NAMES
 
 TOPICS = {
     "/PSM1/measured_js",
     "/PSM1/setpoint_js",
     "/PSM1/servo_jp",
+    "/ddpmi/measured_js",
+    "/ddpmi/setpoint_js",
+    "/ddpmi/servo_jp",
     "/camera/image/compressed",
     "/ddpmi/features",
     "/ddpmi/target",
@@ -60,9 +64,9 @@ def test_ros2_messages_decode_to_the_input_bit_for_bit(recorded) -> None:
     dec = _decoded(recorded)
     steps = recorded.steps
     for topic, field in (
-        ("/PSM1/measured_js", "theta"),
-        ("/PSM1/setpoint_js", "theta_ref"),
-        ("/PSM1/servo_jp", "theta_cmd"),
+        ("/ddpmi/measured_js", "theta"),
+        ("/ddpmi/setpoint_js", "theta_ref"),
+        ("/ddpmi/servo_jp", "theta_cmd"),
     ):
         assert [m.sequence for m, _ in dec[topic]] == [s.step for s in steps]
         for (_, ros), s in zip(dec[topic], steps, strict=True):
@@ -80,13 +84,35 @@ def test_ros2_messages_decode_to_the_input_bit_for_bit(recorded) -> None:
         assert _same(err.error, s.gamma - s.gamma_d)
 
 
-def test_stamps_are_capture_times_and_log_times_are_step_times(recorded) -> None:
+def test_arm_topics_hold_every_psm_joint_under_the_dvrk_names(recorded) -> None:
     dec = _decoded(recorded)
-    for (msg, img), s in zip(dec["/camera/image/compressed"], recorded.steps, strict=True):
+    for topic, kind in (("/PSM1/measured_js", "measured"), ("/PSM1/setpoint_js", "setpoint")):
+        assert [m.sequence for m, _ in dec[topic]] == [s.step for s in recorded.steps]
+        for (_, ros), s in zip(dec[topic], recorded.steps, strict=True):
+            want = getattr(s.arm_joints, kind)
+            assert tuple(ros.name) == PSM_JOINT_NAMES
+            assert _same(ros.position, want.position)
+            assert _same(ros.velocity, want.velocity if want.velocity is not None else [])
+    servo = dec["/PSM1/servo_jp"]
+    assert len(servo) == len(recorded.steps)
+    for (_, ros), s in zip(servo, recorded.steps, strict=True):
+        assert tuple(ros.name) == PSM_JOINT_NAMES
+        assert _same(ros.position, s.arm_joints.servo.position)
+
+
+def test_every_stamp_is_on_one_clock_the_hosts_wall_time(recorded) -> None:
+    dec = _decoded(recorded)
+    for topic, messages in dec.items():
+        for msg, ros in messages:
+            stamp = ros.header.stamp.sec * 1_000_000_000 + ros.header.stamp.nanosec
+            assert stamp == msg.log_time, topic  # wall time of the step (or of the event)
+    for (_, img), (_, feat), s in zip(
+        dec["/camera/image/compressed"], dec["/ddpmi/features"], recorded.steps, strict=True
+    ):
         assert img.format == "jpeg" and bytes(img.data[:2]) == b"\xff\xd8"
-        stamp = img.header.stamp.sec + img.header.stamp.nanosec * 1e-9
-        assert abs(stamp - s.frame.stamp_s) < 1e-9
-        assert msg.log_time == round(s.wall_time_s * 1e9) and msg.sequence == s.step
+        assert feat.frame_stamp_s == s.frame.stamp_s  # the camera's own clock, in the body
+    for (_, ph), s in zip(dec["/ddpmi/phase"], recorded.steps, strict=True):
+        assert ph.arm_stamp_s == s.arm_joints.measured.stamp_s  # the arm's own clock
 
 
 def test_events_attachments_and_metadata(recorded) -> None:
@@ -109,7 +135,7 @@ def test_manifest_describes_the_session(recorded) -> None:
     m = json.loads((recorded.directory / "manifest.json").read_text())
     assert (m["robot"], m["scene"], m["seed"], m["method"]) == ("synthetic", "free", 7, "ddpmi")
     assert m["parameters"] == recorded.meta.config
-    assert m["outcome"] == {"status": "test", "converged": False}
+    assert m["outcome"] == {"status": "test", "converged": False, "steps": 200}
     assert m["end_time_s"] >= m["start_time_s"] and m["start_time"].endswith("Z")
     assert m["software"]["mcap-ros2-support"] == "0.6.0"
     st = m["stats"]
