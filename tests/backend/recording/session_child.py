@@ -27,7 +27,7 @@ def main() -> int:
     p.add_argument("--fsize", type=int, default=0)
     p.add_argument("--steps", type=int, default=100_000)
     p.add_argument("--hz", type=float, default=100.0)
-    p.add_argument("--flush", type=float, default=1.0)
+    p.add_argument("--flush", type=float, default=RecorderConfig.flush_interval_s)
     p.add_argument("--size", default="320x240", help="frame WIDTHxHEIGHT")
     p.add_argument("--no-rrd", action="store_true", help="MCAP only")
     p.add_argument("--lossless", action="store_true", help="block instead of dropping")

@@ -27,7 +27,7 @@ def _steps_on_disk(path: Path) -> list[int]:
     if not path.is_file() or path.stat().st_size == 0:
         return []
     try:
-        return [m.sequence for m in scan(path, [md.arm_topics("PSM1").measured_js]).messages]
+        return [m.sequence for m in scan(path, [md.INPUT_TOPICS.measured_js]).messages]
     except Exception:  # the header may not be complete yet
         return []
 
@@ -55,6 +55,9 @@ def test_sigkill_of_the_whole_process_tree_leaves_a_readable_mcap(tmp_path, star
     os.killpg(proc.pid, signal.SIGKILL)  # session and logger processes at once
     proc.wait(10)
     last_written = _last_printed_step(proc)
+    opening = json.loads((d / "manifest.json").read_text())
+    assert opening["complete"] is False and opening["end_time_s"] is None
+    assert opening["cut"] is None  # nobody was left to say so ...
     rec = load_recording(d)
     steps = rec.steps["step"].tolist()
     assert not rec.complete and rec.problems, "the reader says the file was cut short"
@@ -64,6 +67,14 @@ def test_sigkill_of_the_whole_process_tree_leaves_a_readable_mcap(tmp_path, star
     assert last_written - steps[-1] <= 100 + QUEUE_SIZE + 10
     assert rec.manifest["outcome"] is None  # the first manifest survives
     assert rec.meta.robot == "synthetic" and len(rec.events) >= 1
+    # ... so the first reader marks it: cut, and where
+    on_disk = json.loads((d / "manifest.json").read_text())
+    cut = on_disk["cut"]
+    assert on_disk["complete"] is False and cut["detected_by"] == "reader"
+    assert cut["last_step"] == steps[-1] and cut["steps_readable"] == len(steps)
+    assert 0 < cut["readable_bytes"] <= cut["file_bytes"] == (d / "session.mcap").stat().st_size
+    assert on_disk["files"]["mcap"]["bytes"] == cut["file_bytes"]
+    assert "cut" in rec.problems[0] and "(EndOfFile: )" not in rec.problems[0]
 
 
 def test_sigkill_of_the_session_process_lets_the_logger_close_the_files(tmp_path, start_child):
@@ -81,6 +92,10 @@ def test_sigkill_of_the_session_process_lets_the_logger_close_the_files(tmp_path
             break
         time.sleep(0.1)
     assert m["outcome"]["status"] == "aborted" and "parent" in m["outcome"]["reason"]
+    # the logger closed the files whole, and says the session was cut, and where
+    assert m["complete"] is True and m["cut"]["detected_by"] == "logger"
+    assert "parent" in m["cut"]["reason"] and m["cut"]["last_step"] >= 0
+    assert m["outcome"]["steps"] == m["cut"]["steps_readable"] == m["stats"]["steps_written"]
     with open(d / "session.mcap", "rb") as f:
         assert make_reader(f).get_summary() is not None
     assert rerun_bindings.check_for_rrd_footer(str(d / "session.rrd"))
@@ -98,7 +113,8 @@ def test_sigterm_and_sigint_close_both_files_properly(tmp_path, start_child, sig
     code = proc.wait(30)
     assert code == (143 if sig == signal.SIGTERM else 130), proc.stderr.read()
     m = json.loads((d / "manifest.json").read_text())
-    assert m["outcome"] == {"status": "interrupted", "signal": signal.Signals(sig).name}
+    outcome = {"status": "interrupted", "signal": signal.Signals(sig).name, "steps": m["outcome"]["steps"]}
+    assert m["outcome"] == outcome and m["complete"] is True and m["cut"] is None
     assert m["stats"]["mcap_complete"] is True and m["stats"]["steps_never_received"] == 0
     with open(d / "session.mcap", "rb") as f:
         summary = make_reader(f).get_summary()
@@ -106,4 +122,4 @@ def test_sigterm_and_sigint_close_both_files_properly(tmp_path, start_child, sig
     assert rerun_bindings.check_for_rrd_footer(str(d / "session.rrd"))
     rec = load_recording(d)
     assert rec.complete and rec.problems == []
-    assert len(rec.steps) == m["stats"]["steps_written"]
+    assert len(rec.steps) == m["stats"]["steps_written"] == m["outcome"]["steps"]

@@ -3,6 +3,7 @@ recorded values are the input values bit for bit, the arm topics hold the PSM's 
 
 from __future__ import annotations
 
+import hashlib
 import json
 
 import numpy as np
@@ -141,6 +142,17 @@ def test_manifest_describes_the_session(recorded) -> None:
     st = m["stats"]
     assert st["steps_written"] == 200 and st["frames_written"] == 200
     assert st["steps_dropped"] == 0 and st["mcap_complete"] is True
+    assert st["mcap_flushes"] >= 1 and st["mcap_flush_ms_total"] >= 0.0
+
+
+def test_clean_close_gives_complete_and_each_files_size_and_sha256(recorded) -> None:
+    m = json.loads((recorded.directory / "manifest.json").read_text())
+    assert m["format_version"] == 2 and m["complete"] is True and m["cut"] is None
+    assert not (recorded.directory / "manifest.json.tmp").exists()  # written atomically
+    for role, name in (("mcap", "session.mcap"), ("rrd", "session.rrd")):
+        entry = m["files"][role]
+        data = (recorded.directory / name).read_bytes()
+        assert entry == {"name": name, "bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
     assert recorded.directory.name.endswith("-synthetic-free")
 
 
