@@ -64,7 +64,8 @@ def dvrk_sim(tmp_path_factory):
 
 
 @pytest.mark.parametrize("render", ["--render", "--no-render"])
-def test_run_converges_through_the_bridge(dvrk_sim, render) -> None:
+def test_run_converges_through_the_bridge(dvrk_sim, render, tmp_path) -> None:
+    record = ["--record", str(tmp_path / "rec")] if render == "--no-render" else []
     out = subprocess.run(
         [
             sys.executable,
@@ -82,6 +83,7 @@ def test_run_converges_through_the_bridge(dvrk_sim, render) -> None:
             "--max-steps",
             "600",
             render,
+            *record,
             "--json",
         ],
         cwd=ROOT,
@@ -96,3 +98,28 @@ def test_run_converges_through_the_bridge(dvrk_sim, render) -> None:
     assert result["converged"], result
     assert result["final_ede_px"] <= result["eps_px"]
     assert result["fault"] is None
+    if record:
+        _check_recording(tmp_path / "rec", result)
+
+
+def _check_recording(directory, result) -> None:
+    """The recording holds the PSM's joints under the dVRK's names on /PSM1/*, the
+    controller's inputs on /ddpmi/*_js, and one meaning of ``outcome.steps``."""
+    from app.backend.crtk.jointmap import load_joint_map
+    from app.backend.recording.mcap_read import scan
+
+    jm = load_joint_map("snake5mm")
+    sc = scan(directory / "session.mcap")
+    assert sc.complete, sc.problem
+    by_topic: dict[str, list] = {}
+    for m in sc.messages:
+        by_topic.setdefault(m.topic, []).append(m.msg)
+    for topic in ("/PSM1/measured_js", "/PSM1/setpoint_js", "/PSM1/servo_jp"):
+        assert by_topic[topic], topic
+        assert {tuple(js.name) for js in by_topic[topic]} == {jm.names("plain")}, topic
+        assert all(len(js.position) == len(jm.joints) for js in by_topic[topic])
+    assert {tuple(js.name) for js in by_topic["/ddpmi/measured_js"]} == {jm.input_names}
+    manifest = json.loads((directory / "manifest.json").read_text())
+    assert manifest["complete"] is True
+    assert manifest["outcome"]["steps"] == len(by_topic["/ddpmi/measured_js"])
+    assert manifest["outcome"]["steps_to_converge"] == result["steps"]
