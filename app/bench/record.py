@@ -10,7 +10,10 @@ and cycled; ``--frames synthetic`` uses drawn frames instead, ``--noise`` adds s
 the calling thread, ms; also p99 and max), ``mb_per_min`` (MCAP + rrd + manifest, MB per
 minute of session), ``logger_cpu_ms_per_step`` and ``logger_cpu_percent`` (the logger
 process's own CPU time, all its threads, between open and close), the time ``open`` and
-``close`` take (close includes compacting the ``.rrd``), and the drop counters.
+``close`` take (close includes compacting the ``.rrd``), and the drop counters; and the
+cost of the MCAP's periodic flush (what bounds a SIGKILL's loss to ``flush_interval_s``):
+``mcap_flushes``, ``mcap_flush_ms_mean`` / ``_max`` (time in the logger per flush: closing,
+compressing and writing a chunk) and ``mcap_flush_cpu_percent`` (its share of the session).
 """
 
 from __future__ import annotations
@@ -51,6 +54,8 @@ class RecordBenchConfig:
     """Also serve the live viewer (gRPC + web on free ports)."""
     seed: int = 0
     """Seed of the simulated session and of the noise."""
+    flush_interval_s: float = RecorderConfig.flush_interval_s
+    """MCAP flush period, s (the recorder's default; what a SIGKILL loses)."""
 
 
 def _source(cfg: RecordBenchConfig) -> tuple[list[StepRecord], SessionMeta, str]:
@@ -142,7 +147,12 @@ def run(cfg: RecordBenchConfig) -> dict:
         if cfg.live:
             web, grpc = _free_ports(2)
             viewer = ViewerConfig(web_port=web, grpc_port=grpc)
-        rcfg = RecorderConfig(root=Path(tmp), viewer=viewer, rerun=RerunLogConfig(video=cfg.video))
+        rcfg = RecorderConfig(
+            root=Path(tmp),
+            viewer=viewer,
+            rerun=RerunLogConfig(video=cfg.video),
+            flush_interval_s=cfg.flush_interval_s,
+        )
         with Recorder(rcfg) as rec:
             rec.start()
             logger = psutil.Process(rec.logger_pid)
@@ -170,6 +180,9 @@ def run(cfg: RecordBenchConfig) -> dict:
             sizes = {p.name: p.stat().st_size for p in directory.iterdir()}
     minutes = n / cfg.hz / 60.0
     ms = times * 1e3
+    st = manifest.get("stats", {})
+    flushes = int(st.get("mcap_flushes", 0))
+    flush_ms = float(st.get("mcap_flush_ms_total", 0.0))
     return {
         "log_ms_per_step": round(float(np.median(ms)), 4),
         "log_ms_p99": round(float(np.percentile(ms, 99)), 4),
@@ -190,7 +203,12 @@ def run(cfg: RecordBenchConfig) -> dict:
         "live": cfg.live,
         "steps_dropped": health.steps_dropped,
         "frames_dropped": health.frames_dropped,
-        "rerun_frames_skipped": int(manifest.get("stats", {}).get("rerun_frames_skipped", 0)),
+        "rerun_frames_skipped": int(st.get("rerun_frames_skipped", 0)),
+        "flush_interval_s": cfg.flush_interval_s,
+        "mcap_flushes": flushes,
+        "mcap_flush_ms_mean": round(flush_ms / flushes, 3) if flushes else None,
+        "mcap_flush_ms_max": st.get("mcap_flush_ms_max"),
+        "mcap_flush_cpu_percent": round(100.0 * flush_ms / 1e3 / (n / cfg.hz), 2),
         "targets": {"log_ms_per_step": 0.2, "mb_per_min": 10.0},
     }
 
