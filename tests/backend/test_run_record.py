@@ -48,6 +48,13 @@ def test_files_and_manifest(recording):
     m = json.loads((out / "manifest.json").read_text())
     assert (m["robot"], m["scene"], m["seed"], m["method"]) == ("endowrist5", "free", 0, "paper")
     assert m["outcome"]["status"] in ("converged", "not_converged")
+    # one meaning of outcome.steps: the session's step count; the run's own figure apart
+    from app.backend.recording import load_recording
+
+    assert m["outcome"]["steps"] == len(load_recording(out).steps)
+    want = result["steps"] if result["converged"] else None
+    assert m["outcome"]["steps_to_converge"] == want
+    assert m["complete"] is True and m["cut"] is None
 
 
 @pytest.mark.parametrize("mode", ["recompute", "rerun-sim", "view"])

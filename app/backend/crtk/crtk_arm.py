@@ -237,22 +237,21 @@ class CrtkArm:
         with self.streamer.lock:
             command = self.streamer.plan(u, self.full_joint_names)
             if command is not None:
-                sent_s = self._publish_js("servo_jp", command)
+                sent_s = time.time()
+                self._publish_js("servo_jp", command, sent_s)
                 self._last_servo = JointState(
                     self.full_joint_names, np.array(command, float), sent_s, time.monotonic()
                 )
 
-    def _publish_js(self, topic: str, q: np.ndarray) -> float:
-        """Publish a full joint command; returns its header stamp (Unix time, s)."""
-        now = time.time()
+    def _publish_js(self, topic: str, q: np.ndarray, stamp_s: float | None = None) -> None:
+        """Publish a full joint command stamped ``stamp_s`` (Unix time, s; None: now)."""
         self._pub[topic].publish(
             {
-                "header": {"stamp": stamp_to_dict(now), "frame_id": ""},
+                "header": {"stamp": stamp_to_dict(stamp_s or time.time()), "frame_id": ""},
                 "name": list(self.full_joint_names),
                 "position": [float(v) for v in q],
             }
         )
-        return now
 
     def hold(self) -> None:
         with self.streamer.lock:

@@ -131,9 +131,9 @@ class ControlStep:
         arm = self.ctx.parts.arm
         full = arm.all_joint_states() if isinstance(arm, PublishesAllJoints) else None
         if full is None:
-            servo = JointState(js.name, np.array(theta_cmd, float), time.time(), time.monotonic())
-            return ArmJointStates(js, sp, servo if sent else None)
-        servo = full.servo
+            cmd = JointState(js.name, np.array(theta_cmd, float), time.time(), time.monotonic())
+            return ArmJointStates(js, sp, cmd if sent else None)
+        servo: JointState | None = full.servo
         if servo is not None and (not sent or servo.received_s == self._last_servo_s):
             servo = None  # nothing went out this step (the bridge held or dropped it)
         if servo is not None:

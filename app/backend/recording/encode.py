@@ -1,8 +1,8 @@
 """Turn a :class:`StepRecord` into the ROS 2 messages of ``session.mcap`` (plain dicts).
 
 One clock (docs/recordings.md, "Clocks"): every ``header.stamp`` and every MCAP
-``log_time`` is Unix wall time of the recording host. Per-step messages carry the step's
-wall time (when the engine had the data), the arm's ``servo_jp`` its send time, events their
+``log_time`` is Unix wall time of the recording host, and ``header.stamp == log_time``:
+per-step messages carry the step's wall time (when the engine had the data), events their
 own wall time. The sources' own clocks are kept in bodies: the camera's capture stamp in
 ``/ddpmi/features.frame_stamp_s``, the arm's ``measured_js`` stamp in
 ``/ddpmi/phase.arm_stamp_s``. ``sequence`` is the step index. All floats are float64.
@@ -86,7 +86,9 @@ def _arm_joints(rec: StepRecord, joint_names: tuple[str, ...]) -> ArmJointStates
     return ArmJointStates(js(rec.theta), js(rec.theta_ref), js(rec.theta_cmd) if sent else None)
 
 
-def arm_messages(rec: StepRecord, joint_names: tuple[str, ...], arm: md.ArmTopics) -> list[Outgoing]:
+def arm_messages(
+    rec: StepRecord, joint_names: tuple[str, ...], arm: md.ArmTopics
+) -> list[Outgoing]:
     """``/<arm>/measured_js``, ``setpoint_js`` and (when a command went out) ``servo_jp``."""
     joints = _arm_joints(rec, joint_names)
     wall, t_ns, seq = rec.wall_time_s, to_ns(rec.wall_time_s), rec.step
@@ -95,8 +97,7 @@ def arm_messages(rec: StepRecord, joint_names: tuple[str, ...], arm: md.ArmTopic
         Outgoing(arm.setpoint_js, md.JOINT_STATE, _arm_state(wall, joints.setpoint), t_ns, seq),
     ]
     if joints.servo is not None:
-        sent = joints.servo.stamp_s if joints.servo.stamp_s > 0 else wall
-        msg = _arm_state(sent, joints.servo)
+        msg = _arm_state(wall, joints.servo)
         out.append(Outgoing(arm.servo_jp, md.JOINT_STATE, msg, t_ns, seq))
     return out
 

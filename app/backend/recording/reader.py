@@ -27,8 +27,7 @@ from app.backend.recording.manifest import (
     needs_cut_mark,
     read_manifest,
 )
-from app.backend.recording.mcap_read import McapScan
-from app.backend.recording.mcap_read import scan
+from app.backend.recording.mcap_read import McapScan, scan
 from app.backend.recording.mcap_writer import META_ATTACHMENT
 from app.backend.recording.meta import SessionMeta, iso_utc
 from app.backend.recording.table import build_table, vector

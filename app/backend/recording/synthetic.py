@@ -47,6 +47,7 @@ def _psm_joints(
         JointState(names, _psm(cmd), wall, now),
     )
 
+
 _PHASES = (Phase.LEARNING, Phase.CONVERGING, Phase.CONTACT, Phase.CONVERGED)
 
 

@@ -114,6 +114,8 @@ def _check_recording(directory, result) -> None:
     by_topic: dict[str, list] = {}
     for m in sc.messages:
         by_topic.setdefault(m.topic, []).append(m.msg)
+        stamp = m.msg.header.stamp
+        assert stamp.sec * 1_000_000_000 + stamp.nanosec == m.log_time_ns, m.topic  # one clock
     for topic in ("/PSM1/measured_js", "/PSM1/setpoint_js", "/PSM1/servo_jp"):
         assert by_topic[topic], topic
         assert {tuple(js.name) for js in by_topic[topic]} == {jm.names("plain")}, topic

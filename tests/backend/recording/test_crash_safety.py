@@ -113,7 +113,11 @@ def test_sigterm_and_sigint_close_both_files_properly(tmp_path, start_child, sig
     code = proc.wait(30)
     assert code == (143 if sig == signal.SIGTERM else 130), proc.stderr.read()
     m = json.loads((d / "manifest.json").read_text())
-    outcome = {"status": "interrupted", "signal": signal.Signals(sig).name, "steps": m["outcome"]["steps"]}
+    outcome = {
+        "status": "interrupted",
+        "signal": signal.Signals(sig).name,
+        "steps": m["outcome"]["steps"],
+    }
     assert m["outcome"] == outcome and m["complete"] is True and m["cut"] is None
     assert m["stats"]["mcap_complete"] is True and m["stats"]["steps_never_received"] == 0
     with open(d / "session.mcap", "rb") as f:

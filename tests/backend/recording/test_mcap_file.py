@@ -152,7 +152,11 @@ def test_clean_close_gives_complete_and_each_files_size_and_sha256(recorded) -> 
     for role, name in (("mcap", "session.mcap"), ("rrd", "session.rrd")):
         entry = m["files"][role]
         data = (recorded.directory / name).read_bytes()
-        assert entry == {"name": name, "bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
+        assert entry == {
+            "name": name,
+            "bytes": len(data),
+            "sha256": hashlib.sha256(data).hexdigest(),
+        }
     assert recorded.directory.name.endswith("-synthetic-free")
 
 

@@ -48,8 +48,8 @@ def test_rosbags_decodes_every_message_of_every_topic(recorded) -> None:
         assert list(feat.name) == list(recorded.meta.marker_names)
         assert np.array_equal(feat.u, s.points[:, 0], equal_nan=True)
         assert feat.frame_index == s.frame.index
-    for (_, img), s in zip(dec["/camera/image/compressed"], steps, strict=True):
-        assert img.format == "jpeg" and bytes(img.data[:2]) == b"\xff\xd8"
+    images = [img for _, img in dec["/camera/image/compressed"]]
+    assert all(i.format == "jpeg" and bytes(i.data[:2]) == b"\xff\xd8" for i in images)
     phases = [p for _, p in dec["/ddpmi/phase"]]
     assert [p.phase for p in phases] == [s.phase.value for s in steps]
     assert all(math.isfinite(p.loop_hz) for p in phases)
