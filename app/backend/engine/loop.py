@@ -126,13 +126,16 @@ class ControlStep:
 
     def _arm_joints(
         self, js: JointState, sp: JointState, theta_cmd: np.ndarray, sent: bool
-    ) -> ArmJointStates:
-        """The arm's own joints this step: all of a PSM's, else the inputs themselves."""
+    ) -> ArmJointStates | None:
+        """The arm's own joints this step: all of a PSM's (None before its first feedback),
+        else the inputs themselves (the arm has no other joints)."""
         arm = self.ctx.parts.arm
-        full = arm.all_joint_states() if isinstance(arm, PublishesAllJoints) else None
-        if full is None:
+        if not isinstance(arm, PublishesAllJoints):
             cmd = JointState(js.name, np.array(theta_cmd, float), time.time(), time.monotonic())
             return ArmJointStates(js, sp, cmd if sent else None)
+        full = arm.all_joint_states()
+        if full is None:
+            return None
         servo: JointState | None = full.servo
         if servo is not None and (not sent or servo.received_s == self._last_servo_s):
             servo = None  # nothing went out this step (the bridge held or dropped it)
@@ -357,10 +360,13 @@ class ControlStep:
     def hold_record(self) -> StepRecord:
         """The record of a step that failed: zeros, status ``fault``."""
         arm = self.ctx.parts.arm
+        joints: ArmJointStates | None = None
         try:
             js, sp = arm.measured_js(), arm.setpoint_js()
+            joints = self._arm_joints(js, sp, sp.position, sent=False)
         except Exception:  # noqa: BLE001 - the arm may be gone; record zeros
             z = np.zeros(len(arm.joint_names))
             js = sp = JointState(tuple(arm.joint_names), z, 0.0, 0.0)
         n = len(js.position)
-        return self.record(js, sp, None, sp.position.copy(), np.zeros(n), "fault", False, None)
+        rec = self.record(js, sp, None, sp.position.copy(), np.zeros(n), "fault", False, None)
+        return dataclasses.replace(rec, arm_joints=joints)

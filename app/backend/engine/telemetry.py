@@ -110,5 +110,6 @@ class StepRecord:
     events: tuple[SessionEvent, ...] = ()
     """Events raised during this step."""
     arm_joints: ArmJointStates | None = None
-    """Every joint as the arm publishes it (a PSM's ``N`` joints under the dVRK's names);
-    ``servo`` only when a command went out this step. None: the inputs are the arm's joints."""
+    """Every joint as the arm publishes it (a PSM's ``N`` joints under the dVRK's names; an
+    arm without other joints: its inputs); ``servo`` only when a command went out this step.
+    None when unknown (no feedback yet, records rebuilt from a recording)."""

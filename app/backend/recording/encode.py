@@ -18,7 +18,7 @@ import numpy as np
 
 from app.backend.engine.telemetry import SessionEvent, StepRecord
 from app.backend.recording import msgdefs as md
-from app.interfaces.arm import ArmJointStates, JointState
+from app.interfaces.arm import JointState
 
 
 class Outgoing(NamedTuple):
@@ -72,25 +72,12 @@ def _arm_state(t_s: float, js: JointState) -> dict[str, Any]:
     return msg
 
 
-def _arm_joints(rec: StepRecord, joint_names: tuple[str, ...]) -> ArmJointStates:
-    """The arm's joints of ``rec``; records without them (synthetic, replayed, format 1)
-    fall back to the inputs, whose command counts as sent when ``dtheta`` is non-zero."""
-    if rec.arm_joints is not None:
-        return rec.arm_joints
-    t = rec.wall_time_s
-
-    def js(q: np.ndarray) -> JointState:
-        return JointState(joint_names, np.asarray(q, float), t, 0.0)
-
-    sent = bool(np.any(np.asarray(rec.dtheta) != 0.0))
-    return ArmJointStates(js(rec.theta), js(rec.theta_ref), js(rec.theta_cmd) if sent else None)
-
-
-def arm_messages(
-    rec: StepRecord, joint_names: tuple[str, ...], arm: md.ArmTopics
-) -> list[Outgoing]:
-    """``/<arm>/measured_js``, ``setpoint_js`` and (when a command went out) ``servo_jp``."""
-    joints = _arm_joints(rec, joint_names)
+def arm_messages(rec: StepRecord, arm: md.ArmTopics) -> list[Outgoing]:
+    """``/<arm>/measured_js``, ``setpoint_js`` and (when a command went out) ``servo_jp``;
+    nothing when the record does not know the arm's joints."""
+    joints = rec.arm_joints
+    if joints is None:
+        return []
     wall, t_ns, seq = rec.wall_time_s, to_ns(rec.wall_time_s), rec.step
     out = [
         Outgoing(arm.measured_js, md.JOINT_STATE, _arm_state(wall, joints.measured), t_ns, seq),
@@ -199,7 +186,7 @@ def step_messages(
         ),
     ]
     msgs = [Outgoing(topic, typ, msg, t_ns, seq) for topic, typ, msg in out]
-    return arm_messages(rec, joint_names, arm) + msgs
+    return arm_messages(rec, arm) + msgs
 
 
 def image_message(rec: StepRecord, jpeg: bytes) -> Outgoing:
