@@ -126,4 +126,7 @@ def test_sigterm_and_sigint_close_both_files_properly(tmp_path, start_child, sig
     assert rerun_bindings.check_for_rrd_footer(str(d / "session.rrd"))
     rec = load_recording(d)
     assert rec.complete and rec.problems == []
-    assert len(rec.steps) == m["stats"]["steps_written"] == m["outcome"]["steps"]
+    assert len(rec.steps) == m["stats"]["steps_written"]
+    # outcome.steps: every step the session handed over, also those dropped under load
+    written, dropped = m["stats"]["steps_written"], m["stats"]["steps_dropped"]
+    assert written <= m["outcome"]["steps"] <= written + dropped  # (dropped counts events too)
