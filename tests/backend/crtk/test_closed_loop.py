@@ -123,5 +123,6 @@ def _check_recording(directory, result) -> None:
     assert {tuple(js.name) for js in by_topic["/ddpmi/measured_js"]} == {jm.input_names}
     manifest = json.loads((directory / "manifest.json").read_text())
     assert manifest["complete"] is True
-    assert manifest["outcome"]["steps"] == len(by_topic["/ddpmi/measured_js"])
+    written, dropped = len(by_topic["/ddpmi/measured_js"]), manifest["stats"]["steps_dropped"]
+    assert written <= manifest["outcome"]["steps"] <= written + dropped  # real time: may drop
     assert manifest["outcome"]["steps_to_converge"] == result["steps"]
