@@ -70,6 +70,8 @@ def list_recordings(root: str | pathlib.Path) -> list[dict[str, Any]]:
                 "method": m.get("method"),
                 "start_time": m.get("start_time"),
                 "outcome": m.get("outcome"),
+                "complete": m.get("complete"),  # null before format 2 and while recording
+                "cut": m.get("cut"),
                 "has_mcap": (p / "session.mcap").is_file(),
             }
         )
