@@ -226,6 +226,11 @@ class Recorder:
                 outcome=dict(outcome),
                 stats=stats,
                 directory=self._directory,
+                cut={
+                    "reason": f"the logger process failed ({why})",
+                    "detected_by": "recorder",
+                    "last_step": self._last_step,
+                },
             )
             write_manifest(self._directory, done)
             return done
