@@ -135,14 +135,15 @@ def scan(
             out.problem = (
                 f"{path} is damaged after byte {out.readable_bytes} of {out.file_bytes} "
                 f"({type(exc).__name__}: {exc or 'no detail'}); kept the "
-                f"{len(out.messages)} messages before that point"
+                f"{len(out.messages)} messages in its first {out.readable_bytes} bytes"
             )
         except Exception as exc:  # zstd errors have no common base class
             if type(exc).__module__.split(".")[0] not in ("zstandard", "zstd", "lz4"):
                 raise
             out.problem = (
-                f"{path}: a compressed chunk after byte {out.readable_bytes} is damaged "
-                f"({exc}); kept the {len(out.messages)} messages before it"
+                f"{path} is damaged: a compressed chunk after byte {out.readable_bytes} "
+                f"({exc}); kept the {len(out.messages)} messages in its first "
+                f"{out.readable_bytes} bytes"
             )
     out.complete = out.complete and out.problem is None  # footer read, and the magic after it
     if not out.complete and out.problem is None:
@@ -154,9 +155,13 @@ def _cut_message(path: Path, out: McapScan, exc: BaseException) -> str:
     """What a file that ends inside a record means, in words (``EndOfFile`` has none)."""
     detail = str(exc).strip()
     why = f" ({type(exc).__name__}: {detail})" if detail else ""
+    where = (
+        f"ends inside a record at byte {out.file_bytes}{why}"
+        if out.readable_bytes < out.file_bytes
+        else f"ends after {out.file_bytes} bytes without its summary and footer"
+    )
     return (
-        f"{path} is cut: it ends inside a record at byte {out.file_bytes}{why}, so the "
-        "session was not closed (process killed, power lost or disk full); kept the "
-        f"{len(out.messages)} messages in its first {out.readable_bytes} bytes (up to the "
-        "last chunk flushed)"
+        f"{path} is cut: it {where}, so the session was not closed (process killed, power "
+        f"lost or disk full); kept the {len(out.messages)} messages in its first "
+        f"{out.readable_bytes} bytes (up to the last chunk flushed)"
     )

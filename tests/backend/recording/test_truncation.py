@@ -30,6 +30,9 @@ def test_every_cut_reads_back_a_prefix_of_the_steps(recorded, tmp_path):
         steps = [m.sequence for m in sc.messages]
         assert steps == list(range(len(steps)))  # a prefix, in order, no gaps
         assert not sc.complete and sc.problem
+        # says what happened, in words (EndOfFile carries none), and where
+        assert "(EndOfFile: )" not in sc.problem and f"{sc.readable_bytes} bytes" in sc.problem
+        assert " is cut: " in sc.problem or " is damaged " in sc.problem, sc.problem
         counts.append(len(steps))
     assert counts == sorted(counts) and counts[-1] >= 150
     assert len(scan(recorded.directory / "session.mcap", [topic]).messages) == 200
@@ -42,7 +45,9 @@ def test_truncated_recording_loads_with_its_problem_named(recorded, tmp_path):
     (d / "session.mcap").write_bytes(data[: len(data) // 2])
     rec = load_recording(d)
     assert not rec.complete
-    assert any("session.mcap" in p for p in rec.problems)
+    assert any("session.mcap is cut: it ends inside a record" in p for p in rec.problems)
+    # a complete manifest stays as the clean close wrote it: only an opening one is marked
+    assert rec.manifest["cut"] is None
     assert 0 < len(rec.steps) < 200
     assert np.array_equal(
         rec.array("theta"), np.stack([s.theta for s in recorded.steps[: len(rec.steps)]])
