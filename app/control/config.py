@@ -15,6 +15,7 @@ from typing import Literal
 
 J0Mode = Literal["ones", "scaled", "identity", "matrix", "probe"]
 QPBackend = Literal["daqp", "piqp"]
+Estimator = Literal["broyden", "rls"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -109,6 +110,13 @@ class ControllerConfig:
     moving until Γ_f arrives and overshoots by that lag. θ_f lags the same way, so Ĵ(θ_ref − θ_f)
     is the motion the filter has not shown yet (and the motors have not made yet)."""
 
+    estimator: Estimator = "broyden"
+    """How Ĵ learns: ``broyden`` (the paper's rank-one update with rate β) or ``rls``
+    (recursive least squares over all secants since the last probe, forgetting factor
+    ``rls_forgetting``; :mod:`app.control.rls`). ``rls`` needs ``step_max``."""
+    rls_forgetting: float = 0.9
+    """λ of ``rls`` in (0, 1]: a secant's weight decays by λ per update (memory ~1/(1 − λ))."""
+
     backlash: tuple[float, ...] | None = None
     """Dead band of each input's drive at a reversal, joint units (an actuator fact: gear
     backlash, or a cable's friction loop). Ĵ learns from, and the lag compensation
@@ -156,6 +164,12 @@ def _validate(c: ControllerConfig) -> None:
         raise ValueError(f"stall_window must be >= 2 steps, got {c.stall_window}")
     if not 0.0 < c.stall_improvement < 1.0:
         raise ValueError(f"stall_improvement must be in (0, 1), got {c.stall_improvement}")
+    if c.estimator not in ("broyden", "rls"):
+        raise ValueError(f"estimator must be 'broyden' or 'rls', got {c.estimator!r}")
+    if c.estimator == "rls" and c.step_max is None:
+        raise ValueError("estimator 'rls' needs step_max (its normalisation)")
+    if not 0.0 < c.rls_forgetting <= 1.0:
+        raise ValueError(f"rls_forgetting must be in (0, 1], got {c.rls_forgetting}")
     if c.backlash is not None and not all(math.isfinite(w) and w >= 0.0 for w in c.backlash):
         raise ValueError(f"backlash entries must be finite and >= 0, got {c.backlash}")
     if c.max_consecutive_solver_failures < 1:

@@ -51,6 +51,7 @@ from app.control.metrics import ede as ede_of
 from app.control.metrics import ymm
 from app.control.probing import Prober, StallMonitor
 from app.control.protocol import STATUSES, Controller, ControllerState, StepOutput
+from app.control.rls import rls_update
 from app.control.step import StepResult, solve_validated
 
 __all__ = ["STATUSES", "Controller", "ControllerState", "DDPMIController", "StepOutput"]
@@ -115,6 +116,7 @@ class DDPMIController:
         self._cfg = config
         self._apply_config(config)
         self._J = initial_jacobian(config.j0, self._N, self._n)
+        self._P = np.eye(self._n)
         self.reset()
 
     # --- configuration -------------------------------------------------------------------
@@ -215,6 +217,7 @@ class DDPMIController:
         if J.shape != (self._N, self._n) or not np.isfinite(J).all():
             raise ValueError(f"J must be finite with shape {(self._N, self._n)}, got {J.shape}")
         self._J = J.copy()
+        self._P = np.eye(self._n)
         self._probe_pending = False
 
     def rebase(self) -> None:
@@ -231,6 +234,7 @@ class DDPMIController:
         """Forget Ĵ, the filters, counters and any probe; keep goal, constraints, config."""
         cfg = self._cfg
         self._J = initial_jacobian(cfg.j0, self._N, self._n)
+        self._P = np.eye(self._n)
         self._theta_filter = LowPass(cfg.filter_lambda, cfg.period_s)
         self._points_filter = LowPass(cfg.filter_lambda, cfg.period_s)
         self._anchor: tuple[np.ndarray, np.ndarray] | None = None
@@ -270,8 +274,21 @@ class DDPMIController:
             self._anchor = (theta_f, gamma_f)
 
     def _update_jacobian(self, dtheta: np.ndarray, dgamma: np.ndarray) -> JacobianUpdate:
-        """The guarded Broyden update with Δθ_f, ΔΓ_f since the anchor (a subclass hook)."""
+        """The guarded update (Broyden or RLS) with Δθ_f, ΔΓ_f since the anchor (a subclass
+        hook)."""
         cfg = self._cfg
+        if cfg.estimator == "rls":
+            assert self._gate_scale is not None  # the config requires step_max
+            upd, self._P = rls_update(
+                self._J,
+                self._P,
+                dtheta,
+                dgamma,
+                self._gate_scale,
+                cfg.rls_forgetting,
+                min_step=cfg.min_update_step,
+            )
+            return upd
         return broyden_update(
             self._J,
             dtheta,
@@ -321,6 +338,7 @@ class DDPMIController:
             dtheta = np.minimum(np.maximum(act.dtheta, bounds.lb), bounds.ub)
             return self._emit(dtheta, "probing", act.reason)
         self._J = self._prober.jacobian
+        self._P = np.eye(self._n)  # a fresh measurement: forget the old secants
         self._prober = None
         return None
 

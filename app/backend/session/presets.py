@@ -28,6 +28,16 @@ SIM_ONLY = ("oracle", "pmd")
 ORACLE_SETTLE_S = 0.25
 METHODS = ("paper", "ddpmi", *BASELINES)
 
+#: Λ of ``ddpmi``, 1/s (the oracle keeps the paper's 2 1/s, with which it reaches every
+#: sampled target; with 6 1/s it ends at the roll limit on cm3/free seed 0): a 2.5-step time constant at 15 Hz instead of
+#: the paper's 7.5, which against 0.3 px of pixel noise leaves ~0.1 px of noise on Γ_f; the
+#: paper's lag drove bounded steps into limit cycles around the target (docs/method.md).
+FILTER_LAMBDA = 6.0
+#: Forgetting factor of ``ddpmi``'s RLS estimate of Ĵ (memory ~10 updates): long enough
+#: to average the pixel noise of a tip pressed into an obstacle, short enough to forget
+#: the free-space Ĵ a few steps after contact (docs/method.md, the battery's candidates).
+RLS_FORGETTING = 0.9
+
 #: Per-robot |Δθ| bound of one control step, in the order of the arm's controlled inputs.
 #: endowrist5: (wrist pitch rad, wrist yaw rad, roll rad); cm3: (tendon A m, tendon B m, roll rad).
 ROBOT_STEP_MAX: dict[str, tuple[float, ...]] = {
@@ -65,26 +75,25 @@ def method_config(
     if method in ("ddpmi", "oracle"):
         # Probing Ĵ(0) + stall re-probe, no informativeness gate (the gate stalled cm3 in its
         # tendon dead band, J0 x100 without probing deadlocked at joint limits); the step on
-        # the lag-compensated error (the paper's Λ = 2 1/s lags 7 steps: with a bounded step
-        # even the true Jacobian overshot and limit-cycled on the cm3); Ĵ learns through the
-        # drive's declared backlash. The oracle runs this loop with the true Jacobian (its
+        # the lag-compensated error of a faster filter (the paper's Λ = 2 1/s lags 7 steps:
+        # with a bounded step even the true Jacobian overshot and limit-cycled); Ĵ learns by
+        # RLS (Broyden copied the pixel noise of a tip in contact into Ĵ and dithered) through
+        # the drive's declared backlash. The oracle runs this loop with the true Jacobian (its
         # finite differences already see the drive as it is: no backlash declared).
         backlash = ROBOT_BACKLASH.get(robot) if method == "ddpmi" else None
-        # ddpmi compensates the lag where the drive has a dead band (the cm3): on the
-        # EndoWrist the compensation with a Ĵ probed in contact drove it into two joint
-        # limits (tests/backend/test_engine.py waypoints, endowrist5/rigid_flat seeds 0, 3)
-        lag = method == "oracle" or robot in ROBOT_BACKLASH
         return ControllerConfig(
             beta=0.7,
             j0=J0Config(mode="probe", probe_settle_calls=2),
             eps=1.0,
-            filter_lambda=2.0,
+            filter_lambda=FILTER_LAMBDA if method == "ddpmi" else 2.0,
             period_s=period_s,
             step_max=step_max,
             min_update_step=min(step_max) * 1e-3,
             gate_fraction=0.0,
             stall_reprobe=True,
-            lag_compensation=lag,
+            lag_compensation=True,
+            estimator="rls" if method == "ddpmi" else "broyden",
+            rls_forgetting=RLS_FORGETTING,
             backlash=backlash if backlash and len(backlash) == n_joints else None,
         )
     raise ValueError(f"unknown method {method!r}; one of {', '.join(METHODS)}")
