@@ -12,6 +12,7 @@ import dataclasses
 import mujoco
 import numpy as np
 
+from sim.appearance import Appearance, apply_appearance
 from sim.mjcf_robot import model_path
 from sim.obstacles import add_obstacle, body_name
 from sim.scene import CameraSpec, SceneConfig
@@ -147,14 +148,20 @@ def _visual(spec: mujoco.MjSpec, config: SceneConfig, resolution: tuple[int, int
     vis.map.zfar = 10.0  # x extent = 3 m
 
 
-def build_model(config: SceneConfig, resolution: tuple[int, int] = (320, 240)) -> BuiltModel:
+def build_model(
+    config: SceneConfig,
+    resolution: tuple[int, int] = (320, 240),
+    appearance: Appearance = "markers",
+) -> BuiltModel:
     """Compile the scene ``config`` (robot, environment, camera, obstacles).
 
     Args:
         config: Scene resolved for one robot.
         resolution: Largest render size that will be requested, ``(w, h)`` px.
+        appearance: The instrument's look (:mod:`sim.appearance`); physics is the same.
     """
     spec = mujoco.MjSpec.from_file(str(model_path(config.robot)))
+    apply_appearance(spec, appearance)
     spec.modelname = f"{config.robot}_scene"
     _visual(spec, config, resolution)
     _add_environment(spec, config)

@@ -20,6 +20,7 @@ import numpy as np
 
 from sim import oracle, sensing, targets
 from sim.actuation import ActuationConfig, Drive, friction_for_width, input_spec, resolve_actuation
+from sim.appearance import Appearance, check_appearance
 from sim.arm import SimArm, SimArmConfig
 from sim.build import build_model, perturb_camera
 from sim.camera import SimCamera
@@ -48,6 +49,7 @@ class SimWorld:
         resolution: tuple[int, int] | None = None,
         actuation: ActuationConfig | None = None,
         arm_config: SimArmConfig | None = None,
+        appearance: Appearance = "markers",
     ):
         """Args:
         scene: A loaded scene, a built-in name (``"free"``, ``"deformable_object:clamped"``) or a path.
@@ -60,6 +62,8 @@ class SimWorld:
         resolution: ``(width, height)`` px of camera and ground truth; None = the scene's.
         actuation: Drive non-idealities; None = robot default with the scene's overrides.
         arm_config: Arm behaviour (name, move speed, jump tolerance).
+        appearance: ``markers`` (colour bands) or ``metal`` (bare textured instrument for
+            Lucas-Kanade; same physics and ground truth), see :mod:`sim.appearance`.
         """
         self.scene = scene if isinstance(scene, Scene) else load_scene(scene)
         self.config = self.scene.config(robot)
@@ -69,7 +73,8 @@ class SimWorld:
             raise ValueError(f"control_period_s must be > 0, got {control_period_s}")
         self.control_period_s = float(control_period_s)
         self.resolution = tuple(resolution or self.config.camera.resolution)
-        built = build_model(self.config, self.resolution)  # type: ignore[arg-type]
+        built = build_model(self.config, self.resolution, check_appearance(appearance))  # type: ignore[arg-type]
+        self.appearance = appearance
         self.built = built
         self.model, self.data = built.model, mujoco.MjData(built.model)
         self.lock = threading.RLock()

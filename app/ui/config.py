@@ -7,6 +7,7 @@ import pathlib
 from typing import Literal
 
 from app.backend.engine.config import EngineConfig
+from app.backend.session.video import VideoOptions
 from app.interfaces.robots import RobotName
 
 
@@ -61,6 +62,18 @@ class ConsoleConfig:
     sensor_noise_mm: float | None = None
     """With ``--feedback em|fbg``: the sensor's noise, mm (EM per-axis σ, FBG σ at the tip;
     None: the defaults of sim.sensors)."""
+    camera: str = "auto"
+    """Frames from ``sim`` (the simulator's camera), ``ros[:<topic>]`` or ``opencv:<spec>``
+    (device index, device path, video file, RTSP/HTTP URL); ``auto``: sim, or the CRTK
+    camera topic with ``--arm crtk``. Shown in the GUI's status."""
+    tracker: Literal["auto", "markers", "lk"] = "auto"
+    """``markers`` (colour bands), ``lk`` (Lucas-Kanade on points picked on the image) or
+    ``auto`` (markers on the simulator's banded instrument, else LK)."""
+    points: str | None = None
+    """LK feature points to start with, ``"u,v;u,v;..."`` px base to tip (None: the
+    simulator's true points, or pick them in the GUI)."""
+    appearance: Literal["auto", "markers", "metal"] = "auto"
+    """Simulated instrument look: colour ``markers``, bare ``metal`` (LK), or ``auto``."""
     method: str = "ddpmi"
     """Controller preset: ``paper`` (the paper's configuration) or ``ddpmi`` (our default)."""
     seed: int = 0
@@ -82,6 +95,12 @@ class ConsoleConfig:
     """Record every session (MCAP + rrd) and serve the live Rerun viewer; ``--no-record``: neither."""
     recordings: pathlib.Path = pathlib.Path("recordings")
     """Folder of the recordings (one sub-folder per session); also what the GUI lists."""
+    def video(self) -> VideoOptions:
+        """The camera and tracker options."""
+        return VideoOptions(
+            camera=self.camera, tracker=self.tracker, points=self.points, appearance=self.appearance
+        )
+
     engine: EngineConfig = dataclasses.field(default_factory=EngineConfig)
     """Session engine: control and camera rates, tracking and feedback timeouts (its
     ``method`` is set from ``--method``)."""

@@ -29,7 +29,7 @@ def _banner(urls: Any, cfg: ConsoleConfig) -> str:
         ),
         f"  Rerun  {urls.rerun or urls.rerun_note}",
         f"  robot {cfg.robot}, scene {cfg.scene}, arm {cfg.arm}, feedback {cfg.feedback}, "
-        f"method {cfg.method}, "
+        f"camera {cfg.camera}, tracker {cfg.tracker}, method {cfg.method}, "
         f"recordings {cfg.recordings if cfg.record else 'off'}",
         "  Ctrl-C to stop.",
     ]

@@ -83,6 +83,7 @@ class ConsoleApp:
             control_hz=hz,
             feedback=cfg.feedback,
             sensor_noise_mm=cfg.sensor_noise_mm,
+            video=cfg.video(),
         )
         try:
             ctrl = method_config(

@@ -14,7 +14,6 @@ from typing import Any
 
 from app.backend.crtk.config import CrtkConfig
 from app.backend.crtk.crtk_arm import CrtkArm
-from app.backend.crtk.ros_camera import RosImageCamera, RosImageCameraConfig
 from app.backend.crtk.simulated.feature_topic import TRUTH_TOPIC, TopicTruthSource
 from app.backend.engine.parts import PartsFactory, SessionParts
 
@@ -61,6 +60,7 @@ def crtk_parts(
     config: CrtkSessionConfig | None = None,
     *,
     render: bool = True,
+    video: Any = None,
 ) -> SessionParts:
     """Connect to the arm (and camera) and return the session's parts.
 
@@ -74,19 +74,19 @@ def crtk_parts(
     joint_map = cfg.joint_map or ROBOT_JOINT_MAPS.get(robot)
     if joint_map is not None:
         arm_cfg = dataclasses.replace(arm_cfg, joint_map=joint_map)
+    from app.backend.session.video import VideoOptions, feature_source, open_camera, resolve
+
+    resolved = resolve(video or VideoOptions(), "crtk", cfg.camera_topic)
     markers, roles, resolution, text = _design(robot, scene)
+    names = tuple(m.name for m in markers)
     transport = arm_cfg.open_transport(arm_cfg.connect_timeout_s)
     try:
         arm = CrtkArm(arm_cfg, transport=transport)
         if render:
-            from app.backend.session.sources import TrackedSource
-            from app.backend.tracking import MarkerTracker
-
-            camera = RosImageCamera(
-                RosImageCameraConfig(topic=cfg.camera_topic), transport=transport
-            )
+            camera = open_camera(resolved, realtime=True, transport=transport)
             resolution = camera.resolution
-            source: Any = TrackedSource(camera, MarkerTracker.from_specs(markers))
+            source: Any
+            source, names, roles = feature_source(resolved, camera, markers, roles=roles)
         else:
             source = TopicTruthSource(transport, cfg.truth_topic)
     except BaseException:
@@ -98,7 +98,7 @@ def crtk_parts(
         seed=seed,
         arm=arm,
         source=source,
-        marker_names=tuple(m.name for m in markers),
+        marker_names=names,
         roles=roles,
         resolution=resolution,
         arm_kind="crtk",
@@ -106,12 +106,18 @@ def crtk_parts(
         world=None,
         scene_text=text,
         lockstep=False,
+        camera=resolved.camera.label if render else "ros (ground truth)",
+        tracker=resolved.tracker if render else "none",
         extra_close=(transport.close,),
     )
 
 
 def crtk_factory(
-    config: object | None = None, *, render: bool = True, control_hz: float = 15.0
+    config: object | None = None,
+    *,
+    render: bool = True,
+    control_hz: float = 15.0,
+    video: Any = None,
 ) -> PartsFactory:
     """A (robot, scene, seed) -> parts factory on a CRTK arm (``control_hz`` is the engine's)."""
     if config is not None and not isinstance(config, CrtkSessionConfig | CrtkConfig):
@@ -122,6 +128,6 @@ def crtk_factory(
     del control_hz  # the engine paces itself; the bridge streams whatever it is sent
 
     def build(robot: str, scene: str, seed: int) -> SessionParts:
-        return crtk_parts(robot, scene, seed, cfg, render=render)
+        return crtk_parts(robot, scene, seed, cfg, render=render, video=video)
 
     return build

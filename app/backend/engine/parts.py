@@ -44,6 +44,12 @@ class SessionParts:
     """The scene file's text (stored with recordings)."""
     lockstep: bool = True
     """True when the engine advances the arm's clock itself (headless simulation)."""
+    camera: str = "sim"
+    """The camera source as given (``sim``, ``ros:<topic>``, ``opencv:<spec>``), or the 3-D
+    sensor (``em``, ``fbg``)."""
+    tracker: str = "markers"
+    """What finds the points in its frames: ``markers``, ``lk`` or ``none`` (ground truth,
+    3-D sensors)."""
     extra_close: tuple[Callable[[], None], ...] = ()
     """Further clean-up callables (threads, connections)."""
 

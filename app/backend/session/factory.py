@@ -13,7 +13,14 @@ import numpy as np
 
 from app.backend.engine.parts import PartsFactory, SessionParts
 from app.backend.session.scenes import scene_text
-from app.backend.session.sources import TrackedSource, TruthSource
+from app.backend.session.sources import TruthSource
+from app.backend.session.video import (
+    ResolvedVideo,
+    VideoOptions,
+    feature_source,
+    open_camera,
+    resolve,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -35,6 +42,8 @@ class SimOptions:
     sensor_noise_mm: float | None = None
     """3-D sensor noise override, mm: the EM tracker's per-axis σ or the FBG's σ at the tip
     (None: the defaults of :mod:`sim.sensors`)."""
+    video: VideoOptions = dataclasses.field(default_factory=VideoOptions)
+    """Camera source, tracker, LK points and the instrument's look."""
 
 
 def sim_parts(robot: str, scene: str, seed: int, options: SimOptions | None = None) -> SessionParts:
@@ -44,10 +53,10 @@ def sim_parts(robot: str, scene: str, seed: int, options: SimOptions | None = No
         sim.SceneError: for a malformed or unknown scene.
         ValueError: for an unknown robot.
     """
-    from app.backend.tracking import MarkerTracker
     from sim import SimWorld, load_scene
 
     opts = options or SimOptions()
+    video = resolve(opts.video, "sim")
     spec = load_scene(scene)
     world = SimWorld(
         spec,
@@ -57,16 +66,25 @@ def sim_parts(robot: str, scene: str, seed: int, options: SimOptions | None = No
         realtime=opts.realtime,
         control_period_s=1.0 / opts.control_hz,
         resolution=opts.resolution,
+        appearance=video.appearance,
     )
     names = tuple(m.name for m in world.markers)
+    resolution = tuple(world.resolution)
+    camera_label = video.camera.label
+    closers: tuple = ()
     if opts.feedback != "camera":
         source, names, roles = _sensor_source(world, opts, seed)
+        camera_label = opts.feedback
     elif opts.render:
-        source = TrackedSource(world.camera, MarkerTracker.from_specs(world.markers))
+        try:
+            source, names, roles, resolution, closers = _camera_source(world, video, opts)
+        except BaseException:
+            world.close()
+            raise
     else:
         source = TruthSource(world, np.random.default_rng([seed, 7]))
-    if opts.feedback == "camera":
         roles = _camera_roles(world)
+        camera_label = "sim (ground truth)"
     return SessionParts(
         robot=robot,
         scene=scene,
@@ -75,12 +93,38 @@ def sim_parts(robot: str, scene: str, seed: int, options: SimOptions | None = No
         source=source,
         marker_names=names,
         roles=roles,
-        resolution=tuple(world.resolution),
+        resolution=resolution,  # type: ignore[arg-type]
         arm_kind="sim",
+        camera=camera_label,
+        tracker=video.tracker if opts.feedback == "camera" and opts.render else "none",
+        extra_close=closers,
         world=world,
         scene_text=scene_text(scene),
         lockstep=not opts.realtime,
     )
+
+
+def _camera_source(world, video: ResolvedVideo, opts: SimOptions):
+    """The simulated arm seen by the simulator's camera or by another source."""
+    roles = _camera_roles(world)
+    if video.camera.kind == "sim":
+        camera = world.camera
+        resolution = tuple(world.resolution)
+        transport = None
+    else:
+        transport = None
+        if video.camera.kind == "ros":
+            from app.backend.crtk.config import CrtkConfig
+
+            transport = CrtkConfig().open_transport()
+        camera = open_camera(video, realtime=opts.realtime, transport=transport)
+        resolution = tuple(camera.resolution)
+    initial = (lambda _frame: world.true_points()) if video.camera.kind == "sim" else None
+    markers = tuple(world.markers)
+    source, names, roles = feature_source(video, camera, markers, initial=initial, roles=roles)
+    if video.camera.kind != "sim" and video.tracker == "lk":
+        names, roles = source.names, source.roles
+    return source, names, roles, resolution, (() if transport is None else (transport.close,))
 
 
 def _camera_roles(world) -> dict[str, tuple[int, ...]]:
@@ -130,6 +174,7 @@ def build_parts(
     crtk_config: object | None = None,
     feedback: Literal["camera", "em", "fbg"] = "camera",
     sensor_noise_mm: float | None = None,
+    video: VideoOptions | None = None,
 ) -> tuple[SessionParts, PartsFactory]:
     """Parts and a rebuild factory for ``--arm sim`` or ``--arm crtk``.
 
@@ -143,6 +188,7 @@ def build_parts(
             control_hz=control_hz,
             feedback=feedback,
             sensor_noise_mm=sensor_noise_mm,
+            video=video or VideoOptions(),
         )
         factory = sim_factory(opts)
         return factory(robot, scene, seed), factory
@@ -151,6 +197,6 @@ def build_parts(
             raise ValueError(f"--feedback {feedback} is simulated only (use --arm sim)")
         from app.backend.crtk.session import crtk_factory
 
-        factory = crtk_factory(crtk_config, render=render, control_hz=control_hz)
+        factory = crtk_factory(crtk_config, render=render, control_hz=control_hz, video=video)
         return factory(robot, scene, seed), factory
     raise ValueError(f"arm must be 'sim' or 'crtk', got {arm!r}")

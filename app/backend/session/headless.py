@@ -14,6 +14,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from app.backend.cameras.events import CameraError
 from app.backend.crtk.session import CrtkSessionConfig
 from app.backend.engine import EngineConfig, SessionEngine
 from app.backend.engine import commands as c
@@ -25,6 +26,7 @@ from app.backend.session.goal_options import (
     option_goal_result,
 )
 from app.backend.session.presets import SIM_ONLY, controller_factory, method_config
+from app.backend.session.video import VideoOptions
 from app.control.phase_scoring import intervals_from_flags
 from app.interfaces.robots import RobotName
 
@@ -84,6 +86,25 @@ class RunConfig:
     """Convergence threshold ε in the goal's EDE unit (None: 1 px, 0.5 /kpx, 0.25 mm)."""
     crtk: CrtkSessionConfig = dataclasses.field(default_factory=CrtkSessionConfig)
     """With ``--arm crtk``: namespace, transport (ros1 | rosbridge), joint map, camera topic."""
+    camera: str = "auto"
+    """Frames from ``sim`` (the simulator's camera), ``ros[:<topic>]`` or ``opencv:<spec>``
+    (device index, device path, video file, RTSP/HTTP URL); ``auto``: sim, or the CRTK
+    camera topic with ``--arm crtk``."""
+    tracker: Literal["auto", "markers", "lk"] = "auto"
+    """``markers`` (colour bands), ``lk`` (Lucas-Kanade on feature points) or ``auto``
+    (markers on the simulator's banded instrument, else LK)."""
+    points: str | None = None
+    """LK feature points ``"u,v;u,v;..."`` px, base to tip (the last is the tip); None on the
+    simulator: its true points at start."""
+    appearance: Literal["auto", "markers", "metal"] = "auto"
+    """Simulated instrument look: colour ``markers``, bare ``metal`` (LK), or ``auto``
+    (metal with ``--tracker lk``)."""
+
+    def video(self) -> VideoOptions:
+        """The camera and tracker options."""
+        return VideoOptions(
+            camera=self.camera, tracker=self.tracker, points=self.points, appearance=self.appearance
+        )
 
 
 class RunError(ValueError):
@@ -167,8 +188,9 @@ def run_session(
             crtk_config=cfg.crtk,
             feedback=cfg.feedback,
             sensor_noise_mm=cfg.sensor_noise_mm,
+            video=cfg.video(),
         )
-    except (ValueError, OSError) as exc:  # unknown or malformed scene, unreadable file
+    except (ValueError, OSError, CameraError) as exc:  # bad scene, unreadable file, no camera
         raise RunError(str(exc)) from None
     n = len(parts.arm.joint_names)
     try:
