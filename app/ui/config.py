@@ -95,6 +95,7 @@ class ConsoleConfig:
     """Record every session (MCAP + rrd) and serve the live Rerun viewer; ``--no-record``: neither."""
     recordings: pathlib.Path = pathlib.Path("recordings")
     """Folder of the recordings (one sub-folder per session); also what the GUI lists."""
+
     def video(self) -> VideoOptions:
         """The camera and tracker options."""
         return VideoOptions(

@@ -218,3 +218,16 @@ class SetPath(Command):
     dynamic: bool = True
     """Follow with the dynamic Broyden variant (feed-forward of the path's velocity,
     :mod:`app.control.dynamic`); False: the static loop with the goal moved each step."""
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class PickPoints(Command):
+    """The operator's feature points on the image, base to tip, for the LK tracker.
+
+    The last point is the tip (a target goal), the first three feed curvature. A pick while
+    running holds the arm and stops autonomy (Ĵ is estimated afresh on the next Start); the
+    goal is kept when the new points still provide its role.
+    """
+
+    points: tuple[tuple[float, float], ...]
+    """``((u, v), ...)`` px on the current image, 1 to 8 of them."""

@@ -253,6 +253,9 @@ class SessionEngine:
             marker_names=tuple(parts.marker_names),
             roles=dict(parts.roles),
             resolution=(int(parts.resolution[0]), int(parts.resolution[1])),
+            camera=parts.camera,
+            tracker=parts.tracker,
+            pickable=callable(getattr(source, "pick", None)),
             goal=self.goal,
             waypoints=tuple(self.waypoints),
             nogo=self.nogo,
@@ -485,6 +488,7 @@ class SessionEngine:
         """The newest sample not used yet (None when no new frame arrived)."""
         if self.parts.lockstep:
             sample = self.parts.source.sample()
+            self._camera_events()
             if sample is not None:
                 self.samples.put(sample, notify=False)  # lockstep samples wake no viewer
         else:
@@ -538,9 +542,18 @@ class SessionEngine:
             self.watchdogs.camera_watch.read(False, time.monotonic())
             raise
         self.watchdogs.camera_watch.read(sample is not None, time.monotonic())
+        self._camera_events()
         if sample is not None:
             self._remember_age((id(self.parts.source), sample.index), asked_s - sample.stamp_s)
         return sample
+
+    def _camera_events(self) -> None:
+        """Pass a camera's own events (lost, reconnected, end of file) to the event log."""
+        drain = getattr(self.parts.source, "drain_events", None)
+        if drain is None:
+            return
+        for ev in drain():
+            self.emit("camera", ev.message, ev.level)
 
     def _arm_clock(self) -> float:
         """The arm's clock now (its feedback stamp), s; NaN when it cannot be read."""

@@ -21,6 +21,8 @@ from app.backend.engine.context import EngineContext, rebase
 from app.backend.engine.goal_commands import GOAL_COMMANDS, GoalSetter
 from app.backend.engine.parts import PartsFactory, SessionParts
 from app.backend.engine.path_following import PathFollower
+from app.backend.engine.pick_commands import PickRejected, apply_pick, check_pick
+from app.backend.engine.samples import SampleBoard
 from app.backend.engine.state import CAN_START
 from app.backend.engine.telemetry import EngineState, Phase
 from app.backend.goals.goal import GoalError
@@ -42,6 +44,7 @@ class EngineControls(EngineContext, Protocol):
 
     arbiter: Arbiter
     factory: PartsFactory | None
+    samples: SampleBoard
 
     def estop_now(self) -> None:
         """Latch the E-stop and hold at once."""
@@ -95,6 +98,7 @@ class CommandHandlers:
             c.AcquireControl: self._acquire,
             c.ReleaseControl: self._release,
             c.SourceGone: self._source_gone,
+            c.PickPoints: self._pick,
         }
         """Command type -> its handler."""
 
@@ -121,9 +125,11 @@ class CommandHandlers:
                         raise CommandRejected(
                             f"no-go rectangle must be (u_min, v_min, u_max, v_max), got {r!r}"
                         )
+            elif isinstance(cmd, c.PickPoints):
+                check_pick(self.ctx, cmd)
             elif isinstance(cmd, c.SetMode) and cmd.mode not in ("teleop", "autonomy"):
                 raise CommandRejected(f"mode must be 'teleop' or 'autonomy', got {cmd.mode!r}")
-        except (GoalError, PathError) as exc:
+        except (GoalError, PathError, PickRejected) as exc:
             raise CommandRejected(str(exc)) from None
 
     def jog_index(self, joint: int | str) -> int:
@@ -398,6 +404,13 @@ class CommandHandlers:
         msg = self.ctx.arbiter.release(cmd.source)
         self.ctx.emit("control", msg, source=cmd.source)
         return msg
+
+    def _pick(self, cmd: c.PickPoints) -> str:
+        self._no_estop()
+        try:
+            return apply_pick(self.ctx, self.ctx.samples.source_lock, cmd)
+        except PickRejected as exc:
+            raise CommandRejected(str(exc)) from None
 
     def _source_gone(self, cmd: c.SourceGone) -> str:
         # control was freed in submit(), at once

@@ -60,6 +60,12 @@ class EngineSnapshot:
     """Marker indices per role (a copy)."""
     resolution: tuple[int, int]
     """Image ``(width, height)``, px."""
+    camera: str
+    """Where frames come from (``sim``, ``ros:<topic>``, ``opencv:<spec>``, a 3-D sensor)."""
+    tracker: str
+    """``markers``, ``lk`` or ``none``."""
+    pickable: bool
+    """True when the operator can pick the feature points (the LK tracker)."""
     goal: Goal | None
     """The active goal."""
     waypoints: tuple[Goal, ...]
@@ -142,6 +148,9 @@ class EngineSnapshot:
             "joint_names": list(self.joint_names),
             "marker_names": list(self.marker_names),
             "resolution": list(self.resolution),
+            "camera": self.camera,
+            "tracker": self.tracker,
+            "pickable": self.pickable,
             "goal": None if goal is None else goal_json(goal),
             "target": list(goal.gamma_d) if goal is not None and goal.kind == "target" else None,
             "waypoints": [list(w.gamma_d) for w in self.waypoints],

@@ -69,7 +69,9 @@ def resolve(opts: VideoOptions, arm: str, default_topic: str = "") -> ResolvedVi
     text = opts.camera if opts.camera != "auto" else ("sim" if arm == "sim" else "ros")
     choice = parse_camera(text)
     if choice.kind == "sim" and arm != "sim":
-        raise ValueError("--camera sim needs the simulator (--arm sim); use ros:<topic> or opencv:<spec>")
+        raise ValueError(
+            "--camera sim needs the simulator (--arm sim); use ros:<topic> or opencv:<spec>"
+        )
     if choice.kind == "ros" and not choice.target:
         choice = CameraChoice("ros", default_topic)
     try:
