@@ -19,6 +19,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "soak": ("app.bench.soak", "long lockstep session: memory growth and loop-rate decay"),
     "perf": ("app.bench.perf", "one summary of every performance figure"),
     "beyond": ("app.bench.goal_variants", "S-shape/mixed goals, EM/FBG sensors, moving targets"),
+    "track": ("app.bench.track", "LK tracking error, losses and cost on the bare-metal sim"),
     "phases": ("app.bench.phases", "contact detection: log the detector inputs, replay offline"),
 }
 

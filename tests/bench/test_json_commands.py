@@ -28,6 +28,7 @@ COMMANDS = [
         (pytest.mark.slow,),
     ),
     ("bench-perf", "bench perf --json --only step", ()),
+    ("bench-track", "bench track --json --frames 20 --robots cm3 --conditions clean blur", ()),
     (
         "bench-phases",
         "bench phases record --json --seeds 100 --robots endowrist5 --scenes free"
