@@ -8,6 +8,8 @@
   *Mixed* form's *Apply* sends it with the radius and the weight (``SetMixed``).
 * ``path``: clicks add vertices to a path draft (:class:`app.ui.path_draft.PathDraft`);
   *Send path* submits ``SetPath``.
+* ``points``: clicks pick the feature points for the LK tracker, base to tip (1 for a
+  target, 3 for curvature, 5 for an S-shape); *Track picked points* submits ``PickPoints``.
 """
 
 from __future__ import annotations
@@ -19,8 +21,11 @@ from app.backend.engine import commands as c
 from app.ui.path_draft import PathDraft
 from app.ui.pixel import PixelHit
 
-ClickMode = Literal["target", "waypoints", "no-go", "mixed", "path"]
-CLICK_MODES: tuple[ClickMode, ...] = ("target", "waypoints", "no-go", "mixed", "path")
+ClickMode = Literal["target", "waypoints", "no-go", "mixed", "path", "points"]
+CLICK_MODES: tuple[ClickMode, ...] = ("target", "waypoints", "no-go", "mixed", "path", "points")
+
+#: Most feature points one pick may hold (the engine's limit).
+MAX_PICKS = 8
 
 #: Most waypoints one draft may hold (the API accepts up to 1000; a GUI list stays short).
 MAX_WAYPOINTS = 50
@@ -53,6 +58,8 @@ class ClickTool:
     """Tip target of the mixed goal being set, px (None: not clicked yet)."""
     path: PathDraft = dataclasses.field(default_factory=PathDraft)
     """The path being drawn."""
+    picks: list[tuple[float, float]] = dataclasses.field(default_factory=list)
+    """Feature points picked and not sent yet, px, base to tip."""
 
     def set_mode(self, mode: str) -> None:
         """Switch mode; an unfinished rectangle is dropped, a waypoint draft is kept."""
@@ -70,6 +77,8 @@ class ClickTool:
             return (self.corner,)
         if self.mode == "mixed" and self.mixed_tip is not None:
             return (self.mixed_tip,)
+        if self.mode == "points":
+            return tuple(self.picks)
         if self.mode == "path" and self.path.units == "px":
             return tuple((p[0], p[1]) for p in self.path.points)
         return ()
@@ -99,6 +108,15 @@ class ClickTool:
                 return ClickOutcome(None, self.path.add(hit.u, hit.v))
             except ValueError as exc:
                 return ClickOutcome(None, str(exc))
+        if self.mode == "points":
+            if len(self.picks) >= MAX_PICKS:
+                return ClickOutcome(None, f"At most {MAX_PICKS} points: track or clear them.")
+            self.picks.append(p)
+            return ClickOutcome(
+                None,
+                f"Point {len(self.picks)} at ({hit.u:.1f}, {hit.v:.1f}) px: pick base to tip "
+                "(the last is the tip), then Track picked points.",
+            )
         if self.mode == "waypoints":
             if len(self.waypoints) >= MAX_WAYPOINTS:
                 return ClickOutcome(None, f"At most {MAX_WAYPOINTS} waypoints: send or clear them.")
@@ -127,3 +145,11 @@ class ClickTool:
                 None, "No waypoints yet: choose the waypoints mode and click the image."
             )
         return ClickOutcome(c.SetWaypoints(points=tuple(self.waypoints), source=self.source), None)
+
+    def send_picks(self) -> ClickOutcome:
+        """The ``PickPoints`` command of the picked points (kept until it is accepted)."""
+        if not self.picks:
+            return ClickOutcome(
+                None, "No points picked: choose the points mode and click the instrument."
+            )
+        return ClickOutcome(c.PickPoints(points=tuple(self.picks), source=self.source), None)

@@ -13,6 +13,7 @@ with a live camera the next frame shows it.
 from __future__ import annotations
 
 import collections
+import dataclasses
 import threading
 import time
 from typing import Any
@@ -128,6 +129,8 @@ class LiveImage:
         self._last_index: int | None | bool = False  # False: nothing drawn yet
         self._last_overlay: tuple | None = None
         self._drawn_at = -np.inf
+        self._seen: dict[int, tuple[float, float]] = {}  # last valid position per point, px
+        self._seen_names: tuple[str, ...] | None = ()
         self.frames_sent = 0
         """Images actually sent to the browsers (identical frames are not resent)."""
         self.frames_encoded = 0
@@ -166,6 +169,29 @@ class LiveImage:
             self.plane = ImagePlane(tuple(resolution))
             self.handle.remove()
             self.handle = self._add_node(placeholder(self.plane.resolution))
+
+    def _mark_lost(self, snap: EngineSnapshot, data: OverlayData) -> OverlayData:
+        """A lost point (NaN in the sample: never guessed) is drawn as a red cross where it
+        was last seen, so the operator sees which one to pick again."""
+        if data.points is None or data.valid is None:
+            return data
+        if self._seen_names is None:  # just picked here: the picks are where they were seen
+            self._seen_names = snap.marker_names
+        elif snap.marker_names != self._seen_names:  # a new pick elsewhere: other points
+            self._seen, self._seen_names = {}, snap.marker_names
+        pts = np.array(data.points, dtype=float)
+        for i, (p, ok) in enumerate(zip(pts, data.valid, strict=False)):
+            if ok and np.all(np.isfinite(p)):
+                self._seen[i] = (float(p[0]), float(p[1]))
+            elif not ok and i in self._seen:
+                pts[i] = self._seen[i]
+        return dataclasses.replace(data, points=pts)
+
+    def seed_points(self, points: tuple[tuple[float, float], ...]) -> None:
+        """Points this console just picked: a point lost at once is marked where it was picked."""
+        with self._lock:
+            self._seen = {i: (float(u), float(v)) for i, (u, v) in enumerate(points)}
+            self._seen_names = None
 
     def set_draft(self, points: tuple[tuple[float, float], ...], *, path: bool = False) -> None:
         """Marks of the operator's pending clicks; ``path``: joined by a line."""
@@ -211,7 +237,7 @@ class LiveImage:
             draft, draft_path = self._draft, self._draft_path
         self.redraws += not new_frame and self._last_index is not False
         self._last_index, self._last_overlay, self._drawn_at = index, overlay, now
-        data = overlay_for(snap, sample, trace, draft, draft_path)
+        data = self._mark_lost(snap, overlay_for(snap, sample, trace, draft, draft_path))
         drawn = render_overlay(image, data, scale=self.scale)
         self.last_drawn = (data, drawn)
         before = self.handle._data

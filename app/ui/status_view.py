@@ -77,6 +77,12 @@ class StatusView(NamedTuple):
     """Names of the controlled inputs."""
     theta: tuple[float, ...]
     """Measured controlled inputs (rad or m)."""
+    camera: str = "sim"
+    """Where frames come from (``sim``, ``ros:<topic>``, ``opencv:<spec>``)."""
+    tracker: str = "markers"
+    """``markers``, ``lk`` or ``none``."""
+    points_lost: int = 0
+    """Tracked points the tracker reports lost (or out of frame) in the newest sample."""
     unit: str = "px"
     """Unit of the EDE: the goal's (px, 1/kpx, mm, 1/px)."""
     path: str = ""
@@ -153,7 +159,16 @@ def read_status(snap: EngineSnapshot) -> StatusView:
         path=path_text(snap),
         shape=shape_text(goal, snap.sample, snap.roles),
         feedback=snap.feedback,
+        camera=snap.camera,
+        tracker=snap.tracker,
+        points_lost=_lost(snap.sample),
     )
+
+
+def _lost(sample: Any) -> int:
+    if sample is None:
+        return 0
+    return sum(getattr(x, "value", x) != "ok" for x in sample.status)
 
 
 def _fmt(x: float, digits: int = 2) -> str:
@@ -183,6 +198,12 @@ def status_html(s: StatusView, role: str) -> str:
         *((("path", s.path),) if s.path else ()),
         ("arm", f"{s.arm_kind}: {s.robot} / {s.scene}"),
         *((("feedback", s.feedback),) if s.feedback != "camera" else ()),
+        ("camera", f"{s.camera} · tracker {s.tracker}"),
+        *(
+            (("lost", f"{s.points_lost} point(s) lost: the loop holds; re-pick them"),)
+            if s.points_lost
+            else ()
+        ),
     ]
     if s.theta:
         joints = ", ".join(

@@ -22,7 +22,8 @@ from app.ui.panels.shape import build_shape_section
 _HELP = (
     "Click the camera image: **target** sets the tip's goal; **waypoints** collects "
     "targets visited in order; **no-go** takes two opposite corners; **mixed** picks the "
-    "tip of a mixed goal; **path** adds a vertex of a moving target's path."
+    "tip of a mixed goal; **path** adds a vertex of a moving target's path; **points** picks "
+    "the feature points LK tracks, base to tip (1: a target, 3: curvature, 5: S-shape)."
 )
 
 
@@ -77,6 +78,32 @@ def _waypoints(gui: viser.GuiApi, s: ClientSession) -> None:
     s.register(send, clear, clear_nogo)
 
 
+def _picks(gui: viser.GuiApi, s: ClientSession) -> None:
+    track = gui.add_button("Track picked points", color="teal")
+    clear = gui.add_button("Clear picked points", color="gray")
+
+    def on_track(_: Any) -> None:
+        out = s.tool.send_picks()
+        if out.command is None:
+            s.notify("Feature points", out.notice or "", "warning")
+            return
+
+        def accepted() -> None:
+            s.console.live.seed_points(tuple(s.tool.picks))
+            s.tool.picks.clear()
+            s.console.show_draft(s)
+
+        s.submit(out.command, ok="=", on_ok=accepted)
+
+    def on_clear(_: Any) -> None:
+        s.tool.picks.clear()
+        s.console.show_draft(s)
+
+    track.on_click(on_track)
+    clear.on_click(on_clear)
+    s.register(track, clear)
+
+
 def build_goal_tab(gui: viser.GuiApi, s: ClientSession) -> None:
     """Add the goal controls to ``gui``."""
     if s.console.engine.snapshot(events=0).point_dim != 2:
@@ -85,5 +112,7 @@ def build_goal_tab(gui: viser.GuiApi, s: ClientSession) -> None:
         return
     _click_modes(gui, s)
     _waypoints(gui, s)
+    if s.console.engine.snapshot(events=0).pickable:
+        _picks(gui, s)
     build_shape_section(gui, s)
     build_path_section(gui, s)
