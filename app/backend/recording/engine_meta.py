@@ -40,6 +40,11 @@ def session_config_dict(engine: SessionEngine) -> dict[str, Any]:
         # "TrackedSource" (rendered camera + tracker) or "TruthSource" (ground truth + noise)
         "feature_source": type(parts.source).__name__,
         "lockstep": bool(parts.lockstep),
+        "camera": parts.camera,
+        "appearance": getattr(parts.world, "appearance", None),
+        "tracker": parts.tracker,
+        # LK: the feature points as picked at the start (later picks: /ddpmi/events "tracking")
+        "picked_points": [list(p) for p in getattr(parts.source, "picked", ())],
         "joint_limits": {
             "lower": np.asarray(limits.lower, float).tolist(),
             "upper": np.asarray(limits.upper, float).tolist(),

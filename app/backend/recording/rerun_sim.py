@@ -68,7 +68,24 @@ def run_config(rec: Recording, max_steps: int) -> Any:
         max_steps=max_steps,
         render=render,
         **goal,
+        **_video(m.config),
     )
+
+
+def _video(config: dict[str, Any]) -> dict[str, Any]:
+    """The recorded camera, tracker, look and picked points as ``RunConfig`` fields."""
+    out: dict[str, Any] = {}
+    camera = str(config.get("camera", ""))
+    if camera.split(":", 1)[0] in ("sim", "opencv", "ros") and " " not in camera:
+        out["camera"] = camera
+    if config.get("tracker") in ("markers", "lk"):
+        out["tracker"] = config["tracker"]
+    if config.get("appearance") in ("markers", "metal"):
+        out["appearance"] = config["appearance"]
+    points = config.get("picked_points") or []
+    if out.get("tracker") == "lk" and points:
+        out["points"] = ";".join(f"{float(u)!r},{float(v)!r}" for u, v in points)
+    return out
 
 
 def rerun_sim(rec: Recording) -> tuple[dict[str, Any], dict[str, Any]]:

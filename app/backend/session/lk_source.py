@@ -64,6 +64,7 @@ class LKSource:
         self._roles: dict[str, tuple[int, ...]] = {}
         self._given = (names, roles)
         self._picks = 0
+        self._picked: tuple[tuple[float, float], ...] = ()
         if points is not None:
             self._set(np.asarray(check_points(points), dtype=float), *self._given)
 
@@ -77,6 +78,11 @@ class LKSource:
     def roles(self) -> dict[str, tuple[int, ...]]:
         """Goal roles of the current points (empty before a pick)."""
         return dict(self._roles)
+
+    @property
+    def picked(self) -> tuple[tuple[float, float], ...]:
+        """The points of the last pick as given, px (empty before one)."""
+        return self._picked
 
     @property
     def picks(self) -> int:
@@ -101,6 +107,7 @@ class LKSource:
         self._names = names if given and names is not None else point_names(len(pts))
         self._roles = dict(roles) if given and roles is not None else picked_roles(len(pts))
         self._picks += 1
+        self._picked = tuple((float(u), float(v)) for u, v in pts)
         if self._last is not None:  # anchor the points on the frame they were picked on
             self._tracker.track(self._last)
 
