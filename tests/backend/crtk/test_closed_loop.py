@@ -23,8 +23,9 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 
 
-@pytest.fixture(scope="module")
-def dvrk_sim(tmp_path_factory):
+def dvrk_sim_process(tmp_path_factory, *extra: str):
+    """Run ``ddpmi dvrk-sim`` (EndoWrist, free, its own master) until the test module ends;
+    yields the environment that reaches it."""
     uri = f"http://127.0.0.1:{free_port()}"
     env = {
         **os.environ,
@@ -46,6 +47,7 @@ def dvrk_sim(tmp_path_factory):
             "--start-master",
             "--ros-master-uri",
             uri,
+            *extra,
         ],
         cwd=ROOT,
         env=env,
@@ -61,6 +63,11 @@ def dvrk_sim(tmp_path_factory):
     yield env
     proc.terminate()
     assert proc.wait(timeout=15) == 0
+
+
+@pytest.fixture(scope="module")
+def dvrk_sim(tmp_path_factory):
+    yield from dvrk_sim_process(tmp_path_factory)
 
 
 @pytest.mark.parametrize("render", ["--render", "--no-render"])

@@ -63,6 +63,8 @@ class DvrkSimArgs:
     $ROS_MASTER_URI's or 11311 when free, else on a free port (printed with its export line)."""
     duration_s: float = 0.0
     """Stop after this long, s (0: until Ctrl-C / SIGTERM)."""
+    appearance: Literal["markers", "metal"] = "markers"
+    """The instrument's look: colour ``markers`` or bare ``metal`` (for ``--tracker lk``)."""
 
 
 def _arm_and_camera(args: DvrkSimArgs, jm):  # noqa: ANN001, ANN202 - returns (arm, camera, world)
@@ -79,6 +81,7 @@ def _arm_and_camera(args: DvrkSimArgs, jm):  # noqa: ANN001, ANN202 - returns (a
         render=True,
         realtime=True,
         resolution=args.resolution,
+        appearance=args.appearance,
     )
     return world.arm, world.camera, world
 
