@@ -18,6 +18,7 @@ from app.backend.session.video import (
     ResolvedVideo,
     VideoOptions,
     feature_source,
+    is_live,
     open_camera,
     resolve,
 )
@@ -57,6 +58,8 @@ def sim_parts(robot: str, scene: str, seed: int, options: SimOptions | None = No
 
     opts = options or SimOptions()
     video = resolve(opts.video, "sim")
+    if opts.render and opts.feedback == "camera" and is_live(video) and not opts.realtime:
+        opts = dataclasses.replace(opts, realtime=True)  # the camera has its own clock
     spec = load_scene(scene)
     world = SimWorld(
         spec,

@@ -97,6 +97,19 @@ def resolve(opts: VideoOptions, arm: str, default_topic: str = "") -> ResolvedVi
     return ResolvedVideo(choice, tracker, points, appearance, opts.loop_video)
 
 
+def is_live(video: ResolvedVideo) -> bool:
+    """True for a source with its own clock (a device, a stream, a ROS topic): a simulated
+    arm must then run in real time too (lockstep would read it faster than it delivers)."""
+    choice = video.camera
+    if choice.kind == "ros":
+        return True
+    if choice.kind != "opencv":
+        return False
+    from app.backend.cameras.source import parse_source
+
+    return parse_source(choice.target).kind != "file"
+
+
 def open_camera(video: ResolvedVideo, *, realtime: bool, transport: Any = None) -> Any:
     """Open a ``ros`` or ``opencv`` camera (``sim`` is the world's own).
 
