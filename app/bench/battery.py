@@ -165,7 +165,9 @@ def run(cfg: BatteryConfig, argv: list[str]) -> tuple[pathlib.Path, list[dict]]:
         "planned_runs": len(planned) + len(beta),
         "render_note": "Main experiments, studies and candidates ran with `--no-render` "
         "(ground-truth marker pixels + the scene's Gaussian pixel noise); the rendered subset "
-        "closes the loop through the MuJoCo camera and the HSV marker tracker. Runs use the "
+        "closes the loop through the MuJoCo camera and the HSV marker tracker (`<method>+lk`: "
+        "Lucas-Kanade on the bare-metal instrument, started from the true points; "
+        "docs/cameras.md). Runs use the "
         "engine defaults of `ddpmi run` except the console's unreachable-goal watchdog (no 5 % "
         "EDE progress for 15 s: hold), which is off so that every method gets the whole step "
         "budget (the paper's singularity phases last over 400 steps).",

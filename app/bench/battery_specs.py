@@ -66,6 +66,9 @@ class RunSpec:
     """ControllerConfig changes: ``("beta", 0.5)``, ``("j0.scale", 100.0)``, ``("j0.mode", ...)``."""
     render: bool = False
     """Close the loop through the rendered camera and tracker (else ground truth + noise)."""
+    tracker: str = "markers"
+    """Rendered runs: ``markers`` (the banded instrument) or ``lk`` (Lucas-Kanade on the
+    bare-metal instrument, started from the true points)."""
     max_steps: int = 1500
     """Control steps before the run counts as failed."""
     trace: bool = False
@@ -250,14 +253,26 @@ def candidate_specs(robots, scenes, seeds: int, *, max_steps: int = 1500) -> lis
 
 
 def rendered_specs(robots, seeds: int, *, max_steps: int = 1500) -> list[RunSpec]:
-    """A rendered subset: free space and the rigid plate through the camera and tracker."""
+    """A rendered subset: free space and the rigid plate through the camera, with the
+    colour-marker tracker and, beside it (variant ``<method>+lk``), LK on the bare-metal
+    instrument."""
     return [
         RunSpec(
-            "rendered", f"{robot}/{scene}", robot, scene, m, seed, render=True, max_steps=max_steps
+            "rendered",
+            f"{robot}/{scene}",
+            robot,
+            scene,
+            m,
+            seed,
+            variant="" if tracker == "markers" else f"{m}+lk",
+            render=True,
+            tracker=tracker,
+            max_steps=max_steps,
         )
         for robot in robots
         for scene in ("free", "rigid_flat")
         for m in ("paper", "ddpmi")
+        for tracker in ("markers", "lk")
         for seed in range(seeds)
     ]
 

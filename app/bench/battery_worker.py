@@ -144,6 +144,7 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         "label": spec.label,
         "variant": spec.variant,
         "render": spec.render,
+        "tracker": spec.tracker if spec.render else "none",
         "max_steps": spec.max_steps,
         "robot": spec.robot,
         "scene": spec.scene,
@@ -167,6 +168,7 @@ def execute(spec: RunSpec) -> dict[str, Any]:
             seed=spec.seed,
             max_steps=spec.max_steps,
             render=spec.render,
+            tracker="lk" if spec.render and spec.tracker == "lk" else "auto",
             **goal,
         )  # type: ignore[arg-type]
         n = 3  # both robots have three controlled inputs (sim.actuation.input_spec)
