@@ -53,6 +53,7 @@ def test_openapi_schema_is_served(served):
         "/api/params",
         "/api/recordings",
         "/api/session",
+        "/api/points",
     ):
         assert path in schema["paths"], path
 
@@ -153,3 +154,10 @@ def test_shape_mixed_sensor_and_path_goals(served):
     assert client.post("/api/shape", json={"radii": [300, "x"]}).status_code == 422
     r = client.post("/api/sensor_target", json={"x": 1.0, "y": 2.0, "z": 3.0})
     assert r.status_code == 422 and "sensor" in r.json()["detail"]  # a camera session
+
+
+def test_points_are_refused_by_a_session_without_lk(served):
+    _, _, client = served
+    r = client.post("/api/points", json={"points": [[10.0, 10.0]]})
+    assert r.status_code == 422 and "--tracker lk" in r.text
+    assert client.post("/api/points", json={"points": []}).status_code == 422

@@ -16,7 +16,7 @@ import asyncio
 import logging
 import pathlib
 import threading
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from fastapi import FastAPI, Header, HTTPException, WebSocket, WebSocketDisconnect
 from fastapi_offline import FastAPIOffline
@@ -94,6 +94,13 @@ class SessionBody(_Body):
     robot: str | None = Field(default=None, max_length=64)
     scene: str | None = Field(default=None, max_length=512)
     seed: int | None = Field(default=None, ge=0, le=2**31 - 1)
+    tracker: Literal["markers", "lk"] | None = None
+
+
+class PointsBody(_Body):
+    """LK feature points on the image, px, base to tip (the last is the tip)."""
+
+    points: list[tuple[FiniteFloat, FiniteFloat]] = Field(min_length=1, max_length=8)
 
 
 class JogBody(_Body):
@@ -183,8 +190,19 @@ def create_app(
         """Rebuild the session on another robot, scene or seed (not while running)."""
         return send(
             c.ChooseSession(
-                robot=body.robot, scene=body.scene, seed=body.seed, source=src(x_ddpmi_client)
+                robot=body.robot,
+                scene=body.scene,
+                seed=body.seed,
+                tracker=body.tracker,
+                source=src(x_ddpmi_client),
             )
+        )
+
+    @app.post("/api/points")
+    def post_points(body: PointsBody, x_ddpmi_client: Client = None) -> CommandResponse:
+        """Pick the LK feature points ``{"points": [[u, v], ...]}`` (an LK session only)."""
+        return send(
+            c.PickPoints(points=tuple(tuple(p) for p in body.points), source=src(x_ddpmi_client))
         )
 
     @app.post("/api/target")

@@ -127,7 +127,14 @@ def crtk_factory(
     cfg = CrtkSessionConfig(arm=config) if isinstance(config, CrtkConfig) else config
     del control_hz  # the engine paces itself; the bridge streams whatever it is sent
 
-    def build(robot: str, scene: str, seed: int) -> SessionParts:
-        return crtk_parts(robot, scene, seed, cfg, render=render, video=video)
+    def build(robot: str, scene: str, seed: int, *, tracker: str | None = None) -> SessionParts:
+        chosen = video
+        if tracker is not None:
+            from app.backend.session.video import VideoOptions
+
+            base = video or VideoOptions()
+            points = base.points if tracker == "lk" else None
+            chosen = dataclasses.replace(base, tracker=tracker, points=points)
+        return crtk_parts(robot, scene, seed, cfg, render=render, video=chosen)
 
     return build

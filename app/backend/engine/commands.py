@@ -148,6 +148,9 @@ class ChooseSession(Command):
     """Built-in scene name or path to a scene file; None keeps the current one."""
     seed: int | None = None
     """Random seed (camera perturbation, noise, targets)."""
+    tracker: Literal["markers", "lk"] | None = None
+    """``markers`` or ``lk`` (on the simulator: the banded or the bare-metal instrument);
+    None: the session's default."""
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

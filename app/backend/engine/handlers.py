@@ -379,8 +379,14 @@ class CommandHandlers:
         robot = cmd.robot or ctx.parts.robot
         scene = cmd.scene or ctx.parts.scene
         seed = ctx.parts.seed if cmd.seed is None else int(cmd.seed)
+        if cmd.tracker not in (None, "markers", "lk"):
+            raise CommandRejected(f"tracker must be 'markers' or 'lk', got {cmd.tracker!r}")
+        factory: Any = ctx.factory
+        extra = {} if cmd.tracker is None else {"tracker": cmd.tracker}
         try:
-            new_parts = ctx.factory(robot, scene, seed)
+            new_parts = factory(robot, scene, seed, **extra)
+        except TypeError as exc:
+            raise CommandRejected(f"this session cannot change its tracker: {exc}") from None
         except Exception as exc:  # noqa: BLE001 - a bad scene must not kill the session
             raise CommandRejected(f"cannot build {robot} in {scene}: {exc}") from None
         if new_parts.robot != ctx.parts.robot:
@@ -388,10 +394,11 @@ class CommandHandlers:
         ctx.replace_parts(new_parts)
         ctx.emit(
             "session",
-            f"session: {robot} in {scene}, seed {seed}",
+            f"session: {robot} in {scene}, seed {seed}, tracker {new_parts.tracker}",
             robot=robot,
             scene=scene,
             seed=seed,
+            tracker=new_parts.tracker,
         )
         return f"{robot} / {scene} / seed {seed}"
 

@@ -159,10 +159,24 @@ def _sensor_source(world, opts: SimOptions, seed: int):
 def sim_factory(options: SimOptions | None = None) -> PartsFactory:
     """A (robot, scene, seed) -> parts factory for the simulator."""
 
-    def build(robot: str, scene: str, seed: int) -> SessionParts:
-        return sim_parts(robot, scene, seed, options)
+    def build(robot: str, scene: str, seed: int, *, tracker: str | None = None) -> SessionParts:
+        return sim_parts(robot, scene, seed, with_tracker(options or SimOptions(), tracker))
 
     return build
+
+
+def with_tracker(opts: SimOptions, tracker: str | None) -> SimOptions:
+    """``opts`` with another tracker (``None``: as they are); the instrument's look and the
+    LK points follow it."""
+    if tracker is None or tracker == opts.video.tracker:
+        return opts
+    video = dataclasses.replace(
+        opts.video,
+        tracker=tracker,  # type: ignore[arg-type]
+        appearance="auto",
+        points=opts.video.points if tracker == "lk" else None,
+    )
+    return dataclasses.replace(opts, video=video)
 
 
 def build_parts(

@@ -20,7 +20,9 @@ def builtin_scenes(current: str) -> tuple[str, ...]:
     return tuple(names)
 
 
-def session_command(robot: str, scene: str, path: str, seed: Any, source: str) -> c.ChooseSession:
+def session_command(
+    robot: str, scene: str, path: str, seed: Any, source: str, tracker: str | None = None
+) -> c.ChooseSession:
     """``ChooseSession`` from the tab's values (a non-empty path wins over the dropdown).
 
     Raises:
@@ -36,7 +38,15 @@ def session_command(robot: str, scene: str, path: str, seed: Any, source: str) -
     chosen = path.strip() or scene
     if len(chosen) > 512:
         raise ValueError("the scene path is longer than 512 characters")
-    return c.ChooseSession(robot=robot, scene=chosen, seed=seed_i, source=source)
+    if tracker not in (None, "markers", "lk"):
+        raise ValueError(f"the tracker must be markers or lk, got {tracker!r}")
+    return c.ChooseSession(
+        robot=robot,
+        scene=chosen,
+        seed=seed_i,
+        tracker=tracker,  # type: ignore[arg-type]
+        source=source,
+    )
 
 
 def _robot_step_bounds(s: ClientSession) -> None:
@@ -67,11 +77,22 @@ def build_session_tab(gui: viser.GuiApi, s: ClientSession) -> None:
     scene = gui.add_dropdown("Scene", scenes, initial_value=snap.scene)
     path = gui.add_text("…or scene file", "", hint="Path to a scene .toml (overrides the list)")
     seed = gui.add_number("Seed", snap.seed, min=0, step=1)
+    trackers = ("markers", "lk")
+    tracker = gui.add_dropdown(
+        "Tracker",
+        trackers,
+        initial_value=snap.tracker if snap.tracker in trackers else "markers",
+        hint="markers: the colour bands; lk: Lucas-Kanade on points picked on the image",
+    )
     load = gui.add_button("Load session", color="blue", hint="Rebuild the session (stop it first)")
 
     def on_load(_: Any) -> None:
         try:
-            cmd = session_command(robot.value, scene.value, path.value, seed.value, s.source)
+            now = s.console.engine.snapshot(events=0).tracker
+            chosen = tracker.value if now in trackers else None  # not: ground truth, 3-D sensors
+            cmd = session_command(
+                robot.value, scene.value, path.value, seed.value, s.source, chosen
+            )
         except ValueError as exc:
             s.notify("Session refused", str(exc), "error", 8)
             return
@@ -79,4 +100,4 @@ def build_session_tab(gui: viser.GuiApi, s: ClientSession) -> None:
         s.submit(cmd, ok="=", on_ok=lambda: _robot_step_bounds(s))
 
     load.on_click(on_load)
-    s.register(robot, scene, path, seed, load)
+    s.register(robot, scene, path, seed, tracker, load)

@@ -130,3 +130,26 @@ def test_markers_take_no_picks() -> None:
         assert not res.ok and "--tracker lk" in res.message
     finally:
         engine.close()
+
+
+def test_choose_session_switches_the_tracker() -> None:
+    factory = sim_factory(SimOptions(render=True))
+    parts = factory("cm3", "free", 0)
+    engine = SessionEngine(
+        parts,
+        method_config("ddpmi", "cm3", len(parts.arm.joint_names)),
+        EngineConfig(),
+        factory=factory,
+    )
+    try:
+        assert engine.snapshot().tracker == "markers"
+        res = engine.submit_wait(c.ChooseSession(tracker="lk", source="test"))
+        assert res.ok, res.message
+        snap = engine.snapshot()
+        assert snap.tracker == "lk" and snap.pickable and snap.world.appearance == "metal"
+        engine.step()
+        assert len(engine.latest_sample().points) == len(snap.marker_names)
+        res = engine.submit_wait(c.ChooseSession(tracker="markers", source="test"))
+        assert res.ok and engine.snapshot().world.appearance == "markers"
+    finally:
+        engine.close()
