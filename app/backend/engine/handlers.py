@@ -413,8 +413,7 @@ class CommandHandlers:
         return msg
 
     def _pick(self, cmd: c.PickPoints) -> str:
-        self._no_estop()
-        try:
+        try:  # allowed under E-stop too: picking moves nothing
             return apply_pick(self.ctx, self.ctx.samples.source_lock, cmd)
         except PickRejected as exc:
             raise CommandRejected(str(exc)) from None

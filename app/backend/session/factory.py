@@ -120,7 +120,12 @@ def _camera_source(world, video: ResolvedVideo, opts: SimOptions):
             from app.backend.crtk.config import CrtkConfig
 
             transport = CrtkConfig().open_transport()
-        camera = open_camera(video, realtime=opts.realtime, transport=transport)
+        try:
+            camera = open_camera(video, realtime=opts.realtime, transport=transport)
+        except BaseException:
+            if transport is not None:
+                transport.close()
+            raise
         resolution = tuple(camera.resolution)
     initial = (lambda _frame: world.true_points()) if video.camera.kind == "sim" else None
     markers = tuple(world.markers)
