@@ -8,8 +8,6 @@ target and starts; the loop converges on the LK-tracked tip.
 
 from __future__ import annotations
 
-import pathlib
-
 import numpy as np
 import pytest
 
@@ -17,8 +15,6 @@ from app.backend.engine.telemetry import EngineState
 from app.ui import browser_driver as bd
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(240)]
-
-DOCS_SHOTS = pathlib.Path(__file__).resolve().parents[2] / "docs" / "screenshots"
 
 
 @pytest.fixture(scope="module")
@@ -93,5 +89,3 @@ def test_picked_points_are_tracked_a_lost_one_marked_and_lk_converges(app, ui, a
     page.get_by_role("button", name="Start", exact=True).click()
     bd.wait_for(lambda: engine.state is EngineState.CONVERGED, 150, "convergence on the LK tip")
     bd.screenshot(page, str(artifacts / "lk_picked.png"))
-    if DOCS_SHOTS.is_dir():
-        bd.screenshot(page, str(DOCS_SHOTS / "lk_picked.png"))
