@@ -21,6 +21,8 @@ from app.backend.engine.context import EngineContext, rebase
 from app.backend.engine.goal_commands import GOAL_COMMANDS, GoalSetter
 from app.backend.engine.parts import PartsFactory, SessionParts
 from app.backend.engine.path_following import PathFollower
+from app.backend.engine.pick_commands import PickRejected, apply_pick, check_pick
+from app.backend.engine.samples import SampleBoard
 from app.backend.engine.state import CAN_START
 from app.backend.engine.telemetry import EngineState, Phase
 from app.backend.goals.goal import GoalError
@@ -42,6 +44,7 @@ class EngineControls(EngineContext, Protocol):
 
     arbiter: Arbiter
     factory: PartsFactory | None
+    samples: SampleBoard
 
     def estop_now(self) -> None:
         """Latch the E-stop and hold at once."""
@@ -95,6 +98,7 @@ class CommandHandlers:
             c.AcquireControl: self._acquire,
             c.ReleaseControl: self._release,
             c.SourceGone: self._source_gone,
+            c.PickPoints: self._pick,
         }
         """Command type -> its handler."""
 
@@ -121,9 +125,11 @@ class CommandHandlers:
                         raise CommandRejected(
                             f"no-go rectangle must be (u_min, v_min, u_max, v_max), got {r!r}"
                         )
+            elif isinstance(cmd, c.PickPoints):
+                check_pick(self.ctx, cmd)
             elif isinstance(cmd, c.SetMode) and cmd.mode not in ("teleop", "autonomy"):
                 raise CommandRejected(f"mode must be 'teleop' or 'autonomy', got {cmd.mode!r}")
-        except (GoalError, PathError) as exc:
+        except (GoalError, PathError, PickRejected) as exc:
             raise CommandRejected(str(exc)) from None
 
     def jog_index(self, joint: int | str) -> int:
@@ -373,8 +379,14 @@ class CommandHandlers:
         robot = cmd.robot or ctx.parts.robot
         scene = cmd.scene or ctx.parts.scene
         seed = ctx.parts.seed if cmd.seed is None else int(cmd.seed)
+        if cmd.tracker not in (None, "markers", "lk"):
+            raise CommandRejected(f"tracker must be 'markers' or 'lk', got {cmd.tracker!r}")
+        factory: Any = ctx.factory
+        extra = {} if cmd.tracker is None else {"tracker": cmd.tracker}
         try:
-            new_parts = ctx.factory(robot, scene, seed)
+            new_parts = factory(robot, scene, seed, **extra)
+        except TypeError as exc:
+            raise CommandRejected(f"this session cannot change its tracker: {exc}") from None
         except Exception as exc:  # noqa: BLE001 - a bad scene must not kill the session
             raise CommandRejected(f"cannot build {robot} in {scene}: {exc}") from None
         if new_parts.robot != ctx.parts.robot:
@@ -382,10 +394,11 @@ class CommandHandlers:
         ctx.replace_parts(new_parts)
         ctx.emit(
             "session",
-            f"session: {robot} in {scene}, seed {seed}",
+            f"session: {robot} in {scene}, seed {seed}, tracker {new_parts.tracker}",
             robot=robot,
             scene=scene,
             seed=seed,
+            tracker=new_parts.tracker,
         )
         return f"{robot} / {scene} / seed {seed}"
 
@@ -398,6 +411,12 @@ class CommandHandlers:
         msg = self.ctx.arbiter.release(cmd.source)
         self.ctx.emit("control", msg, source=cmd.source)
         return msg
+
+    def _pick(self, cmd: c.PickPoints) -> str:
+        try:  # allowed under E-stop too: picking moves nothing
+            return apply_pick(self.ctx, self.ctx.samples.source_lock, cmd)
+        except PickRejected as exc:
+            raise CommandRejected(str(exc)) from None
 
     def _source_gone(self, cmd: c.SourceGone) -> str:
         # control was freed in submit(), at once
