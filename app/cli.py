@@ -25,9 +25,20 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
 }
 
 
+def version() -> str:
+    """The installed package's version (its metadata), or "unknown" when run uninstalled."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as dist_version
+
+    try:
+        return dist_version("ddpmi-console")
+    except PackageNotFoundError:
+        return "unknown"
+
+
 def _usage() -> str:
     width = max(len(k) for k in COMMANDS)
-    lines = ["usage: ddpmi <command> [options]", "", "commands:"]
+    lines = ["usage: ddpmi [--version] <command> [options]", "", "commands:"]
     lines += [f"  {name:<{width}}  {help_}" for name, (_, _, help_) in COMMANDS.items()]
     lines += ["", "Run 'ddpmi <command> --help' for a command's options."]
     return "\n".join(lines)
@@ -38,6 +49,9 @@ def main(argv: list[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     if not args or args[0] in ("-h", "--help", "help"):
         print(_usage())
+        return 0
+    if args[0] in ("-V", "--version", "version"):
+        print(f"ddpmi {version()}")
         return 0
     name, rest = args[0], args[1:]
     if name not in COMMANDS:

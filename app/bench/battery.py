@@ -24,8 +24,7 @@ import sys
 import time
 from typing import Literal
 
-import tyro
-
+from app.backend.cli.args import parse
 from app.bench import battery_specs as bs
 from app.bench.battery_exec import known_goals, stream_specs, with_shared_goals
 from app.bench.battery_store import RowStore, spec_key
@@ -186,7 +185,7 @@ def run(cfg: BatteryConfig, argv: list[str]) -> tuple[pathlib.Path, list[dict]]:
 
 def main(argv: list[str]) -> int:
     """Parse ``argv`` and run the battery."""
-    cfg = tyro.cli(BatteryConfig, args=argv, prog="ddpmi bench battery", description=__doc__)
+    cfg = parse(BatteryConfig, argv, "ddpmi bench battery", __doc__)
     try:
         bs.check_methods(cfg.methods)
     except ValueError as exc:

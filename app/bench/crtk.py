@@ -133,13 +133,12 @@ def _rate(arm) -> float:  # noqa: ANN001
 
 def main(argv: list[str]) -> int:
     """Run the benchmark; prints a table or (``--json``) one JSON object."""
-    import tyro
-
+    from app.backend.cli.args import parse
     from app.backend.crtk.config import CrtkConfig
     from app.backend.crtk.crtk_arm import CrtkArm
     from app.backend.crtk.simulated.master import LocalMaster
 
-    args = tyro.cli(BenchCrtkArgs, args=argv, prog="ddpmi bench crtk")
+    args = parse(BenchCrtkArgs, argv, "ddpmi bench crtk")
     master = LocalMaster().start()
     proc, url = _start_sim({**os.environ, **master.env}, args.physics)
     out: dict[str, object] = {

@@ -26,8 +26,8 @@ import time
 from typing import Any
 
 import numpy as np
-import tyro
 
+from app.backend.cli.args import parse
 from app.bench.output import finish_report
 from app.interfaces import robots
 
@@ -257,7 +257,7 @@ def vars_of(cfg: GoalVariantsConfig) -> dict[str, Any]:
 
 def main(argv: list[str]) -> int:
     """Parse ``argv``, run the benchmark, print where the report is."""
-    cfg = tyro.cli(GoalVariantsConfig, args=argv, prog="ddpmi bench beyond", description=__doc__)
+    cfg = parse(GoalVariantsConfig, argv, "ddpmi bench beyond", __doc__)
     unknown = sorted(set(cfg.experiments) - set(EXPERIMENTS))
     if unknown or cfg.seeds < 1 or cfg.max_steps < 1:
         print(

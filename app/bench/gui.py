@@ -32,8 +32,8 @@ import time
 from typing import Any
 
 import numpy as np
-import tyro
 
+from app.backend.cli.args import parse
 from app.backend.engine import commands as c
 from app.bench.output import finish
 from app.ui.config import GuiConfig
@@ -190,7 +190,7 @@ def run(cfg: GuiBenchConfig) -> dict[str, Any]:
 
 def main(argv: list[str]) -> int:
     """Entry point of ``ddpmi bench gui``."""
-    cfg = tyro.cli(GuiBenchConfig, args=argv, prog="ddpmi bench gui")
+    cfg = parse(GuiBenchConfig, argv, "ddpmi bench gui")
     return finish(run(cfg), cfg.json, lambda result: _print(result, cfg))
 
 

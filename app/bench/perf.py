@@ -18,7 +18,7 @@ import sys
 import time
 from typing import Any
 
-import tyro
+from app.backend.cli.args import parse
 
 #: benchmark -> extra arguments for a representative but short run
 BENCHES: dict[str, tuple[str, ...]] = {
@@ -145,7 +145,7 @@ def summarize(benches: dict[str, dict]) -> dict[str, Any]:
 
 def main(argv: list[str]) -> int:
     """Run the benchmarks and print the summary."""
-    cfg = tyro.cli(PerfConfig, args=argv, prog="ddpmi bench perf", description=__doc__)
+    cfg = parse(PerfConfig, argv, "ddpmi bench perf", __doc__)
     from app.bench.step import _machine
 
     names = cfg.only or tuple(BENCHES)

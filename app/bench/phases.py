@@ -23,6 +23,7 @@ from typing import Any, Literal
 import numpy as np
 import tyro
 
+from app.backend.cli.args import parse
 from app.control.phase_scoring import intervals_from_flags
 from app.control.phases import CONTACT, LEARNING, PhaseConfig, PhaseDetector
 
@@ -230,7 +231,7 @@ def _specs(cfg: PhasesConfig) -> list[Any]:
 
 def main(argv: list[str]) -> int:
     """Parse ``argv`` and record or score."""
-    cfg = tyro.cli(PhasesConfig, args=argv, prog="ddpmi bench phases", description=__doc__)
+    cfg = parse(PhasesConfig, argv, "ddpmi bench phases", __doc__)
     if cfg.action == "record":
         cfg.data.mkdir(parents=True, exist_ok=True)
         _log_runs(_specs(cfg), cfg.data)

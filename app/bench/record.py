@@ -23,8 +23,8 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-import tyro
 
+from app.backend.cli.args import parse
 from app.backend.engine.telemetry import StepRecord
 from app.backend.recording.config import RecorderConfig
 from app.backend.recording.meta import SessionMeta
@@ -197,5 +197,5 @@ def run(cfg: RecordBenchConfig) -> dict:
 
 def main(argv: list[str]) -> int:
     """``ddpmi bench record [--json] ...``."""
-    cfg = tyro.cli(RecordBenchConfig, args=argv, prog="ddpmi bench record", description=__doc__)
+    cfg = parse(RecordBenchConfig, argv, "ddpmi bench record", __doc__)
     return finish(run(cfg), cfg.json, lambda res: print_fields(res, 24))

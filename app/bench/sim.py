@@ -30,9 +30,9 @@ import platform
 import time
 
 import numpy as np
-import tyro
 
 import sim
+from app.backend.cli.args import parse
 from app.bench.output import finish
 from app.interfaces.robots import ROBOTS
 from sim import SimWorld, list_scenes
@@ -235,7 +235,7 @@ def run(cfg: SimBenchConfig) -> dict:
 
 def main(argv: list[str]) -> int:
     """Entry point of ``ddpmi bench sim``."""
-    cfg = tyro.cli(SimBenchConfig, args=argv, prog="ddpmi bench sim")
+    cfg = parse(SimBenchConfig, argv, "ddpmi bench sim")
     return finish(run(cfg), cfg.json, _print)
 
 

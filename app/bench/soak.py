@@ -30,8 +30,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import tyro
 
+from app.backend.cli.args import parse
+from app.backend.session.presets import DEFAULT_METHOD, MethodName
 from app.bench.output import finish, print_fields
 
 
@@ -49,7 +50,7 @@ class SoakConfig:
     """Robot."""
     scene: str = "free"
     """Scene."""
-    method: str = "paper"
+    method: MethodName = DEFAULT_METHOD
     """Controller preset."""
     render: bool = True
     """Close the loop through the rendered camera and the tracker (False: ground truth)."""
@@ -220,7 +221,7 @@ def _figures(cfg, sim_s, samples, counts, wall_s, steps, health, size_mb) -> dic
 
 def main(argv: list[str]) -> int:
     """``ddpmi bench soak [--quick] [--json] ...``."""
-    cfg = tyro.cli(SoakConfig, args=argv, prog="ddpmi bench soak", description=__doc__)
+    cfg = parse(SoakConfig, argv, "ddpmi bench soak", __doc__)
     if cfg.load > 0:
         from app.bench.soak_load import run_load
 

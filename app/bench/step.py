@@ -18,8 +18,8 @@ import platform
 import time
 
 import numpy as np
-import tyro
 
+from app.backend.cli.args import parse
 from app.bench.output import finish
 from app.control.config import ControllerConfig, QPBackend, paper_config
 from app.control.controller import DDPMIController
@@ -106,7 +106,7 @@ def run(cfg: StepBenchConfig) -> dict:
 
 def main(argv: list[str]) -> int:
     """Entry point of ``ddpmi bench step``."""
-    cfg = tyro.cli(StepBenchConfig, args=argv, prog="ddpmi bench step")
+    cfg = parse(StepBenchConfig, argv, "ddpmi bench step")
     return finish(run(cfg), cfg.json, _print)
 
 

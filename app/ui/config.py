@@ -6,6 +6,7 @@ import dataclasses
 import pathlib
 from typing import Literal
 
+from app.backend.crtk.session import CrtkSessionConfig
 from app.backend.engine.config import EngineConfig
 from app.interfaces.robots import RobotName
 
@@ -61,8 +62,8 @@ class ConsoleConfig:
     sensor_noise_mm: float | None = None
     """With ``--feedback em|fbg``: the sensor's noise, mm (EM per-axis σ, FBG σ at the tip;
     None: the defaults of sim.sensors)."""
-    method: str = "ddpmi"
-    """Controller preset: ``paper`` (the paper's configuration) or ``ddpmi`` (our default)."""
+    method: Literal["ddpmi", "paper"] = "ddpmi"
+    """Controller preset: ddpmi (our default) or paper (the paper's configuration)."""
     seed: int = 0
     """Random seed (camera perturbation, noise)."""
     host: str = "127.0.0.1"
@@ -87,3 +88,6 @@ class ConsoleConfig:
     ``method`` is set from ``--method``)."""
     gui: GuiConfig = dataclasses.field(default_factory=GuiConfig)
     """GUI refresh rates and looks."""
+    crtk: CrtkSessionConfig = dataclasses.field(default_factory=CrtkSessionConfig)
+    """With ``--arm crtk``: namespace, transport (ros1 | rosbridge), URIs, joint map, camera
+    topic (the same options as ``ddpmi run``)."""

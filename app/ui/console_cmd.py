@@ -12,8 +12,7 @@ import sys
 import threading
 from typing import Any
 
-import tyro
-
+from app.backend.cli.args import parse
 from app.ui.config import ConsoleConfig
 from app.ui.launch import ConsoleApp
 
@@ -38,7 +37,7 @@ def _banner(urls: Any, cfg: ConsoleConfig) -> str:
 
 def main(argv: list[str]) -> int:
     """Entry point of ``ddpmi console``."""
-    cfg = tyro.cli(ConsoleConfig, args=argv, prog="ddpmi console")
+    cfg = parse(ConsoleConfig, argv, "ddpmi console")
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     stop = threading.Event()
     previous = {}

@@ -81,6 +81,7 @@ class ConsoleApp:
             render=True,
             realtime=cfg.arm == "sim",
             control_hz=hz,
+            crtk_config=cfg.crtk,
             feedback=cfg.feedback,
             sensor_noise_mm=cfg.sensor_noise_mm,
         )

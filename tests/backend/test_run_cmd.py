@@ -94,7 +94,7 @@ def test_rendered_run_with_fixed_target():
         "--robot", "cm3", "--scene", "free", "--target", "160,120", "--max-steps", "10", "--json"
     )
     assert p.returncode == 0, p.stderr
-    _check(json.loads(p.stdout), "cm3", "free", "paper", 0)
+    _check(json.loads(p.stdout), "cm3", "free", "ddpmi", 0)
 
 
 def test_target_and_radius_together_is_a_mixed_goal():
@@ -117,7 +117,7 @@ def test_target_and_radius_together_is_a_mixed_goal():
 def test_radius_goal():
     p = ddpmi("--robot", "cm3", "--radius", "300", "--max-steps", "10", "--no-render", "--json")
     assert p.returncode == 0, p.stderr
-    _check(json.loads(p.stdout), "cm3", "free", "paper", 0)
+    _check(json.loads(p.stdout), "cm3", "free", "ddpmi", 0)
 
 
 @pytest.mark.parametrize(
@@ -128,7 +128,7 @@ def test_radius_goal():
         (["--target", "500,10"], "outside"),
         (["--target", "random", "--radius", "300"], "mixed"),
         ([], "exactly one"),
-        (["--target", "random", "--method", "magic"], "unknown method"),
+        (["--target", "random", "--method", "magic"], "invalid choice"),
         (["--target", "random", "--robot", "nope"], "robot"),
         (["--target", "random", "--scene", "no_such_scene"], "no_such_scene"),
         (["--target", "random", "--max-steps", "many"], "max-steps"),

@@ -24,6 +24,8 @@ def recording(tmp_path_factory):
     out = tmp_path_factory.mktemp("rec") / "session"
     p = ddpmi(
         "run",
+        "--method",
+        "paper",
         "--robot",
         "endowrist5",
         "--scene",

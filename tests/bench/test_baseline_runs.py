@@ -56,5 +56,5 @@ def test_cli_rejects_an_unknown_method():
         timeout=120,
         check=False,
     )
-    assert proc.returncode == 2 and "unknown method" in proc.stderr
+    assert proc.returncode == 2 and "invalid choice" in proc.stderr and "ddpmi" in proc.stderr
     assert proc.stdout.strip() == "" or json.loads(proc.stdout)  # nothing half-printed

@@ -8,7 +8,7 @@ from app.bench.soak import SoakConfig, run
 
 
 def test_a_short_soak_keeps_memory_bounded_and_keeps_converging():
-    res = run(SoakConfig(sim_s=40.0, sample_s=4.0, retarget_s=15.0))
+    res = run(SoakConfig(sim_s=40.0, sample_s=4.0, retarget_s=15.0, method="paper"))
     assert res["steps"] == 600 and res["record"] and res["render"]
     assert res["rss_growth_mb"] < 50.0, res["samples"]  # generous: the hour target is < 50 MB
     assert res["converged"] >= 2 and res["faults"] == 0

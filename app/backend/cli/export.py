@@ -16,6 +16,7 @@ from typing import Annotated, Literal
 import pandas as pd
 import tyro
 
+from app.backend.cli.args import parse
 from app.backend.recording.errors import RecordingError
 
 
@@ -58,7 +59,7 @@ def read_table(path: str | Path) -> pd.DataFrame:
 
 def main(argv: list[str]) -> int:
     """Run ``ddpmi export``; exit code 0, or 2 with a message naming what is wrong."""
-    args = tyro.cli(ExportArgs, args=argv, prog="ddpmi export", description=__doc__)
+    args = parse(ExportArgs, argv, "ddpmi export", __doc__)
     from app.backend.recording.reader import load_recording
 
     try:

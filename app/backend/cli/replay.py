@@ -20,6 +20,7 @@ from typing import Annotated, Literal
 
 import tyro
 
+from app.backend.cli.args import parse
 from app.backend.recording.errors import RecordingError
 from app.backend.rerun_log.config import RerunLogConfig, ViewerConfig
 
@@ -70,7 +71,7 @@ def _view(args: ReplayArgs, rec) -> int:
 
 def main(argv: list[str]) -> int:
     """Run ``ddpmi replay``."""
-    args = tyro.cli(ReplayArgs, args=argv, prog="ddpmi replay", description=__doc__)
+    args = parse(ReplayArgs, argv, "ddpmi replay", __doc__)
     from app.backend.recording.reader import load_recording
 
     try:

@@ -10,14 +10,13 @@ import json
 import logging
 import sys
 
-import tyro
-
+from app.backend.cli.args import parse
 from app.backend.session.headless import RunConfig, RunError, run_session
 
 
 def main(argv: list[str]) -> int:
     """Parse ``argv``, run the session, print the result."""
-    cfg = tyro.cli(RunConfig, args=argv, prog="ddpmi run", description=__doc__)
+    cfg = parse(RunConfig, argv, "ddpmi run", __doc__)
     logging.basicConfig(
         level=logging.WARNING, stream=sys.stderr, format="%(levelname)s %(message)s"
     )

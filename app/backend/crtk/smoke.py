@@ -217,11 +217,10 @@ def run_checks(transport: tp.Transport, args: SmokeArgs) -> list[Check]:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point (see the module docstring)."""
-    import tyro
-
+    from app.backend.cli.args import parse
     from app.backend.crtk._rospy import RosUnavailable
 
-    args = tyro.cli(SmokeArgs, args=argv, prog="python -m app.backend.crtk.smoke")
+    args = parse(SmokeArgs, argv, "python -m app.backend.crtk.smoke")
     try:
         transport = args.open_transport()
     except RosUnavailable as exc:

@@ -27,8 +27,8 @@ class EngineConfig:
     """In CONVERGED, control resumes only when EDE exceeds this many ε (hysteresis)."""
     event_history: int = 500
     """Events kept for ``recent_events`` (the API and GUI show them)."""
-    method: str = "paper"
-    """Controller preset name, stored with the session (``paper``, ``ddpmi``, ...)."""
+    method: str = "ddpmi"
+    """Controller preset name, stored with the session (`ddpmi`, `paper`, ...)."""
     feedback_timeout_s: float = 0.25
     """Arm feedback (``measured_js``/``setpoint_js``) older than this holds the arm, s
     (the dVRK publishes at 100 Hz; the simulator's is always fresh)."""

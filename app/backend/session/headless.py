@@ -24,7 +24,13 @@ from app.backend.session.goal_options import (
     option_goal_command,
     option_goal_result,
 )
-from app.backend.session.presets import SIM_ONLY, controller_factory, method_config
+from app.backend.session.presets import (
+    DEFAULT_METHOD,
+    SIM_ONLY,
+    MethodName,
+    controller_factory,
+    method_config,
+)
 from app.control.phase_scoring import intervals_from_flags
 from app.interfaces.robots import RobotName
 
@@ -43,10 +49,10 @@ class RunConfig:
     """Overlay goal: ``U,V`` in px, or ``random`` (a reachable target sampled from the seed)."""
     radius: float | None = None
     """Shape goal: radius of curvature 1/κd, px (the paper uses 300)."""
-    method: str = "paper"
-    """Controller: ``paper`` (the paper's configuration), ``ddpmi`` (our default), or a
-    baseline: ``yip2014`` (Yip & Camarillo), ``oracle`` (true Jacobian, sim only), ``pmd``
-    (nominal model + true camera, sim only)."""
+    method: MethodName = DEFAULT_METHOD
+    """Controller: ddpmi (our default), paper (the paper's configuration), or a baseline:
+    yip2014 (Yip & Camarillo), oracle (true Jacobian, sim only), pmd (nominal model + true
+    camera, sim only)."""
     arm: Literal["sim", "crtk"] = "sim"
     """``sim``: the embedded MuJoCo robot; ``crtk``: a (simulated or real) dVRK over CRTK."""
     seed: int = 0

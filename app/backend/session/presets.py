@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, Literal, get_args
 
 import numpy as np
 
@@ -26,7 +26,11 @@ SIM_ONLY = ("oracle", "pmd")
 #: Settle time of the oracle's finite differences, s: 0.25 s matches 0.8 s to 1e-3 on
 #: endowrist5 at a third of the cost (cm3 creeps under tendon friction at any setting).
 ORACLE_SETTLE_S = 0.25
-METHODS = ("paper", "ddpmi", *BASELINES)
+#: Every ``--method``: the two DD-PMI presets, then the baselines.
+MethodName = Literal["ddpmi", "paper", "yip2014", "oracle", "pmd"]
+METHODS: tuple[str, ...] = get_args(MethodName)
+#: The preset every command uses unless told otherwise.
+DEFAULT_METHOD: MethodName = "ddpmi"
 
 #: Per-robot |Δθ| bound of one control step, in the order of the arm's controlled inputs.
 #: endowrist5: (wrist pitch rad, wrist yaw rad, roll rad); cm3: (tendon A m, tendon B m, roll rad).

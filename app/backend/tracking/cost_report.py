@@ -15,8 +15,8 @@ import json
 from collections.abc import Sequence
 
 import numpy as np
-import tyro
 
+from app.backend.cli.args import parse
 from app.backend.tracking.color import ColorMarker
 from app.backend.tracking.cost import track_cost_ms
 from app.backend.tracking.lk import LucasKanadeTracker
@@ -108,7 +108,7 @@ class CostArgs:
 
 def main(argv: list[str] | None = None) -> int:
     """Print one JSON object: per-frame ms of each tracker per resolution, and ``frames``."""
-    args = tyro.cli(CostArgs, args=argv)
+    args = parse(CostArgs, argv, "python -m app.backend.tracking.cost_report")
     result = measure([(320, 240), (640, 480)], args.frames)
     result["frames"] = args.frames
     print(json.dumps(result))

@@ -71,6 +71,8 @@ def test_run_converges_through_the_bridge(dvrk_sim, render) -> None:
             "-m",
             "app.cli",
             "run",
+            "--method",
+            "paper",
             "--arm",
             "crtk",
             "--robot",

@@ -191,9 +191,9 @@ def run(args: DvrkSimArgs) -> int:
 
 def main(argv: list[str]) -> int:
     """``ddpmi dvrk-sim [options]`` (see ``--help``)."""
-    import tyro
+    from app.backend.cli.args import parse
 
-    args = tyro.cli(DvrkSimArgs, args=argv, prog="ddpmi dvrk-sim")
+    args = parse(DvrkSimArgs, argv, "ddpmi dvrk-sim")
     try:
         return run(args)
     except RosUnavailable as exc:

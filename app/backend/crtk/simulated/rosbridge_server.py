@@ -312,8 +312,7 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m app.backend.crtk.simulated.rosbridge_server [--host H] [--port P] [--ros-master-uri U]``."""
     import dataclasses
 
-    import tyro
-
+    from app.backend.cli.args import parse
     from app.backend.crtk._rospy import RosUnavailable
 
     @dataclasses.dataclass(frozen=True)
@@ -327,7 +326,7 @@ def main(argv: list[str] | None = None) -> int:
         ros_master_uri: str | None = None
         """ROS 1 master; None uses $ROS_MASTER_URI."""
 
-    args = tyro.cli(Args, args=argv)
+    args = parse(Args, argv, "python -m app.backend.crtk.simulated.rosbridge_server")
     try:
         server = RosbridgeServer(args.host, args.port, master=args.ros_master_uri).start()
     except RosUnavailable as exc:

@@ -1,0 +1,104 @@
+"""The ``ddpmi`` entry point: version, plain help text, the default method, console options."""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+from importlib.metadata import version
+from pathlib import Path
+
+import pytest
+
+from app.backend.cli.args import plain
+from app.cli import COMMANDS
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV = {**os.environ, "COLUMNS": "200", "PYTHONPATH": str(ROOT)}
+HELP = [[name] for name in COMMANDS if name not in ("bench", "replay")] + [
+    ["replay", "view"],
+    ["bench", "step"],
+    ["bench", "beyond"],
+    ["bench", "soak"],
+]
+
+
+def ddpmi(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "app.cli", *args],
+        cwd=ROOT,
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
+
+
+def test_version_is_the_installed_package_metadata():
+    p = ddpmi("--version")
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == f"ddpmi {version('ddpmi-console')}"
+
+
+@pytest.mark.parametrize("command", HELP, ids=" ".join)
+def test_help_has_no_markup_artefacts(command):
+    p = ddpmi(*command, "--help")
+    assert p.returncode == 0, p.stderr
+    assert "--" in p.stdout
+    for artefact in ("``", ":class:", ":func:", ":data:", ":mod:"):
+        assert artefact not in p.stdout, artefact
+
+
+def test_plain_renders_literals_and_roles_as_single_backticks():
+    assert plain("``a`` and :class:`~x.Y` or :func:`f`") == "`a` and `x.Y` or `f`"
+    assert plain(None) is None
+
+
+def test_run_help_lists_the_methods_and_defaults_to_ddpmi():
+    out = ddpmi("run", "--help").stdout
+    line = next(ln for ln in out.splitlines() if "--method" in ln)
+    assert "{ddpmi,paper,yip2014,oracle,pmd}" in line
+    assert "(default: ddpmi)" in out
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_console_takes_the_crtk_options_of_run():
+    """The console reaches the arm the options name: here a rosbridge URL nobody serves,
+    which must be the one in the error (not the ROS 1 default), with exit code 2."""
+    for command in ("run", "console"):
+        out = ddpmi(command, "--help").stdout
+        for option in (
+            "--crtk.arm.transport",
+            "--crtk.arm.rosbridge-url",
+            "--crtk.arm.ros-master-uri",
+            "--crtk.arm.arm",
+            "--crtk.joint-map",
+        ):
+            assert option in out, (command, option)
+    url = f"ws://127.0.0.1:{_free_port()}"
+    p = ddpmi(
+        "console",
+        "--arm",
+        "crtk",
+        "--crtk.arm.transport",
+        "rosbridge",
+        "--crtk.arm.rosbridge-url",
+        url,
+        "--crtk.arm.connect-timeout-s",
+        "1",
+        "--no-record",
+        "--port",
+        "0",
+        "--api-port",
+        "0",
+    )
+    assert p.returncode == 2, p.stderr
+    assert url in p.stderr and "rosbridge" in p.stderr
+    assert "GUI" not in p.stdout  # nothing was served
