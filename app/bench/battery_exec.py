@@ -11,7 +11,6 @@ from __future__ import annotations
 import concurrent.futures as cf
 import dataclasses
 import multiprocessing
-import sys
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
@@ -41,9 +40,9 @@ def crashed_row(spec: RunSpec, why: str) -> dict[str, Any]:
 
 
 def _bar(total: int, desc: str):
-    from tqdm import tqdm
+    from app.bench.progress import bar
 
-    return tqdm(total=total, desc=desc, file=sys.stderr, unit="run", dynamic_ncols=True)
+    return bar(total, desc, "run")
 
 
 Worker = Callable[[RunSpec], dict]

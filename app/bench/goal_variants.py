@@ -229,19 +229,19 @@ def _extras(spec: Spec, res: dict[str, Any], recs: list) -> dict[str, Any]:
 def run(cfg: GoalVariantsConfig) -> tuple[pathlib.Path, list[dict[str, Any]]]:
     """Run every spec, write results.json, report.md and the figures; returns the report path."""
     from app.bench.goal_variants_report import write_report
+    from app.bench.progress import note, track
 
     cfg.out.mkdir(parents=True, exist_ok=True)
     rows = []
     todo = specs(cfg)
-    for i, spec in enumerate(todo, 1):
+    for spec in track(todo, "beyond"):
         row = run_one(spec, cfg.max_steps, watchdog=cfg.watchdog)
         rows.append(row)
         state = row.get("error") or ("converged" if row.get("converged") else "not converged")
-        print(
-            f"[{i}/{len(todo)}] {spec.experiment} {spec.variant} {spec.run.get('robot')}"
+        note(
+            f"{spec.experiment} {spec.variant} {spec.run.get('robot')}"
             f" {spec.run.get('method')} seed {spec.run.get('seed')}: {state}"
-            f" ({row.get('steps')} steps, {row.get('wall_s')} s)",
-            file=sys.stderr,
+            f" ({row.get('steps')} steps, {row.get('wall_s')} s)"
         )
     (cfg.out / "results.json").write_text(json.dumps(rows, indent=1, default=float))
     return write_report(cfg.out, rows, vars_of(cfg)), rows

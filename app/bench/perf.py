@@ -161,8 +161,9 @@ def main(argv: list[str]) -> int:
             out = json.load(f)
     else:
         benches = {}
-        for name in names:
-            print(f"perf: running ddpmi bench {name} --json", file=sys.stderr)
+        from app.bench.progress import track
+
+        for name in track(names, "perf", unit="bench"):
             benches[name] = run_bench(name, cfg.timeout_s)
         out = {"machine": _machine(), "benches": benches, "summary": summarize(benches)}
     if cfg.markdown:

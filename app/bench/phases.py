@@ -60,6 +60,7 @@ def _log_runs(specs: Sequence[Any], out: pathlib.Path) -> None:
     from app.backend.engine import core as engine_mod
     from app.backend.session.headless import RunConfig, run_session
     from app.bench.battery_worker import _radius, benchmark_engine_config
+    from app.bench.progress import note, track
 
     benchmark_engine_config()
     pending: list[dict[str, Any]] = []
@@ -72,7 +73,7 @@ def _log_runs(specs: Sequence[Any], out: pathlib.Path) -> None:
     original = engine_mod.PhaseDetector
     engine_mod.PhaseDetector = LoggingDetector  # type: ignore[misc]
     try:
-        for spec in specs:
+        for spec in track(specs, "phases"):
             path = out / f"{spec.robot}__{spec.scene}__{spec.goal}__{spec.method}__{spec.seed}.npz"
             if path.exists():
                 continue
@@ -102,13 +103,12 @@ def _log_runs(specs: Sequence[Any], out: pathlib.Path) -> None:
             try:
                 result, _ = run_session(cfg, on_step=on_step)
             except Exception as exc:  # noqa: BLE001 - a run that cannot start is skipped
-                print(f"{path.name}: {type(exc).__name__}: {exc}", file=sys.stderr)
+                note(f"{path.name}: {type(exc).__name__}: {exc}")
                 continue
             _save(path, steps, {**result, "goal": spec.goal})
-            print(
+            note(
                 f"{path.name}: {len(steps)} steps, converged {result['converged']}, "
-                f"{time.perf_counter() - t0:.1f} s",
-                file=sys.stderr,
+                f"{time.perf_counter() - t0:.1f} s"
             )
     finally:
         engine_mod.PhaseDetector = original  # type: ignore[misc]

@@ -142,7 +142,9 @@ def run(cfg: SoakConfig) -> dict[str, Any]:
         since_goal = 0.0
         t_wall = time.perf_counter()
         t_start = t_wall
-        for k in range(n_steps):
+        from app.bench.progress import track
+
+        for k in track(range(n_steps), "soak", unit="step"):
             if k == 0 or since_goal >= cfg.retarget_s or engine.state is not EngineState.RUNNING:
                 if engine.state is EngineState.FAULT:
                     counts["faults"] += 1

@@ -57,6 +57,38 @@ def test_openapi_schema_is_served(served):
         assert path in schema["paths"], path
 
 
+def test_openapi_declares_errors_enums_and_typed_state(served):
+    """What a client generator needs: the error answers each route gives, the choices of
+    enum-like fields, and the shape of the state and the parameters."""
+    _, _, client = served
+    schema = client.get("/openapi.json").json()
+    paths, comps = schema["paths"], schema["components"]["schemas"]
+    for path in ("/api/target", "/api/start", "/api/mode", "/api/jog"):
+        assert {"401", "403", "409", "422", "504"} <= set(paths[path]["post"]["responses"]), path
+    assert {"401", "403", "409", "422", "504"} <= set(paths["/api/params"]["put"]["responses"])
+    assert {"401", "403", "400", "404"} <= set(paths["/api/recordings/{name}"]["get"]["responses"])
+
+    def enum_of(model: str, field: str) -> set[str]:
+        prop = comps[model]["properties"][field]
+        options = prop.get("anyOf", [prop])
+        return {v for o in options for v in o.get("enum", [])}
+
+    assert enum_of("ModeBody", "mode") == {"teleop", "autonomy"}
+    assert enum_of("ParamsBody", "j0_mode") == {"ones", "scaled", "identity", "matrix", "probe"}
+    assert enum_of("ParamsBody", "qp_backend") == {"daqp", "piqp"}
+    ok = paths["/api/state"]["get"]["responses"]["200"]["content"]["application/json"]
+    assert ok["schema"]["$ref"].endswith("/StateModel")
+    assert {"state", "phase", "jacobian", "ede", "events"} <= set(comps["StateModel"]["properties"])
+    params = paths["/api/params"]["get"]["responses"]["200"]["content"]["application/json"]
+    assert params["schema"]["$ref"].endswith("/ParamsModel")
+    # the typed models hold what the engine really answers
+    st = client.get("/api/state").json()
+    assert st["state"] in comps["EngineState"]["enum"] and isinstance(st["seed"], int)
+    assert set(client.get("/api/params").json()) == set(comps["ParamsModel"]["properties"])
+    bad = client.post("/api/mode", json={"mode": "warp"})
+    assert bad.status_code == 422 and "teleop" in bad.text
+
+
 def test_session_runs_through_the_api(served):
     engine, _, client = served
     assert client.post("/api/enable").status_code == 200

@@ -20,9 +20,31 @@ from typing import Annotated, Any
 
 from fastapi import FastAPI, Header, HTTPException, WebSocket, WebSocketDisconnect
 from fastapi_offline import FastAPIOffline
-from pydantic import BaseModel, ConfigDict, Field, FiniteFloat
+from pydantic import FiniteFloat
 
 from app.backend.access import AccessMiddleware, AccessPolicy
+from app.backend.api.models import (
+    ACCESS,
+    COMMAND,
+    CommandResponse,
+    ControlBody,
+    CurvatureBody,
+    EnableBody,
+    JogBody,
+    MixedBody,
+    ModeBody,
+    NoGoBody,
+    ParamsBody,
+    ParamsModel,
+    PathBody,
+    SensorTargetBody,
+    SessionBody,
+    ShapeBody,
+    StateModel,
+    TargetBody,
+    WaypointsBody,
+    errors,
+)
 from app.backend.engine import SessionEngine
 from app.backend.engine import commands as c
 from app.backend.recording.index import RecordingNameError, list_recordings, recording_info
@@ -30,120 +52,6 @@ from app.backend.recording.index import RecordingNameError, list_recordings, rec
 log = logging.getLogger(__name__)
 
 _STATUS = {"invalid": 422, "denied": 403, "conflict": 409, "timeout": 504, "error": 500}
-
-
-class _Body(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
-
-class TargetBody(_Body):
-    """An image-plane target for the tip, px."""
-
-    u: FiniteFloat
-    v: FiniteFloat
-
-
-class WaypointsBody(_Body):
-    """Targets visited in order, px."""
-
-    waypoints: list[tuple[FiniteFloat, FiniteFloat]] = Field(min_length=1, max_length=1000)
-
-
-class CurvatureBody(_Body):
-    """A shape goal: ``radius_px`` (1/κ, px) or ``kappa`` (1/px), exactly one."""
-
-    radius_px: FiniteFloat | None = None
-    kappa: FiniteFloat | None = None
-
-
-class ShapeBody(_Body):
-    """S-shape goal: signed radii (px) of the two segments; ``eps`` in 1/kpx."""
-
-    radii: tuple[float, float]
-    eps: FiniteFloat | None = Field(default=None, gt=0.0)
-
-
-class MixedBody(_Body):
-    """Tip target (px) and radius of curvature (px) at once."""
-
-    u: FiniteFloat
-    v: FiniteFloat
-    radius_px: FiniteFloat
-    curvature_weight: FiniteFloat | None = Field(default=None, gt=0.0)
-
-
-class SensorTargetBody(_Body):
-    """3-D tip goal in the sensor frame (``--feedback em|fbg`` sessions), mm."""
-
-    x: FiniteFloat
-    y: FiniteFloat
-    z: FiniteFloat
-    eps: FiniteFloat | None = Field(default=None, gt=0.0)
-
-
-class PathBody(_Body):
-    """A moving target: rows ``[t_s, u, v]`` px (or ``[t_s, x, y, z]`` mm)."""
-
-    points: list[list[FiniteFloat]] = Field(min_length=2, max_length=100_000)
-    dynamic: bool = True
-
-
-class SessionBody(_Body):
-    """Choose robot, scene and seed (any may be omitted)."""
-
-    robot: str | None = Field(default=None, max_length=64)
-    scene: str | None = Field(default=None, max_length=512)
-    seed: int | None = Field(default=None, ge=0, le=2**31 - 1)
-
-
-class JogBody(_Body):
-    """Teleop: move one controlled input by ``delta`` (rad or m)."""
-
-    joint: int | str
-    delta: FiniteFloat
-
-
-class ModeBody(_Body):
-    """``teleop`` or ``autonomy``."""
-
-    mode: str
-
-
-class ControlBody(_Body):
-    """Ask for control; ``force`` takes it over."""
-
-    force: bool = False
-
-
-class NoGoBody(_Body):
-    """No-go rectangles ``(u_min, v_min, u_max, v_max)`` px."""
-
-    rects: list[tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat]] = Field(max_length=32)
-
-
-class EnableBody(_Body):
-    """Enable (and home) the arm."""
-
-    home: bool = True
-
-
-class ParamsBody(_Body):
-    """Controller parameters; omitted fields keep their value."""
-
-    beta: FiniteFloat | None = Field(default=None, ge=0.0, le=1.0)
-    j0_mode: str | None = None
-    j0_scale: FiniteFloat | None = None
-    step_max: list[FiniteFloat] | None = None
-    eps_px: FiniteFloat | None = Field(default=None, ge=0.0)
-    filter_lambda: FiniteFloat | None = Field(default=None, gt=0.0)
-    qp_backend: str | None = None
-
-
-class CommandResponse(BaseModel):
-    """What the engine said."""
-
-    ok: bool
-    message: str
 
 
 Client = Annotated[str | None, Header(alias="X-DDPMI-Client", max_length=64)]
@@ -173,12 +81,12 @@ def create_app(
     def src(client: str | None) -> str:
         return f"api:{client}" if client else "api"
 
-    @app.get("/api/state")
+    @app.get("/api/state", response_model=StateModel, responses=errors(*ACCESS))
     def get_state() -> dict[str, Any]:
         """Mode, state, phase, step, EDE, YMM, Ĵ, θ, target and recent events."""
         return engine.snapshot().as_json()
 
-    @app.post("/api/session")
+    @app.post("/api/session", responses=errors(*COMMAND))
     def post_session(body: SessionBody, x_ddpmi_client: Client = None) -> CommandResponse:
         """Rebuild the session on another robot, scene or seed (not while running)."""
         return send(
@@ -187,7 +95,7 @@ def create_app(
             )
         )
 
-    @app.post("/api/target")
+    @app.post("/api/target", responses=errors(*COMMAND))
     def post_target(
         body: TargetBody | WaypointsBody | list[tuple[FiniteFloat, FiniteFloat]],
         x_ddpmi_client: Client = None,
@@ -202,19 +110,19 @@ def create_app(
             c.SetWaypoints(points=tuple(tuple(p) for p in points), source=src(x_ddpmi_client))
         )
 
-    @app.post("/api/curvature")
+    @app.post("/api/curvature", responses=errors(*COMMAND))
     def post_curvature(body: CurvatureBody, x_ddpmi_client: Client = None) -> CommandResponse:
         """``{radius_px}`` or ``{kappa}``."""
         return send(
             c.SetCurvature(radius_px=body.radius_px, kappa=body.kappa, source=src(x_ddpmi_client))
         )
 
-    @app.post("/api/shape")
+    @app.post("/api/shape", responses=errors(*COMMAND))
     def post_shape(body: ShapeBody, x_ddpmi_client: Client = None) -> CommandResponse:
         """S-shape goal (two signed radii, px; ``inf`` for a straight segment)."""
         return send(c.SetShape(radii=tuple(body.radii), eps=body.eps, source=src(x_ddpmi_client)))
 
-    @app.post("/api/mixed")
+    @app.post("/api/mixed", responses=errors(*COMMAND))
     def post_mixed(body: MixedBody, x_ddpmi_client: Client = None) -> CommandResponse:
         """Tip here, with this bend."""
         return send(
@@ -227,7 +135,7 @@ def create_app(
             )
         )
 
-    @app.post("/api/sensor_target")
+    @app.post("/api/sensor_target", responses=errors(*COMMAND))
     def post_sensor_target(
         body: SensorTargetBody, x_ddpmi_client: Client = None
     ) -> CommandResponse:
@@ -238,7 +146,7 @@ def create_app(
             )
         )
 
-    @app.post("/api/path")
+    @app.post("/api/path", responses=errors(*COMMAND))
     def post_path(body: PathBody, x_ddpmi_client: Client = None) -> CommandResponse:
         """Follow a moving target (rows ``[t_s, u, v]``, strictly increasing time)."""
         return send(
@@ -262,7 +170,7 @@ def create_app(
     for name, cls in simple.items():
         _add_simple(app, name, cls, send, src)
 
-    @app.post("/api/enable")
+    @app.post("/api/enable", responses=errors(*COMMAND))
     def post_enable(
         body: EnableBody | None = None, x_ddpmi_client: Client = None
     ) -> CommandResponse:
@@ -270,17 +178,17 @@ def create_app(
         home = True if body is None else body.home
         return send(c.Enable(home=home, source=src(x_ddpmi_client)))
 
-    @app.post("/api/jog")
+    @app.post("/api/jog", responses=errors(*COMMAND))
     def post_jog(body: JogBody, x_ddpmi_client: Client = None) -> CommandResponse:
         """Teleop jog of one joint."""
         return send(c.Jog(joint=body.joint, delta=body.delta, source=src(x_ddpmi_client)))
 
-    @app.post("/api/mode")
+    @app.post("/api/mode", responses=errors(*COMMAND))
     def post_mode(body: ModeBody, x_ddpmi_client: Client = None) -> CommandResponse:
         """Switch teleop / autonomy (smooth hand-over)."""
-        return send(c.SetMode(mode=body.mode, source=src(x_ddpmi_client)))  # type: ignore[arg-type]
+        return send(c.SetMode(mode=body.mode, source=src(x_ddpmi_client)))
 
-    @app.post("/api/control")
+    @app.post("/api/control", responses=errors(*COMMAND))
     def post_control(
         body: ControlBody | None = None, x_ddpmi_client: Client = None
     ) -> CommandResponse:
@@ -288,19 +196,19 @@ def create_app(
         force = bool(body and body.force)
         return send(c.AcquireControl(force=force, source=src(x_ddpmi_client)))
 
-    @app.post("/api/nogo")
+    @app.post("/api/nogo", responses=errors(*COMMAND))
     def post_nogo(body: NoGoBody, x_ddpmi_client: Client = None) -> CommandResponse:
         """Replace the no-go rectangles."""
         return send(
             c.SetNoGo(rects=tuple(tuple(r) for r in body.rects), source=src(x_ddpmi_client))
         )
 
-    @app.get("/api/params")
+    @app.get("/api/params", response_model=ParamsModel, responses=errors(*ACCESS))
     def get_params() -> dict[str, Any]:
         """The controller parameters in force."""
         return _params_dict(engine.controller_config)
 
-    @app.put("/api/params")
+    @app.put("/api/params", response_model=ParamsModel, responses=errors(*COMMAND))
     def put_params(body: ParamsBody, x_ddpmi_client: Client = None) -> dict[str, Any]:
         """Change parameters; returns the parameters in force."""
         step_max = None if body.step_max is None else tuple(body.step_max)
@@ -318,12 +226,12 @@ def create_app(
         )
         return _params_dict(engine.controller_config)
 
-    @app.get("/api/recordings")
+    @app.get("/api/recordings", responses=errors(*ACCESS))
     def get_recordings() -> list[dict[str, Any]]:
         """Recordings in the recordings folder, newest first."""
         return list_recordings(rec_dir)
 
-    @app.get("/api/recordings/{name}")
+    @app.get("/api/recordings/{name}", responses=errors(*ACCESS, 400, 404))
     def get_recording(name: str) -> dict[str, Any]:
         """One recording's manifest (names outside the recordings folder are refused)."""
         try:
@@ -354,7 +262,7 @@ def _add_simple(app: FastAPI, name: str, cls: type, send, src) -> None:
 
     route.__name__ = f"post_{name}"
     route.__doc__ = (cls.__doc__ or name).strip().splitlines()[0]
-    app.post(f"/api/{name}")(route)
+    app.post(f"/api/{name}", responses=errors(*COMMAND))(route)
 
 
 def _params_dict(cfg: Any) -> dict[str, Any]:
