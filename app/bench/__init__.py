@@ -20,6 +20,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "perf": ("app.bench.perf", "one summary of every performance figure"),
     "beyond": ("app.bench.goal_variants", "S-shape/mixed goals, EM/FBG sensors, moving targets"),
     "phases": ("app.bench.phases", "contact detection: log the detector inputs, replay offline"),
+    "reach": ("app.bench.reach", "time to target: click -> CONVERGED in the real-time console"),
 }
 
 
@@ -36,5 +37,11 @@ def main(argv: list[str]) -> int:
         print(
             f"ddpmi bench: unknown benchmark {name!r}; one of {', '.join(BENCHES)}", file=sys.stderr
         )
+        return 2
+    from app.bench.needs import missing
+
+    why = missing(name) if not {"-h", "--help"} & set(rest) else None
+    if why is not None:
+        print(why, file=sys.stderr)
         return 2
     return int(importlib.import_module(BENCHES[name][0]).main(rest) or 0)
