@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import pathlib
 import threading
+import time
 from typing import Any
 
 import rich
@@ -28,6 +29,7 @@ from app.ui.config import GuiConfig
 from app.ui.layout import VIEWS, build_client_gui, set_view, watch_canvas
 from app.ui.live_image import LiveImage
 from app.ui.notices import EventWatcher
+from app.ui.phase_lane import PhaseLane
 from app.ui.pixel import ray_to_pixel
 from app.ui.refresh import RefreshThread
 from app.ui.rolling import RollingSeries
@@ -96,6 +98,7 @@ class Console:
         self.sessions: dict[int, ClientSession] = {}
         self._sessions_lock = threading.Lock()
         self.series = RollingSeries(self.gui.plot_points)
+        self.lane = PhaseLane()
         self.events = EventWatcher(self)
         snap = engine.snapshot(events=0)
         self.live = LiveImage(
@@ -228,6 +231,11 @@ class Console:
                 6,
             )
             return
+        if s.tool.mode == "target" and hit.inside:
+            warning = self.live.reach.check(s.source, hit.u, hit.v, time.monotonic())
+            if warning is not None:  # held: nothing moves until the same click comes again
+                s.notify("Far outside the reached region", warning, "warning", 8)
+                return
         s.rapid_click()
         out = s.tool.click(hit, snap.nogo)
         self.show_draft(s)
@@ -268,6 +276,8 @@ class Console:
         view = read_status(snap)
         if snap.latest is not None:
             self.series.add(view.step, view.t_s, view.ede, view.ymm)
+            self.lane.add(view.step, view.phase)
+        view = view._replace(lane=self.lane.segments())
         t, ede, ymm = self.series.arrays()
         events = list(snap.events)
         self.events.check()
@@ -285,6 +295,7 @@ class Console:
         """The engine's parts were swapped (``ChooseSession``): rebuild what depends on them."""
         self._session_id = snap.session_id
         self.series.clear()
+        self.lane.clear()
         self.live.reset(snap.resolution)
         self.scene3d.build(snap.world, self.live.plane)
         self._set_initial_camera()

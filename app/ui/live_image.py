@@ -24,8 +24,10 @@ from app.backend.engine.snapshot import EngineSnapshot
 from app.backend.goals.goal import GoalError, goal_indices
 from app.backend.goals.shape_fit import fitted_arcs
 from app.backend.rerun_log.geometry import circumcircle, shape_points
+from app.ui.jacobian_arrows import jacobian_arrows
 from app.ui.overlay import OverlayData, render_overlay
 from app.ui.pixel import ImagePlane
+from app.ui.reach_hint import ReachHint
 
 IMAGE_NODE = "/camera/image"
 
@@ -69,7 +71,12 @@ def _goal_target(goal: Any) -> tuple[float, float] | None:
 
 
 def overlay_for(
-    snap: EngineSnapshot, sample: Any, trace: np.ndarray | None, draft=(), draft_path: bool = False
+    snap: EngineSnapshot,
+    sample: Any,
+    trace: np.ndarray | None,
+    draft=(),
+    draft_path: bool = False,
+    reach: np.ndarray | None = None,
 ) -> OverlayData:
     """Overlay data of the live view from one snapshot of the engine.
 
@@ -99,6 +106,8 @@ def overlay_for(
         nogo=nogo,
         draft=tuple(draft),
         draft_path=draft_path,
+        arrows=() if points is None else jacobian_arrows(snap),
+        reach=None if points is None else reach,
     )
 
 
@@ -139,6 +148,8 @@ class LiveImage:
         """What was drawn last: the overlay data and the image (upscaled frame with the
         overlays, before encoding), assigned together."""
         self.plane = ImagePlane(resolution)
+        self.reach = ReachHint(resolution)
+        """Where the tip has been this session (the far-click warning reads it)."""
         self.handle = self._add_node(placeholder(resolution))
 
     def _add_node(self, image: np.ndarray) -> viser.ImageHandle:
@@ -162,6 +173,7 @@ class LiveImage:
             self._trace.clear()
             self._draft, self._draft_path = (), False
             self._last_index, self._last_overlay = False, None
+        self.reach = ReachHint(tuple(resolution))
         if tuple(resolution) != self.plane.resolution:
             self.plane = ImagePlane(tuple(resolution))
             self.handle.remove()
@@ -207,11 +219,12 @@ class LiveImage:
             if new_frame and p is not None and p.shape[-1] == 2 and tip is not None:
                 if tip < len(p) and np.all(np.isfinite(p[tip])):
                     self._trace.append((float(p[tip, 0]), float(p[tip, 1])))
+                    self.reach.add(float(p[tip, 0]), float(p[tip, 1]))
             trace = np.asarray(self._trace, dtype=float) if self._trace else None
             draft, draft_path = self._draft, self._draft_path
         self.redraws += not new_frame and self._last_index is not False
         self._last_index, self._last_overlay, self._drawn_at = index, overlay, now
-        data = overlay_for(snap, sample, trace, draft, draft_path)
+        data = overlay_for(snap, sample, trace, draft, draft_path, self.reach.hull())
         drawn = render_overlay(image, data, scale=self.scale)
         self.last_drawn = (data, drawn)
         before = self.handle._data

@@ -33,6 +33,9 @@ ARCS = (CIRCLE, (90, 230, 190))
 PATH = (200, 110, 255)
 NOGO = (255, 40, 40)
 DRAFT = (255, 255, 255)
+#: Ĵ arrows, one colour per joint.
+JOINTS = ((255, 90, 90), (90, 255, 120), (110, 170, 255), (255, 200, 90), (220, 120, 255))
+REACH = (170, 200, 210)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,6 +70,11 @@ class OverlayData:
     """Join the draft marks by a line (a path being drawn)."""
     caption: str = ""
     """Text in the top-left corner (e.g. ``"REPLAY step 120"``)."""
+    arrows: tuple[tuple[tuple[float, float], tuple[float, float]], ...] = ()
+    """Ĵ at the tip: per joint, from the tip to where steps of that joint move it
+    (:mod:`app.ui.jacobian_arrows`)."""
+    reach: np.ndarray | None = None
+    """Outline ``(K, 2)`` px of the region the tip has reached (:mod:`app.ui.reach_hint`)."""
 
 
 def _fx(u: float, v: float, scale: int) -> tuple[int, int]:
@@ -101,6 +109,18 @@ def _polyline(img: np.ndarray, pts: np.ndarray, colour, scale: int, t: int) -> N
         cv2.polylines(img, [np.array(q, np.int32)], False, colour, t, cv2.LINE_AA, _SHIFT)
 
 
+def _dashed(
+    img: np.ndarray, pts: np.ndarray, colour, scale: int, t: int, dash: float = 4.0
+) -> None:
+    """A dashed polyline through ``pts`` ``(K, 2)`` camera px (dashes ``dash`` px long)."""
+    pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+    for a, b in zip(pts[:-1], pts[1:], strict=False):
+        n = max(1, int(np.hypot(*(b - a)) // dash))
+        for k in range(0, n, 2):
+            p, q = a + (b - a) * k / n, a + (b - a) * min(k + 1, n) / n
+            cv2.line(img, _fx(*p, scale), _fx(*q, scale), colour, t, cv2.LINE_AA, _SHIFT)
+
+
 def render_overlay(frame: np.ndarray, data: OverlayData, scale: int = 2) -> np.ndarray:
     """A new ``(H*scale, W*scale, 3) uint8`` image: ``frame`` upscaled with ``data`` drawn on it.
 
@@ -123,6 +143,8 @@ def render_overlay(frame: np.ndarray, data: OverlayData, scale: int = 2) -> np.n
         cv2.rectangle(shade, a, b, NOGO, -1, cv2.LINE_AA, _SHIFT)
         cv2.addWeighted(shade, 0.25, img, 0.75, 0, dst=img)
         cv2.rectangle(img, a, b, NOGO, t, cv2.LINE_AA, _SHIFT)
+    if data.reach is not None and len(data.reach) >= 3:
+        _dashed(img, np.vstack([data.reach, data.reach[:1]]), REACH, s, max(1, t // 2))
     if data.trace is not None:
         _polyline(img, data.trace, TRACE, s, t)
     if data.path is not None and len(data.path):
@@ -194,6 +216,24 @@ def render_overlay(frame: np.ndarray, data: OverlayData, scale: int = 2) -> np.n
             cv2.circle(
                 img, _fx(*p, s), (4 if big else 3) * s * _ONE, colour, t, cv2.LINE_AA, _SHIFT
             )
+    for j, (a, b) in enumerate(data.arrows):
+        if not (_finite(a) and _finite(b)):
+            continue
+        colour = JOINTS[j % len(JOINTS)]
+        if np.hypot(b[0] - a[0], b[1] - a[1]) >= 1.0:
+            cv2.arrowedLine(
+                img, _fx(*a, s), _fx(*b, s), colour, t, cv2.LINE_AA, _SHIFT, tipLength=0.25
+            )
+        cv2.putText(
+            img,
+            str(j + 1),
+            (round(b[0] * s) + 2 * s, round(b[1] * s) - 2 * s),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.3 * s,
+            colour,
+            max(1, t // 2),
+            cv2.LINE_AA,
+        )
     if data.caption:
         cv2.putText(
             img,

@@ -18,15 +18,11 @@ from app.backend.engine.telemetry import SessionEvent
 from app.backend.goals.goal import Goal, GoalError, goal_indices
 from app.backend.goals.shape_fit import fitted_arcs
 from app.interfaces.features import FeatureSample
+from app.ui.phase_lane import PHASE_COLOURS as LANE_COLOURS
+from app.ui.phase_lane import Segment, lane_html
 
-#: Phase -> badge colour (the paper's phases; idle is grey).
-PHASE_COLOURS = {
-    "idle": "#868e96",
-    "learning": "#f08c00",
-    "converging": "#1c7ed6",
-    "contact": "#e03131",
-    "converged": "#2f9e44",
-}
+#: Phase -> badge colour (the paper's phases; idle is grey): the lane's colours.
+PHASE_COLOURS = LANE_COLOURS
 
 #: Engine state -> badge colour.
 STATE_COLOURS = {
@@ -85,6 +81,8 @@ class StatusView(NamedTuple):
     """Signed radii of the arcs fitted to the goal's body points, or ``""``."""
     feedback: str = "camera"
     """Feature source: ``camera``, or a 3-D sensor (``em``, ``fbg``)."""
+    lane: tuple[Segment, ...] = ()
+    """Recent phases as ``(phase, steps)`` (:class:`app.ui.phase_lane.PhaseLane`)."""
 
 
 def _stats(t: dict[str, Any] | None, unit: str) -> str:
@@ -201,7 +199,7 @@ def status_html(s: StatusView, role: str) -> str:
         alert = f'<div style="color:#e03131;font-weight:700">FAULT: {html.escape(s.fault)}</div>'
     return (
         f'<div style="font-size:0.9em" data-phase="{s.phase}" data-state="{s.state}">'
-        f'<div style="margin-bottom:4px">{phase} {state}</div>{alert}'
+        f'<div style="margin-bottom:4px">{phase} {state}</div>{lane_html(s.lane)}{alert}'
         f"<table>{table}</table>"
         f'<div style="margin-top:4px;color:#495057" data-role>{html.escape(role)}</div></div>'
     )
