@@ -13,8 +13,8 @@ import numpy as np
 
 from app.backend.engine.snapshot import EngineSnapshot
 
-#: Steps of each joint an arrow stands for.
-ARROW_STEPS = 10
+#: Steps of each joint an arrow stands for (2 s of full steps at 15 Hz).
+ARROW_STEPS = 30
 #: Longest arrow drawn, px (camera): a wild Ĵ during probing stays on the image.
 MAX_ARROW_PX = 120.0
 
@@ -27,8 +27,9 @@ def tip_rows(kind: str) -> slice | None:
     return slice(0, 2) if kind in ("target", "mixed") else None
 
 
-def jacobian_arrows(snap: EngineSnapshot) -> tuple[Arrow, ...]:
-    """One arrow per joint from the newest record's Ĵ at the tip; () when there is none."""
+def jacobian_arrows(snap: EngineSnapshot, tip_px: np.ndarray | None = None) -> tuple[Arrow, ...]:
+    """One arrow per joint from the newest record's Ĵ, at ``tip_px`` (the tip drawn on the
+    frame shown; None: the record's tip); () when there is none."""
     rec, goal = snap.latest, snap.goal
     tip = snap.roles.get("tip", ())
     if rec is None or goal is None or rec.jacobian is None or not len(tip) or snap.point_dim != 2:
@@ -38,7 +39,7 @@ def jacobian_arrows(snap: EngineSnapshot) -> tuple[Arrow, ...]:
     pts = np.asarray(rec.points, dtype=float)
     if rows is None or jac.ndim != 2 or jac.shape[0] < 2 or pts.ndim != 2 or tip[0] >= len(pts):
         return ()
-    base = pts[tip[0]]
+    base = pts[tip[0]] if tip_px is None else np.asarray(tip_px, dtype=float)
     step = snap.controller_config.step_max or (0.01,) * jac.shape[1]
     if not np.all(np.isfinite(base)) or len(step) != jac.shape[1]:
         return ()

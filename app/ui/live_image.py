@@ -70,6 +70,14 @@ def _goal_target(goal: Any) -> tuple[float, float] | None:
     return float(goal.gamma_d[0]), float(goal.gamma_d[1])
 
 
+def _arrows(snap: EngineSnapshot, points: Any, valid: Any) -> tuple:
+    """Ĵ's arrows at the tip as this frame shows it (none while the tip is not tracked)."""
+    tip = tip_index(snap.roles)
+    if points is None or tip is None or tip >= len(points) or not valid[tip]:
+        return ()
+    return jacobian_arrows(snap, points[tip])
+
+
 def overlay_for(
     snap: EngineSnapshot,
     sample: Any,
@@ -106,7 +114,7 @@ def overlay_for(
         nogo=nogo,
         draft=tuple(draft),
         draft_path=draft_path,
-        arrows=() if points is None else jacobian_arrows(snap),
+        arrows=_arrows(snap, points, valid),
         reach=None if points is None else reach,
     )
 

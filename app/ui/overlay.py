@@ -33,9 +33,9 @@ ARCS = (CIRCLE, (90, 230, 190))
 PATH = (200, 110, 255)
 NOGO = (255, 40, 40)
 DRAFT = (255, 255, 255)
-#: Ĵ arrows, one colour per joint.
-JOINTS = ((255, 90, 90), (90, 255, 120), (110, 170, 255), (255, 200, 90), (220, 120, 255))
-REACH = (170, 200, 210)
+#: Ĵ arrows, one colour per joint (none of them a marker's).
+JOINTS = ((255, 40, 40), (255, 140, 0), (255, 255, 255), (150, 60, 255), (120, 80, 40))
+REACH = (235, 245, 255)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -144,7 +144,7 @@ def render_overlay(frame: np.ndarray, data: OverlayData, scale: int = 2) -> np.n
         cv2.addWeighted(shade, 0.25, img, 0.75, 0, dst=img)
         cv2.rectangle(img, a, b, NOGO, t, cv2.LINE_AA, _SHIFT)
     if data.reach is not None and len(data.reach) >= 3:
-        _dashed(img, np.vstack([data.reach, data.reach[:1]]), REACH, s, max(1, t // 2))
+        _dashed(img, np.vstack([data.reach, data.reach[:1]]), REACH, s, t)
     if data.trace is not None:
         _polyline(img, data.trace, TRACE, s, t)
     if data.path is not None and len(data.path):

@@ -33,8 +33,8 @@ class ReachHint:
         self,
         resolution: tuple[int, int],
         *,
-        margin_frac: float = 0.25,
-        min_area_frac: float = 0.04,
+        margin_frac: float = 0.3,
+        min_area_frac: float = 0.005,
         confirm_s: float = 8.0,
     ) -> None:
         width, height = resolution

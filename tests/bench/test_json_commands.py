@@ -46,6 +46,11 @@ COMMANDS = [
         " --oracle-seeds 0 --study-seeds 0 --out {tmp}/battery",
         (pytest.mark.slow,),
     ),
+    (
+        "bench-reach",
+        "bench reach --json --robots endowrist5 --scenes free --targets 1 --timeout-s 3",
+        (),
+    ),
     ("bench-crtk", "bench crtk --json --n 10", (pytest.mark.ros,)),
     ("bench-gui", "bench gui --json --clicks 2", (pytest.mark.browser, pytest.mark.slow)),
 ]

@@ -66,7 +66,16 @@ def _start_console(**overrides):
     engine = EngineConfig(tracking_timeout_s=5.0, max_frame_latency_s=0.5)
     gui = GuiConfig(image_hz=12.5, status_hz=6.25, rapid_click_s=1.5)
     app = ConsoleApp(
-        ConsoleConfig(method="paper", port=0, api_port=0, engine=engine, gui=gui, **overrides)
+        ConsoleConfig(
+            **{
+                "method": "paper",
+                "port": 0,
+                "api_port": 0,
+                "engine": engine,
+                "gui": gui,
+                **overrides,
+            }
+        )
     )
     app.start()
     return app

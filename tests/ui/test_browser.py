@@ -220,7 +220,9 @@ def test_a_second_browser_is_read_only_until_handed_over(app, ui, chromium, arti
         )
         bd.wait_notification(page2, "took control")  # the hand-over notice, then clear them
         bd.close_notifications(page2)
-        bd.click_pixel(page2, s2, 250.0, 200.0)  # clear of the notification corner
+        # beside the tip: inside the region it has reached (a click far outside is held)
+        tip = np.asarray(engine.latest.points)[engine.parts.roles["tip"][0]]
+        bd.click_pixel(page2, s2, float(tip[0]) + 4.0, float(tip[1]) + 4.0)
         try:
             bd.wait_for(lambda: engine.goal is not goal, 30, "the new operator's target")
         except TimeoutError as exc:

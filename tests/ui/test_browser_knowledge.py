@@ -1,0 +1,134 @@
+"""What the controller knows, in a real browser on a real-time session: the Ĵ arrows at the
+tip, the phase lane beside the phase label, and the reached-region hint that holds a click
+far outside it until the operator clicks there again.
+
+Screenshots of each go to test-artifacts/ui/ (docs/screenshots/ has copies).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.ui import browser_driver as bd
+from app.ui.overlay import JOINTS
+
+pytestmark = [pytest.mark.browser, pytest.mark.timeout(300)]
+
+
+@pytest.fixture(scope="module")
+def app(tmp_path_factory, start_console):
+    console_app = start_console(
+        method="ddpmi", record=False, recordings=tmp_path_factory.mktemp("recordings")
+    )
+    yield console_app
+    console_app.stop()
+
+
+@pytest.fixture(scope="module")
+def ui(app, chromium, operator):
+    page, session = operator(app, chromium)
+    yield page, session
+    page.context.close()
+
+
+def _go(page, s, engine, u: float, v: float) -> None:
+    """Click a target and wait until the loop has it (and runs)."""
+    bd.close_notifications(page)
+    bd.click_pixel(page, s, u, v)
+    bd.wait_for(
+        lambda: engine.goal is not None and abs(engine.goal.gamma_d[0] - u) < 0.5, 30, "the goal"
+    )
+
+
+def _near(image: np.ndarray, colour, tol: int = 60) -> np.ndarray:
+    return np.all(np.abs(image.astype(int) - np.asarray(colour)) < tol, axis=2)
+
+
+def test_arrows_and_phase_lane_follow_the_learning(app, ui, artifacts):
+    page, s = ui
+    engine = app.engine
+    bd.open_tab(page, "Run")
+    page.get_by_role("button", name="Enable + home").click()
+    bd.wait_for(lambda: engine.state.value == "HOMED", 30, "the arm to home")
+    u, v = engine.parts.world.sample_target(np.random.default_rng(5))
+    _go(page, s, engine, u, v)
+    page.get_by_role("button", name="Start", exact=True).click()
+
+    # the lane shows the learning phase, then the phases after it, in order
+    def after_learning() -> list[str] | None:
+        phases = lane_phases(page)
+        if "learning" in phases and phases.index("learning") < len(phases) - 1:
+            return phases
+        return None
+
+    phases = bd.wait_for(after_learning, 90, "a phase after learning in the lane")
+    assert phases[-1] in ("converging", "contact", "converged"), phases
+
+    # one arrow per joint at the tip, drawn into the image the browser shows
+    def learnt_arrows():
+        d = app.console.live.last_drawn
+        if d is None or len(d[0].arrows) != 3:
+            return None
+        long = [j for j, (a, b) in enumerate(d[0].arrows) if np.hypot(*np.subtract(b, a)) > 8]
+        return (d, long) if len(long) >= 2 else None
+
+    (data, image), long = bd.wait_for(learnt_arrows, 90, "two arrows of a learnt Ĵ")
+    tip = data.points[data.tip_index]
+    assert all(np.allclose(a, tip) for a, _ in data.arrows)
+    scale = app.console.live.scale
+    x0, y0 = (int(max(0, tip[0] - 60) * scale), int(max(0, tip[1] - 60) * scale))
+    crop = image[y0 : int((tip[1] + 60) * scale), x0 : int((tip[0] + 60) * scale)]
+    assert all(_near(crop, JOINTS[j]).any() for j in long)
+    shot = str(artifacts / "jacobian_arrows.png")
+    bd.screenshot(page, shot)
+    from PIL import Image
+
+    page_px = np.asarray(Image.open(shot).convert("RGB"))
+    x, y = bd.pixel_to_page(page, s, *tip)
+    r = 70
+    around = page_px[int(y) - r : int(y) + r, int(x) - r : int(x) + r]
+    assert all(_near(around, JOINTS[j], 70).any() for j in long)  # and the page shows them
+    bd.wait_for(lambda: engine.state.value == "CONVERGED", 120, "convergence")
+    bd.wait_for(lambda: "converged" in lane_phases(page), 30, "the converged block in the lane")
+    bd.screenshot(page, str(artifacts / "phase_lane.png"))
+
+
+def lane_phases(page) -> list[str]:
+    lane = page.locator("[data-phase-lane] [data-lane-phase]")
+    return [lane.nth(i).get_attribute("data-lane-phase") for i in range(lane.count())]
+
+
+def test_a_click_far_outside_the_reached_region_is_held_until_repeated(app, ui, artifacts):
+    page, s = ui
+    engine = app.engine
+    rng = np.random.default_rng(8)
+    reach = app.console.live.reach
+    for _ in range(4):  # a few reachable targets until the visited region has an area
+        if reach.hull() is not None:
+            break
+        u, v = engine.parts.world.sample_target(rng)
+        _go(page, s, engine, u, v)
+        bd.wait_for(lambda: engine.state.value == "CONVERGED", 120, "convergence")
+    hull = reach.hull()
+    assert hull is not None, "the tip never covered an area"
+    w, h = engine.parts.resolution
+    corners = [(3.0, 3.0), (w - 4.0, 3.0), (3.0, h - 4.0), (w - 4.0, h - 4.0)]
+    far = max(corners, key=lambda p: reach.outside_px(*p))
+    assert reach.outside_px(*far) > reach.margin_px
+    before = engine.goal
+    bd.close_notifications(page)
+    bd.click_pixel(page, s, *far)
+    bd.wait_notification(page, "Far outside the reached region")
+    drawn = app.console.live.last_drawn[0]
+    assert drawn.reach is not None and len(drawn.reach) >= 3  # the outline is on the image
+    bd.screenshot(page, str(artifacts / "reach_hint.png"), clean=False)
+    assert engine.goal is before  # nothing was sent: nothing moves
+    bd.close_notifications(page)
+    bd.click_pixel(page, s, *far)  # the same click again: the operator means it
+    bd.wait_for(
+        lambda: engine.goal is not before and abs(engine.goal.gamma_d[0] - far[0]) < 0.5,
+        30,
+        "the confirmed far target",
+    )
+    page.get_by_role("button", name="Stop", exact=True).click()
