@@ -95,8 +95,10 @@ def test_arrows_and_phase_lane_follow_the_learning(app, ui, artifacts):
 
 
 def lane_phases(page) -> list[str]:
-    lane = page.locator("[data-phase-lane] [data-lane-phase]")
-    return [lane.nth(i).get_attribute("data-lane-phase") for i in range(lane.count())]
+    """The lane's blocks, read in one go (the status block is replaced at every tick)."""
+    return page.eval_on_selector_all(
+        "[data-phase-lane] [data-lane-phase]", "els => els.map(e => e.dataset.lanePhase)"
+    )
 
 
 def test_a_click_far_outside_the_reached_region_is_held_until_repeated(app, ui, artifacts):
