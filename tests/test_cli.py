@@ -102,3 +102,9 @@ def test_console_takes_the_crtk_options_of_run():
     assert p.returncode == 2, p.stderr
     assert url in p.stderr and "rosbridge" in p.stderr
     assert "GUI" not in p.stdout  # nothing was served
+
+
+def test_console_refuses_a_step_scale_out_of_range():
+    p = ddpmi("console", "--step-scale", "9", "--no-record", "--port", "0", "--api-port", "0")
+    assert p.returncode == 2 and "--step-scale must be in (0, 5]" in p.stderr
+    assert "GUI" not in p.stdout

@@ -41,6 +41,8 @@ class ReachConfig:
     """Targets per robot, scene and rate."""
     timeout_s: float = 30.0
     """A target not converged after this long counts as not converged, s."""
+    step_scale: tuple[float, ...] = (1.0,)
+    """Factors on the preset's per-step bounds to compare (`ddpmi console --step-scale`)."""
     seed: int = 0
     """Seed of the session and of the sampled targets."""
 
@@ -64,7 +66,9 @@ def _wait_converged(engine: Any, timeout_s: float) -> tuple[float | None, str]:
     return None, engine.state.value
 
 
-def run_case(robot: str, scene: str, hz: float, cfg: ReachConfig) -> dict[str, Any]:
+def run_case(
+    robot: str, scene: str, hz: float, cfg: ReachConfig, step_scale: float = 1.0
+) -> dict[str, Any]:
     """One console session: the time to each of ``cfg.targets`` targets."""
     from app.backend.engine import EngineConfig
     from app.backend.engine import commands as c
@@ -81,6 +85,7 @@ def run_case(robot: str, scene: str, hz: float, cfg: ReachConfig) -> dict[str, A
             api_port=0,
             record=False,
             engine=engine_cfg,
+            step_scale=step_scale,
         )
     )
     times: list[float | None] = []
@@ -131,6 +136,7 @@ def run_case(robot: str, scene: str, hz: float, cfg: ReachConfig) -> dict[str, A
         "robot": robot,
         "scene": scene,
         "control_hz": round(1.0 / period_s, 2),
+        "step_scale": step_scale,
         "loop_hz": measured_hz,
         "targets": len(times),
         "converged": len(done),
@@ -148,13 +154,20 @@ def run(cfg: ReachConfig) -> dict[str, Any]:
     from app.bench.step import _machine
 
     load_before = os.getloadavg()
-    cases = [(r, s, hz) for r in cfg.robots for s in cfg.scenes for hz in cfg.control_hz]
+    cases = [
+        (r, s, hz, k)
+        for r in cfg.robots
+        for s in cfg.scenes
+        for hz in cfg.control_hz
+        for k in cfg.step_scale
+    ]
     rows = []
-    for robot, scene, hz in track(cases, "reach", unit="case"):
-        row = run_case(robot, scene, hz, cfg)
+    for robot, scene, hz, k in track(cases, "reach", unit="case"):
+        row = run_case(robot, scene, hz, cfg, k)
         rows.append(row)
         note(
-            f"{robot} {scene} {row['control_hz']} Hz: median {row['time_to_target_s_median']} s"
+            f"{robot} {scene} {row['control_hz']} Hz x{k}: median"
+            f" {row['time_to_target_s_median']} s"
             f" ({row['converged']}/{row['targets']} converged)"
         )
     return {
@@ -168,11 +181,13 @@ def run(cfg: ReachConfig) -> dict[str, Any]:
 
 def _print(result: dict[str, Any]) -> None:
     print(f"time to target (click -> CONVERGED), {result['machine']}")
-    print(f"{'robot':11s} {'scene':11s} {'Hz':>5s} {'median s':>9s} {'conv':>6s}  per target s")
+    print(
+        f"{'robot':11s} {'scene':11s} {'Hz':>5s} {'x':>4s} {'median s':>9s} {'conv':>6s}  per target"
+    )
     for r in result["cases"]:
         per = ", ".join("-" if t is None else f"{t:.1f}" for t in r["time_to_target_s"])
         print(
-            f"{r['robot']:11s} {r['scene']:11s} {r['control_hz']:5.0f} "
+            f"{r['robot']:11s} {r['scene']:11s} {r['control_hz']:5.0f} {r['step_scale']:4.1f} "
             f"{r['time_to_target_s_median']!s:>9s} {r['converged']:>3d}/{r['targets']:<2d}  {per}"
         )
 

@@ -87,8 +87,15 @@ class ConsoleApp:
         )
         try:
             ctrl = method_config(
-                cfg.method, cfg.robot, len(parts.arm.joint_names), period_s=1.0 / hz
+                cfg.method,
+                cfg.robot,
+                len(parts.arm.joint_names),
+                period_s=1.0 / hz,
+                realtime=True,
             )
+            if cfg.step_scale != 1.0:
+                bounds = tuple(x * cfg.step_scale for x in ctrl.step_max or ())
+                ctrl = dataclasses.replace(ctrl, step_max=bounds or None)
         except ValueError:
             parts.close()
             raise

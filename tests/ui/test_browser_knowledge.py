@@ -7,8 +7,11 @@ Screenshots of each go to test-artifacts/ui/ (docs/screenshots/ has copies).
 
 from __future__ import annotations
 
+import io
+
 import numpy as np
 import pytest
+from PIL import Image
 
 from app.ui import browser_driver as bd
 from app.ui.overlay import JOINTS
@@ -38,6 +41,17 @@ def _go(page, s, engine, u: float, v: float) -> None:
     bd.click_pixel(page, s, u, v)
     bd.wait_for(
         lambda: engine.goal is not None and abs(engine.goal.gamma_d[0] - u) < 0.5, 30, "the goal"
+    )
+
+
+def _wait_converged(engine, since_step: int, timeout_s: float = 120) -> None:
+    """A ``converged`` event after ``since_step`` (CONVERGED itself may last a few steps)."""
+    bd.wait_for(
+        lambda: any(
+            e.kind == "converged" and e.step >= since_step for e in engine.recent_events(200)
+        ),
+        timeout_s,
+        "convergence",
     )
 
 
@@ -80,16 +94,23 @@ def test_arrows_and_phase_lane_follow_the_learning(app, ui, artifacts):
     x0, y0 = (int(max(0, tip[0] - 60) * scale), int(max(0, tip[1] - 60) * scale))
     crop = image[y0 : int((tip[1] + 60) * scale), x0 : int((tip[0] + 60) * scale)]
     assert all(_near(crop, JOINTS[j]).any() for j in long)
-    shot = str(artifacts / "jacobian_arrows.png")
-    bd.screenshot(page, shot)
-    from PIL import Image
+    bd.close_notifications(page)
 
-    page_px = np.asarray(Image.open(shot).convert("RGB"))
-    x, y = bd.pixel_to_page(page, s, *tip)
-    r = 70
-    around = page_px[int(y) - r : int(y) + r, int(x) - r : int(x) + r]
-    assert all(_near(around, JOINTS[j], 70).any() for j in long)  # and the page shows them
-    bd.wait_for(lambda: engine.state.value == "CONVERGED", 120, "convergence")
+    def shown_on_page() -> bool:
+        """The page shows the colours of the long arrows around the tip (the browser gets a
+        new frame at every camera frame: retried until a screenshot has them)."""
+        got = learnt_arrows()
+        if got is None:
+            return False
+        (now, _), joints = got
+        page_px = np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"))
+        x, y = bd.pixel_to_page(page, s, *now.points[now.tip_index])
+        around = page_px[max(0, int(y) - 70) : int(y) + 70, max(0, int(x) - 70) : int(x) + 70]
+        return all(_near(around, JOINTS[j], 70).any() for j in joints)
+
+    bd.wait_for(shown_on_page, 60, "the arrows on the page")
+    bd.screenshot(page, str(artifacts / "jacobian_arrows.png"))
+    _wait_converged(engine, 0)
     bd.wait_for(lambda: "converged" in lane_phases(page), 30, "the converged block in the lane")
     bd.screenshot(page, str(artifacts / "phase_lane.png"))
 
@@ -110,8 +131,9 @@ def test_a_click_far_outside_the_reached_region_is_held_until_repeated(app, ui, 
         if reach.hull() is not None:
             break
         u, v = engine.parts.world.sample_target(rng)
+        step = engine.latest.step
         _go(page, s, engine, u, v)
-        bd.wait_for(lambda: engine.state.value == "CONVERGED", 120, "convergence")
+        _wait_converged(engine, step)
     hull = reach.hull()
     assert hull is not None, "the tip never covered an area"
     w, h = engine.parts.resolution

@@ -394,7 +394,13 @@ class SessionEngine:
         from app.backend.session.presets import method_config
 
         try:
-            cfg = method_config(self.config.method, parts.robot, len(parts.arm.joint_names))
+            cfg = method_config(
+                self.config.method,
+                parts.robot,
+                len(parts.arm.joint_names),
+                period_s=self.period_s,
+                realtime=not parts.lockstep,
+            )
         except ValueError:
             return  # a method we have no preset for: keep what the operator set
         self.controller_config = cfg

@@ -55,9 +55,15 @@ def step_max_for(robot: str, n_joints: int) -> tuple[float, ...]:
 
 
 def method_config(
-    method: str, robot: str, n_joints: int, *, period_s: float = 1.0 / 15.0
+    method: str,
+    robot: str,
+    n_joints: int,
+    *,
+    period_s: float = 1.0 / 15.0,
+    realtime: bool = False,
 ) -> ControllerConfig:
-    """The controller configuration of ``method`` on ``robot``.
+    """The controller configuration of ``method`` on ``robot``; ``realtime``: for a loop on
+    a live camera (the console), whose frames show a step's response late.
 
     Raises:
         ValueError: for an unknown method.
@@ -77,7 +83,9 @@ def method_config(
         # ddpmi compensates the lag where the drive has a dead band (the cm3): on the
         # EndoWrist the compensation with a Ĵ probed in contact drove it into two joint
         # limits (tests/backend/test_engine.py waypoints, endowrist5/rigid_flat seeds 0, 3)
-        lag = method == "oracle" or robot in ROBOT_BACKLASH
+        # In real time (the console) every robot's frames lag the command: compensated there
+        # too (EndoWrist free, `ddpmi bench reach`: median 8.9 s without, 4.1 s with).
+        lag = method == "oracle" or robot in ROBOT_BACKLASH or realtime
         return ControllerConfig(
             beta=0.7,
             j0=J0Config(mode="probe", probe_settle_calls=2),
