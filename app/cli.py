@@ -14,7 +14,11 @@ import sys
 COMMANDS: dict[str, tuple[str, str, str]] = {
     "console": ("app.ui.console_cmd", "main", "open the browser console (GUI + API + Rerun)"),
     "run": ("app.backend.cli.run", "main", "one headless session; prints a JSON result"),
-    "bench": ("app.bench", "main", "benchmarks: step, sim, record, gui, crtk, battery, soak, perf, beyond, phases, reach"),
+    "bench": (
+        "app.bench",
+        "main",
+        "benchmarks: step, sim, record, gui, crtk, battery, soak, perf, beyond, phases, reach",
+    ),
     "replay": ("app.backend.cli.replay", "main", "replay a recording: view, recompute, rerun-sim"),
     "export": ("app.backend.cli.export", "main", "export a recording's per-step table"),
     "dvrk-sim": (
