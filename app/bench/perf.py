@@ -18,7 +18,7 @@ import sys
 import time
 from typing import Any
 
-import tyro
+from app.backend.cli.args import parse
 
 #: benchmark -> extra arguments for a representative but short run
 BENCHES: dict[str, tuple[str, ...]] = {
@@ -145,7 +145,7 @@ def summarize(benches: dict[str, dict]) -> dict[str, Any]:
 
 def main(argv: list[str]) -> int:
     """Run the benchmarks and print the summary."""
-    cfg = tyro.cli(PerfConfig, args=argv, prog="ddpmi bench perf", description=__doc__)
+    cfg = parse(PerfConfig, argv, "ddpmi bench perf", __doc__)
     from app.bench.step import _machine
 
     names = cfg.only or tuple(BENCHES)
@@ -161,8 +161,9 @@ def main(argv: list[str]) -> int:
             out = json.load(f)
     else:
         benches = {}
-        for name in names:
-            print(f"perf: running ddpmi bench {name} --json", file=sys.stderr)
+        from app.bench.progress import track
+
+        for name in track(names, "perf", unit="bench"):
             benches[name] = run_bench(name, cfg.timeout_s)
         out = {"machine": _machine(), "benches": benches, "summary": summarize(benches)}
     if cfg.markdown:

@@ -6,6 +6,7 @@ import dataclasses
 import pathlib
 from typing import Literal
 
+from app.backend.crtk.session import CrtkSessionConfig
 from app.backend.engine.config import EngineConfig
 from app.backend.session.video import VideoOptions
 from app.interfaces.robots import RobotName
@@ -74,8 +75,12 @@ class ConsoleConfig:
     simulator's true points, or pick them in the GUI)."""
     appearance: Literal["auto", "markers", "metal"] = "auto"
     """Simulated instrument look: colour ``markers``, bare ``metal`` (LK), or ``auto``."""
-    method: str = "ddpmi"
-    """Controller preset: ``paper`` (the paper's configuration) or ``ddpmi`` (our default)."""
+    method: Literal["ddpmi", "paper"] = "ddpmi"
+    """Controller preset: ddpmi (our default) or paper (the paper's configuration)."""
+    step_scale: float = 1.0
+    """Factor on the starting robot's preset per-step joint bounds Δθmax (a robot chosen later
+    gets its plain preset). With `bench reach` on the EndoWrist x2 took a median 3.5 s instead
+    of 4.1 s; the jump gate allows 12 px of tip motion per step at 320 px."""
     seed: int = 0
     """Random seed (camera perturbation, noise)."""
     host: str = "127.0.0.1"
@@ -107,3 +112,10 @@ class ConsoleConfig:
     ``method`` is set from ``--method``)."""
     gui: GuiConfig = dataclasses.field(default_factory=GuiConfig)
     """GUI refresh rates and looks."""
+    crtk: CrtkSessionConfig = dataclasses.field(default_factory=CrtkSessionConfig)
+    """With ``--arm crtk``: namespace, transport (ros1 | rosbridge), URIs, joint map, camera
+    topic (the same options as ``ddpmi run``)."""
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.step_scale <= 5.0:
+            raise ValueError(f"--step-scale must be in (0, 5], got {self.step_scale}")

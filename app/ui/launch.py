@@ -81,14 +81,22 @@ class ConsoleApp:
             render=True,
             realtime=cfg.arm == "sim",
             control_hz=hz,
+            crtk_config=cfg.crtk,
             feedback=cfg.feedback,
             sensor_noise_mm=cfg.sensor_noise_mm,
             video=cfg.video(),
         )
         try:
             ctrl = method_config(
-                cfg.method, cfg.robot, len(parts.arm.joint_names), period_s=1.0 / hz
+                cfg.method,
+                cfg.robot,
+                len(parts.arm.joint_names),
+                period_s=1.0 / hz,
+                realtime=True,
             )
+            if cfg.step_scale != 1.0:
+                bounds = tuple(x * cfg.step_scale for x in ctrl.step_max or ())
+                ctrl = dataclasses.replace(ctrl, step_max=bounds or None)
         except ValueError:
             parts.close()
             raise

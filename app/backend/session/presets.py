@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, Literal, get_args
 
 import numpy as np
 
@@ -26,12 +26,16 @@ SIM_ONLY = ("oracle", "pmd")
 #: Settle time of the oracle's finite differences, s: 0.25 s matches 0.8 s to 1e-3 on
 #: endowrist5 at a third of the cost (cm3 creeps under tendon friction at any setting).
 ORACLE_SETTLE_S = 0.25
-METHODS = ("paper", "ddpmi", *BASELINES)
+#: Every ``--method``: the two DD-PMI presets, then the baselines.
+MethodName = Literal["ddpmi", "paper", "yip2014", "oracle", "pmd"]
+METHODS: tuple[str, ...] = get_args(MethodName)
+#: The preset every command uses unless told otherwise.
+DEFAULT_METHOD: MethodName = "ddpmi"
 
-#: Λ of ``ddpmi``, 1/s (the oracle keeps the paper's 2 1/s, with which it reaches every
-#: sampled target; with 6 1/s it ends at the roll limit on cm3/free seed 0): a 2.5-step time constant at 15 Hz instead of
-#: the paper's 7.5, which against 0.3 px of pixel noise leaves ~0.1 px of noise on Γ_f; the
+#: Λ of ``ddpmi``, 1/s: a 2.5-step time constant at 15 Hz instead of the paper's 7.5, which against 0.3 px of pixel noise leaves ~0.1 px of noise on Γ_f; the
 #: paper's lag drove bounded steps into limit cycles around the target (docs/method.md).
+#: The oracle keeps 2 1/s, with which it reaches every sampled target (with 6 1/s it ended
+#: at the roll limit on cm3/free seed 0).
 FILTER_LAMBDA = 6.0
 #: Forgetting factor of ``ddpmi``'s RLS estimate of Ĵ (memory ~10 updates): long enough
 #: to average the pixel noise of a tip pressed into an obstacle, short enough to forget
@@ -61,9 +65,16 @@ def step_max_for(robot: str, n_joints: int) -> tuple[float, ...]:
 
 
 def method_config(
-    method: str, robot: str, n_joints: int, *, period_s: float = 1.0 / 15.0
+    method: str,
+    robot: str,
+    n_joints: int,
+    *,
+    period_s: float = 1.0 / 15.0,
+    realtime: bool = False,
 ) -> ControllerConfig:
-    """The controller configuration of ``method`` on ``robot``.
+    """The controller configuration of ``method`` on ``robot``; ``realtime``: for a loop on
+    a live camera (the console). It changes nothing today: every ``ddpmi`` loop compensates
+    the lag of its frames (kept so that callers need not change when a preset differs).
 
     Raises:
         ValueError: for an unknown method.

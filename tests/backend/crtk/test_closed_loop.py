@@ -79,6 +79,8 @@ def test_run_converges_through_the_bridge(dvrk_sim, render, tmp_path) -> None:
             "-m",
             "app.cli",
             "run",
+            "--method",
+            "paper",
             "--arm",
             "crtk",
             "--robot",
