@@ -1,20 +1,26 @@
 """A simulated dVRK PSM on ROS 1: any :class:`~app.interfaces.arm.Arm` behind the CRTK topics.
 
-The node publishes what a dVRK 2.x PSM publishes and obeys what it obeys (topic names, types,
-rates, naming style and message texts as on a dVRK 2.x PSM; docs/design/crtk.md):
+The node serves the ROS interface of a dVRK 2.4 PSM (topic names, types, naming style, rates and
+message texts; docs/dvrk.md lists what it does not serve), so that the official ``dvrk_python``
+client (``dvrk.psm``) connects and drives it:
 
-* ``measured_js`` / ``setpoint_js`` (all ``N`` joints of the joint map) at ``rate_hz``;
-* ``operating_state`` (latched, on change), ``error`` / ``warning`` / ``status`` (latched);
-* ``goal_reached`` after every ``move_jp``;
-* subscribes to ``state_command`` (enable, disable, home, pause, resume), ``servo_jp``,
-  ``move_jp`` and ``hold``.
+* published at ``rate_hz``: ``measured_js`` / ``setpoint_js`` (all ``N`` joints, with velocity
+  and effort), ``measured_cp`` / ``setpoint_cp`` and ``local/*_cp`` (tooltip in the RCM frame),
+  ``measured_cv``, ``spatial/`` and ``body/`` ``measured_cf`` and ``jacobian``,
+  ``jaw/measured_js`` / ``jaw/setpoint_js``;
+* latched, on change: ``operating_state``, ``error`` / ``warning`` / ``status``,
+  ``trajectory_j/ratio``; ``goal_reached`` at the end of every move;
+* commands: ``state_command`` (enable, disable, home, unhome, pause, resume), ``servo_jp``,
+  ``servo_jr``, ``servo_jf``, ``servo_cp``, ``move_jp``, ``move_jr``, ``move_cp``, ``hold``, ``free``,
+  ``spatial/servo_cf``, ``body/servo_cf``, ``jaw/servo_jp``, ``jaw/move_jp``, ``jaw/servo_jf``,
+  ``trajectory_j/set_ratio``, ``emulate_tool_present``, ``use_gravity_compensation``,
+  ``body/set_cf_orientation_absolute``;
+* services ``forward_kinematics``, ``inverse_kinematics`` and their ``local/`` twins.
 
-Like the dVRK, ``servo_jp`` must carry exactly ``N`` positions, is ignored with the throttled
-warning ``"PSM1: servo_jp, arm not ready"`` unless ENABLED and homed, is clipped to the joint
-limits, and a goal farther than a joint's PID tolerance from the measured position faults the
-arm (``"PSM1: received [PSM1_PID: tracking error, mask (...)]"``). Joints no input drives are
-virtual: they take their setpoint at once. The wrapped arm's inputs map to joints through the
-same joint map the bridge uses. The camera, if any, is published by :mod:`.image_publisher`.
+Joint-level behaviour (trajectories, jaw, the PID's tracking-error fault) is :mod:`.psm_motion`'s;
+kinematics :mod:`.psm_kinematics`'s. Like the dVRK, a command is ignored with a throttled warning
+(``"PSM1: servo_jp, arm not ready"``) unless the arm is ENABLED and homed. The camera, if any,
+is published by :mod:`.image_publisher`.
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ import dataclasses
 import queue
 import threading
 import time
+from collections.abc import Callable
 from typing import Any, Literal
 
 import numpy as np
@@ -30,7 +37,10 @@ import numpy as np
 from app.backend.crtk._rospy import ensure_node
 from app.backend.crtk.jointmap import JointMap, load_joint_map
 from app.backend.crtk.msgconv import message_class
-from app.interfaces.arm import Arm, ArmFault, ArmState, OperatingState
+from app.backend.crtk.simulated.psm_kinematics import psm_kinematics
+from app.backend.crtk.simulated.psm_motion import PsmMotion, Refused
+from app.backend.crtk.simulated.psm_publisher import PsmPublisher
+from app.interfaces.arm import Arm, ArmFault, OperatingState
 
 
 @dataclasses.dataclass(frozen=True)
@@ -44,7 +54,7 @@ class PsmNodeConfig:
     joint_names: Literal["plain", "outer"] = "plain"
     """Publish dVRK 2.3+ names (``plain``) or the ``outer_*`` names of dVRK 2.0-2.2."""
     rate_hz: float = 100.0
-    """Rate of ``measured_js``/``setpoint_js``, Hz (the dVRK's default ``-p 0.01``)."""
+    """Rate of the joint and Cartesian state topics, Hz (the dVRK's default ``-p 0.01``)."""
     operating_state_type: str = "crtk_msgs/OperatingState"
     """Type of ``operating_state`` (``crtk_msgs/operating_state`` before crtk_msgs 1.1.0)."""
     warning_every_s: float = 1.0
@@ -80,181 +90,201 @@ class PsmNode:
         self.name = c.arm.strip("/").split("/")[-1]
         self._ns = "/" + c.arm.strip("/")
         self._names = list(jm.names(c.joint_names))
-        self._virtual_sp = jm.home.copy()
-        self._lock = threading.RLock()  # serialises calls into the arm (except blocking home)
-        self._overlay: ArmState | None = None  # node-level FAULT (tracking error) or PAUSED
+        self.kinematics = psm_kinematics(jm.names(), jm.lower, jm.upper)
+        self.motion = PsmMotion(arm, jm, self.kinematics, period_s=1.0 / c.rate_hz)
+        self.settings = {"tool_present": False, "gravity_compensation": False, "cf_absolute": False}
+        """Flags set by ``emulate_tool_present``, ``use_gravity_compensation``,
+        ``body/set_cf_orientation_absolute`` (recorded; the simulation has no dynamics)."""
         self._last_warn: dict[str, float] = {}
         self._commands: queue.Queue[str | None] = queue.Queue()
         self._stop = threading.Event()
-        self._published_state: OperatingState | None = None
         self.counters = {"servo_jp": 0, "ignored": 0, "faults": 0, "published": 0}
         """Messages handled, ignored, tracking faults raised, joint-state pairs published."""
         rospy = self._rospy = ensure_node("dvrk_sim", master)
-        msgs = self._msg = {
-            name: message_class(t)
-            for name, t in (
-                ("js", "sensor_msgs/JointState"),
-                ("str", "std_msgs/String"),
-                ("bool", "std_msgs/Bool"),
-                ("empty", "std_msgs/Empty"),
-                ("state", c.operating_state_type),
-                ("cmd", "crtk_msgs/StringStamped"),
+        self.out = PsmPublisher(rospy, self._ns, self.name, self._names, self.kinematics, c)
+        msg = {
+            t: message_class(t)
+            for t in (
+                "sensor_msgs/JointState",
+                "std_msgs/Empty",
+                "std_msgs/Bool",
+                "std_msgs/Float64",
+                "geometry_msgs/PoseStamped",
+                "geometry_msgs/WrenchStamped",
+                "crtk_msgs/StringStamped",
             )
         }
-        pub = lambda topic, cls, latch=False: rospy.Publisher(  # noqa: E731
-            self._ns + "/" + topic, cls, queue_size=10, latch=latch
+        js, pose, wrench = (
+            msg["sensor_msgs/JointState"],
+            msg["geometry_msgs/PoseStamped"],
+            msg["geometry_msgs/WrenchStamped"],
         )
-        self._pubs = {
-            "measured_js": pub("measured_js", msgs["js"]),
-            "setpoint_js": pub("setpoint_js", msgs["js"]),
-            "operating_state": pub("operating_state", msgs["state"], True),
-            "error": pub("error", msgs["str"], True),
-            "warning": pub("warning", msgs["str"], True),
-            "status": pub("status", msgs["str"], True),
-            "goal_reached": pub("goal_reached", msgs["bool"]),
-        }
-        sub = lambda topic, cls, cb: rospy.Subscriber(self._ns + "/" + topic, cls, cb)  # noqa: E731
-        self._subs = [
-            sub("state_command", msgs["cmd"], lambda m: self._commands.put(m.string)),
-            sub("servo_jp", msgs["js"], self._on_servo_jp),
-            sub("move_jp", msgs["js"], self._on_move_jp),
-            sub("hold", msgs["empty"], lambda _m: self._call(self.arm.hold)),
+        m = self.motion
+        handlers: list[tuple[str, type, Callable[[Any], Any]]] = [
+            (
+                "state_command",
+                msg["crtk_msgs/StringStamped"],
+                lambda x: self._commands.put(x.string),
+            ),
+            ("servo_jp", js, self._on_servo_jp),
+            (
+                "servo_jr",
+                js,
+                lambda x: self._fault_or_none(m.servo_jr(self._joints(x, "servo_jr"))),
+            ),
+            ("servo_jf", js, lambda x: m.servo_jf(self._efforts(x, "servo_jf"))),
+            ("move_jp", js, lambda x: self._move(m.move_jp, self._joints(x, "move_jp"))),
+            ("move_jr", js, lambda x: self._move(m.move_jr, self._joints(x, "move_jr"))),
+            ("servo_cp", pose, lambda x: self._fault_or_none(m.servo_cp(self._pose(x)))),
+            ("move_cp", pose, lambda x: self._move(m.move_cp, self._pose(x))),
+            ("spatial/servo_cf", wrench, lambda x: m.servo_cf(self._wrench(x), body=False)),
+            ("body/servo_cf", wrench, lambda x: m.servo_cf(self._wrench(x), body=True)),
+            ("hold", msg["std_msgs/Empty"], lambda _x: m.hold()),
+            (
+                "free",
+                msg["std_msgs/Empty"],
+                lambda _x: m.servo_jf(np.zeros(len(self._names)), "free"),
+            ),
+            ("jaw/servo_jp", js, lambda x: m.jaw_servo_jp(self._jaw(x, "jaw/servo_jp"))),
+            ("jaw/move_jp", js, lambda x: self._move(m.jaw_move_jp, self._jaw(x, "jaw/move_jp"))),
+            ("jaw/servo_jf", js, lambda x: m.jaw_servo_jf(self._jaw(x, "jaw/servo_jf", "effort"))),
+            ("trajectory_j/set_ratio", msg["std_msgs/Float64"], self._on_ratio),
+            ("emulate_tool_present", msg["std_msgs/Bool"], lambda x: self._flag("tool_present", x)),
+            (
+                "use_gravity_compensation",
+                msg["std_msgs/Bool"],
+                lambda x: self._flag("gravity_compensation", x),
+            ),
+            (
+                "body/set_cf_orientation_absolute",
+                msg["std_msgs/Bool"],
+                lambda x: self._flag("cf_absolute", x),
+            ),
         ]
+        self._subs = [
+            rospy.Subscriber(f"{self._ns}/{topic}", cls, self._guarded(topic, fn))
+            for topic, cls, fn in handlers
+        ]
+        self._services = self.out.serve_kinematics(self.motion)
         self._threads = [
             threading.Thread(target=self._publish_loop, name=f"{self.name}-publish", daemon=True),
             threading.Thread(target=self._command_loop, name=f"{self.name}-commands", daemon=True),
         ]
         for t in self._threads:
             t.start()
-        self._say("status", f"{self.name}: simulated PSM ready ({jm.description})")
+        self.out.ratio(self.motion.ratio)
+        tool = self.kinematics.tool if self.kinematics else "no tool kinematics"
+        self._say("status", f"{self.name}: simulated PSM ready ({jm.description}; {tool})")
 
     # --- helpers -------------------------------------------------------------------------------
-    def _call(self, fn: Any, *args: Any) -> Any:
-        with self._lock:
-            return fn(*args)
-
     def _say(self, level: str, text: str, throttle: bool = False) -> None:
         if throttle:
             key, now = f"{level}:{text}", time.monotonic()  # repeats of one text are throttled
             if now - self._last_warn.get(key, -1e9) < self.config.warning_every_s:
                 return
             self._last_warn[key] = now
-        self._pubs[level].publish(self._msg["str"](data=text))
+        self.out.say(level, text)
+
+    def _guarded(self, topic: str, fn: Callable[[Any], Any]) -> Callable[[Any], None]:
+        """A subscriber callback that turns refusals and bad messages into dVRK warnings."""
+
+        def callback(msg: Any) -> None:
+            try:
+                fn(msg)
+            except Refused as exc:
+                if "not ready" in str(exc):
+                    self.counters["ignored"] += 1
+                self._say("warning", f"{self.name}: {exc}", True)
+            except ValueError as exc:
+                self._say("warning", f"{self.name}: {topic}, {exc}", True)
+            except ArmFault as exc:
+                self._say("warning", f"{self.name}: {topic}, {exc}", True)
+            self.publish_state()
+
+        return callback
 
     def effective_state(self) -> OperatingState:
-        """The state the node publishes: the arm's, unless the node faulted or paused it."""
-        state = self._call(self.arm.operating_state)
-        if self._overlay is not None:
-            return OperatingState(self._overlay, state.is_homed, False)
-        return state
+        """The state the node publishes."""
+        return self.motion.state()
 
-    def _full(self, inputs: np.ndarray) -> np.ndarray:
-        return self.map.to_joints(inputs, self._virtual_sp)
+    def publish_state(self) -> None:
+        """Publish ``operating_state`` now if it changed (moves flag busy at once)."""
+        self.out.state(self.motion.state)
 
     # --- incoming ------------------------------------------------------------------------------
-    def _check_goal(self, msg: Any, what: str) -> np.ndarray | None:
-        n = len(self._names)
-        if len(msg.position) != n:
-            self._say(
-                "warning",
-                f"{self.name}: {what}, expected {n} joints, got {len(msg.position)}",
-                True,
-            )
-            return None
+    def _joints(self, msg: Any, what: str) -> np.ndarray:
         if msg.name and list(msg.name) != self._names:
-            self._say(
-                "warning", f"{self.name}: {what}, unexpected joint names {list(msg.name)}", True
-            )
-            return None
-        q = np.asarray(msg.position, dtype=float)
-        if not np.all(np.isfinite(q)):
-            self._say("warning", f"{self.name}: {what}, non-finite position", True)
-            return None
-        if not self.effective_state().ready and not (what == "move_jp" and self._homed_enabled()):
-            self.counters["ignored"] += 1
-            self._say("warning", f"{self.name}: {what}, arm not ready", True)
-            return None
-        return np.clip(q, self.map.lower, self.map.upper)
+            raise Refused(f"{what}, unexpected joint names {list(msg.name)}")
+        return self.motion.check_size(msg.position, what)
 
-    def _homed_enabled(self) -> bool:
-        s = self.effective_state()
-        return s.state is ArmState.ENABLED and s.is_homed
+    def _efforts(self, msg: Any, what: str) -> np.ndarray:
+        return self.motion.check_size(msg.effort, what)
+
+    def _jaw(self, msg: Any, what: str, field: str = "position") -> float:
+        return float(self.motion.check_size(getattr(msg, field), what, 1)[0])
+
+    def _pose(self, msg: Any) -> np.ndarray:
+        from app.backend.crtk.simulated.psm_messages import read_pose
+
+        return read_pose(msg.pose)
+
+    def _wrench(self, msg: Any) -> np.ndarray:
+        from app.backend.crtk.simulated.psm_messages import read_wrench
+
+        return read_wrench(msg.wrench)
 
     def _on_servo_jp(self, msg: Any) -> None:
         self.counters["servo_jp"] += 1
-        q = self._check_goal(msg, "servo_jp")
-        if q is None:
+        q = self._joints(msg, "servo_jp")
+        v = np.asarray(msg.velocity, float) if len(msg.velocity) == len(q) else None
+        self._fault_or_none(self.motion.servo_jp(q, v))
+
+    def _fault_or_none(self, excess: np.ndarray | None) -> None:
+        if excess is None:
             return
-        with self._lock:
-            measured = self._full(self.arm.measured_js().position)
-            excess = np.abs(q - measured) > self.map.tolerance
-            if np.any(excess):
-                self._tracking_fault(excess)
-                return
-            self._virtual_sp = np.where(self.map.driven, self._virtual_sp, q)
-            self.arm.servo_jp(self._inputs(q))
-
-    def _inputs(self, q: np.ndarray) -> np.ndarray:
-        u = self.map.to_inputs(q)
-        if not np.allclose(self.map.matrix @ u, np.where(self.map.driven, q, 0.0), atol=1e-9):
-            self._say("warning", f"{self.name}: paired joints differ; using their mean", True)
-        return u
-
-    def _tracking_fault(self, excess: np.ndarray) -> None:
         self.counters["faults"] += 1
-        self._overlay = ArmState.FAULT
-        self.arm.disable()  # the PID disables itself
         mask = "".join("1" if e else "0" for e in excess)
         self._say(
             "error", f"{self.name}: received [{self.name}_PID: tracking error, mask ({mask})]"
         )
 
-    def _on_move_jp(self, msg: Any) -> None:
-        q = self._check_goal(msg, "move_jp")
-        if q is None:
-            return
-        with self._lock:
-            self._virtual_sp = np.where(self.map.driven, self._virtual_sp, q)
-            try:
-                handle = self.arm.move_jp(self._inputs(q))
-            except ArmFault as exc:
-                self._say("warning", f"{self.name}: move_jp, {exc}", True)
-                return
+    def _move(self, start: Callable[[Any], None], goal: Any) -> None:
+        start(goal)
+        self.out.watch_move(self.motion)
 
-        def watch() -> None:
-            reached = handle.wait(timeout_s=120.0)
-            self._pubs["goal_reached"].publish(self._msg["bool"](data=bool(reached)))
+    def _on_ratio(self, msg: Any) -> None:
+        self.motion.set_ratio(float(msg.data))
+        self.out.ratio(self.motion.ratio)
 
-        threading.Thread(target=watch, name=f"{self.name}-move", daemon=True).start()
+    def _flag(self, key: str, msg: Any) -> None:
+        self.settings[key] = bool(msg.data)
+        self._say("status", f"{self.name}: {key.replace('_', ' ')} {'on' if msg.data else 'off'}")
 
     def _command_loop(self) -> None:
+        commands = {
+            "enable": self.motion.enable,
+            "disable": self.motion.disable,
+            "home": self.motion.home,
+            "unhome": self.motion.unhome,
+            "pause": self.motion.pause,
+            "resume": self.motion.resume,
+        }
         while not self._stop.is_set():
             command = self._commands.get()
             if command is None:
                 return
+            fn = commands.get(command.strip().lower())
             try:
-                self._state_command(command.strip().lower())
-            except ArmFault as exc:
+                if fn is None:
+                    self._say(
+                        "warning",
+                        f"{self.name}: state_command, invalid command '{command.strip().lower()}'",
+                    )
+                else:
+                    fn()
+            except (ArmFault, Refused) as exc:
                 self._say("warning", f"{self.name}: {command}, {exc}")
-
-    def _state_command(self, command: str) -> None:
-        if command == "enable":
-            self._overlay = None
-            self._call(self.arm.enable)
-        elif command == "disable":
-            self._overlay = None
-            self._call(self.arm.disable)
-        elif command == "home":
-            if self._overlay is ArmState.FAULT:
-                raise ArmFault("arm in FAULT, enable first")
-            self.arm.home()  # blocking: not under the lock, the arm stays readable meanwhile
-        elif command == "pause" and self._overlay is None:
-            self._call(self.arm.hold)
-            self._overlay = ArmState.PAUSED
-        elif command == "resume" and self._overlay is ArmState.PAUSED:
-            self._overlay = None
-        else:
-            self._say("warning", f"{self.name}: state_command, invalid command '{command}'")
+            self.publish_state()
 
     # --- outgoing ------------------------------------------------------------------------------
     def _publish_loop(self) -> None:
@@ -263,7 +293,10 @@ class PsmNode:
         seq = 0
         while not self._stop.is_set() and not self._rospy.is_shutdown():
             try:
-                self._publish_once(seq)
+                self.out.publish(
+                    seq, self.motion.tick(), self.arm.drain_events(), self.motion.state
+                )
+                self.counters["published"] += 1
             except self._rospy.ROSException:
                 return  # rospy is shutting down (interpreter exit)
             except Exception as exc:  # keep publishing; a dead PSM node would look like a stall
@@ -275,41 +308,16 @@ class PsmNode:
                 next_t = time.monotonic()
             self._stop.wait(max(0.0, delay))
 
-    def _publish_once(self, seq: int) -> None:
-        with self._lock:
-            measured = self._full(self.arm.measured_js().position)
-            setpoint = self._full(self.arm.setpoint_js().position)
-            events = self.arm.drain_events()
-            state = self.effective_state()
-        stamp = self._rospy.Time.now()
-        for topic, q in (("measured_js", measured), ("setpoint_js", setpoint)):
-            msg = self._msg["js"](name=self._names, position=q.tolist())
-            msg.header.stamp, msg.header.seq = stamp, seq
-            self._pubs[topic].publish(msg)
-        self.counters["published"] += 1
-        if state != self._published_state:
-            msg = self._msg["state"](
-                state=state.state.value, is_homed=state.is_homed, is_busy=state.is_busy
-            )
-            msg.header.stamp = stamp
-            self._pubs["operating_state"].publish(msg)
-            self._published_state = state
-        for event in events:
-            level = event.level if event.level in ("error", "warning") else "status"
-            text = (
-                event.message
-                if event.message.startswith(f"{self.name}:")
-                else f"{self.name}: {event.message}"
-            )
-            self._say(level, text, level == "warning")
-
     def close(self) -> None:
-        """Stop publishing and unregister every topic; idempotent."""
+        """Stop publishing and unregister every topic and service; idempotent."""
         if self._stop.is_set():
             return
         self._stop.set()
         self._commands.put(None)
         for t in self._threads:
             t.join(timeout=2.0)
-        for handle in [*self._subs, *self._pubs.values()]:
+        for handle in self._subs:
             handle.unregister()
+        for service in self._services:
+            service.shutdown()
+        self.out.close()
