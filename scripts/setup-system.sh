@@ -2,7 +2,9 @@
 # Install the Debian packages ddpmi-console needs, and only those that are missing.
 #   rendering : Mesa EGL + OSMesa for MuJoCo's offscreen camera on a CPU-only machine
 #   browser   : Debian's Chromium for the Playwright GUI tests (never a browser download)
-#   ros       : ROS 1 (rospy, rosmaster, message packages) from Debian for the CRTK bridge
+#   ros       : ROS 1 (rospy, rosmaster, message packages) from Debian for the CRTK bridge, plus
+#               PyKDL and the std/geometry .msg files that the official dVRK Python clients need
+#               (docs/dvrk.md, "Running the official dVRK scripts")
 # Usage: scripts/setup-system.sh [rendering] [browser] [ros]   (no argument: all groups)
 set -euo pipefail
 
@@ -10,7 +12,7 @@ declare -A GROUPS_PKGS=(
   [rendering]="libegl1 libegl-mesa0 libgbm1 libgl1-mesa-dri libosmesa6"
   [browser]="chromium fonts-dejavu-core"
   [python]="python3-venv python3-dev"
-  [ros]="ros-core python3-rospy python3-rosmaster python3-roslib python3-sensor-msgs python3-geometry-msgs python3-std-msgs python3-genpy"
+  [ros]="ros-core python3-rospy python3-rosmaster python3-roslib python3-sensor-msgs python3-geometry-msgs python3-std-msgs python3-genpy python3-pykdl ros-std-msgs ros-geometry-msgs"
 )
 
 groups=("$@")

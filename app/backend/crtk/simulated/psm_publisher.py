@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from app.backend.crtk.jointmap import outer_name
 from app.backend.crtk.msgconv import message_class
 from app.backend.crtk.simulated import psm_messages as pm
 from app.interfaces.arm import ArmEvent, ArmState, OperatingState
@@ -77,7 +78,8 @@ class PsmPublisher:
             joint_names,
             kinematics,
         )
-        self._jaw_name = ["outer_jaw" if joint_names[0].startswith("outer_") else "jaw"]
+        outer = joint_names[0].startswith("outer_")
+        self._jaw_name = [outer_name("jaw") if outer else "jaw"]
         self._cls = {t: message_class(t) for t in {*_STATE_TOPICS.values(), *_LATCHED.values()}}
         self._cls["state"] = message_class(config.operating_state_type)
         self._dim = message_class("std_msgs/MultiArrayDimension")
