@@ -1,6 +1,6 @@
 """``ddpmi dvrk-sim``: a simulated dVRK PSM on ROS 1, backed by the MuJoCo robot.
 
-Serves the CRTK topics of a dVRK 2.x PSM (:mod:`.psm_node`) for ``sim.SimWorld``'s arm in real
+Serves the ROS interface of a dVRK 2.4 PSM (:mod:`.psm_node`) for ``sim.SimWorld``'s arm in real
 time, its rendered camera as ``<camera-topic>`` (Image) and ``<camera-topic>/compressed``
 (JPEG), the ground-truth feature pixels on ``--truth-topic``, and optionally a rosbridge v2
 server so that rosbridge clients (``--transport rosbridge``) reach it too. ``--physics
