@@ -101,7 +101,9 @@ class PsmNode:
         self.counters = {"servo_jp": 0, "ignored": 0, "faults": 0, "published": 0}
         """Messages handled, ignored, tracking faults raised, joint-state pairs published."""
         rospy = self._rospy = ensure_node("dvrk_sim", master)
-        self.out = PsmPublisher(rospy, self._ns, self.name, self._names, self.kinematics, c)
+        self.out = PsmPublisher(
+            rospy, self._ns, self.name, self._names, self.kinematics, c.operating_state_type
+        )
         msg = {
             t: message_class(t)
             for t in (

@@ -24,7 +24,6 @@ from app.interfaces.arm import ArmEvent, ArmState, OperatingState
 if TYPE_CHECKING:
     from app.backend.crtk.simulated.psm_kinematics import PsmKinematics
     from app.backend.crtk.simulated.psm_motion import PsmMotion, Snapshot
-    from app.backend.crtk.simulated.psm_node import PsmNodeConfig
 
 _STATE_TOPICS = {
     "measured_js": "sensor_msgs/JointState",
@@ -59,7 +58,7 @@ class PsmPublisher:
         name: Arm name for messages and frames (``PSM1``).
         joint_names: Names carried by ``measured_js`` (plain or ``outer_*``).
         kinematics: The chain (None: no Cartesian topics are filled).
-        config: The node's config (operating state type).
+        operating_state_type: Type of ``operating_state`` (``crtk_msgs/OperatingState``).
     """
 
     def __init__(
@@ -69,7 +68,7 @@ class PsmPublisher:
         name: str,
         joint_names: list[str],
         kinematics: PsmKinematics | None,
-        config: PsmNodeConfig,
+        operating_state_type: str,
     ) -> None:
         self._rospy, self._ns, self.name, self._names, self.kin = (
             rospy,
@@ -81,7 +80,7 @@ class PsmPublisher:
         outer = joint_names[0].startswith("outer_")
         self._jaw_name = [outer_name("jaw") if outer else "jaw"]
         self._cls = {t: message_class(t) for t in {*_STATE_TOPICS.values(), *_LATCHED.values()}}
-        self._cls["state"] = message_class(config.operating_state_type)
+        self._cls["state"] = message_class(operating_state_type)
         self._dim = message_class("std_msgs/MultiArrayDimension")
         pub = lambda topic, cls, latch=False: rospy.Publisher(  # noqa: E731
             f"{ns}/{topic}", cls, queue_size=10, latch=latch
