@@ -80,7 +80,7 @@ class Latest:
     def _on(self, msg: Any) -> None:
         with self._lock:
             self.messages.append(to_dict(msg))
-            del self.messages[:-2000]
+            del self.messages[:-100000]  # bounded; tests index from a count taken before
 
     def all(self) -> list[dict[str, Any]]:
         with self._lock:
@@ -137,8 +137,16 @@ class DvrkClient:
     def state(self) -> dict[str, Any]:
         return self.last("operating_state")
 
+    def wait_received(self, wait_until: Callable[..., bool], *topics: str) -> None:
+        """Wait until each of ``topics`` (default: every published one) has a message."""
+        names = topics or tuple(PUBLISHED)
+        assert wait_until(lambda: all(self.topics[t].last() is not None for t in names)), [
+            t for t in names if self.topics[t].last() is None
+        ]
+
     def ready(self, wait_until: Callable[..., bool]) -> None:
-        """Enable and home, waiting for ENABLED, homed and not busy."""
+        """Enable and home, waiting for ENABLED, homed and not busy, and a message on every
+        published topic."""
         self.send("state_command", string="enable")
         assert wait_until(
             lambda: (self.topics["operating_state"].last() or {}).get("state") == "ENABLED"

@@ -147,7 +147,7 @@ def test_the_jaw_is_its_own_joint_and_makes_the_arm_busy(ready_client, wait_unti
     s0 = len(c.topics["operating_state"].all())
     c.send("jaw/move_jp", position=[math.radians(30.0)])
     c.wait_move(wait_until, s0)
-    assert c.position("jaw/measured_js")[0] == pytest.approx(math.radians(30.0))
+    assert wait_until(lambda: c.position("jaw/measured_js")[0] == pytest.approx(math.radians(30.0)))
     c.send("jaw/move_jp", position=[math.radians(80.0)])  # past the 400117's 50 deg
     assert wait_until(lambda: c.position("jaw/setpoint_js")[0] == pytest.approx(0.872665))
     c.send("jaw/servo_jp", position=[0.1])

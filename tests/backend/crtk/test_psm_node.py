@@ -111,8 +111,11 @@ def test_a_setpoint_jump_faults_with_the_pid_message(psm, connect, wait_until) -
     q[4] += 0.2  # beyond the wrist joint's 0.15 rad tolerance
     client.servo.publish(position=q.tolist())
     assert wait_until(lambda: (client.last_state() or {}).get("state") == "FAULT")
-    assert "PSM1: received [PSM1_PID: tracking error, mask (00001000)]" in client.texts(
-        client.error
+    assert wait_until(  # another topic than the state: ROS does not order the two
+        lambda: (
+            "PSM1: received [PSM1_PID: tracking error, mask (00001000)]"
+            in client.texts(client.error)
+        )
     )
     assert node.counters["faults"] == 1
     client.servo.publish(position=q.tolist())  # ignored while in FAULT

@@ -41,8 +41,7 @@ def test_every_topic_of_dvrk_psm_connects(psm, client, ros_node, arm_ns) -> None
 def test_joint_states_carry_velocity_effort_and_the_jaw(psm, client, wait_until) -> None:
     psm()
     c = client()
-    assert wait_until(lambda: c.topics["jaw/measured_js"].last() is not None)
-    assert wait_until(lambda: c.topics["measured_js"].last() is not None)
+    c.wait_received(wait_until)
     js = c.last("measured_js")
     assert len(js["position"]) == len(js["velocity"]) == len(js["effort"]) == 8
     jaw = c.last("jaw/measured_js")
@@ -54,7 +53,7 @@ def test_cartesian_state_is_the_psm_and_tool_kinematics(psm, client, wait_until)
     psm()
     c = client()
     assert c.wait_connected() == []
-    assert wait_until(lambda: c.topics["local/setpoint_cp"].last() is not None)
+    c.wait_received(wait_until)
     # home: yaw = pitch = 0, insertion 0.12 m, tool straight. The 400117's tooltip is on the
     # shaft axis (-z of the RCM frame): insertion - 0.4318 + 0.4024 m (shaft), 3 x 0.0034 m
     # (snake segments), 0.0171 m (tooltip offset) past the RCM. x, y: the tables' 1.5708.
@@ -84,7 +83,7 @@ def test_kinematics_services_answer_like_the_dvrk(
 
     psm()
     c = client()
-    assert wait_until(lambda: c.topics["measured_cp"].last() is not None)
+    c.wait_received(wait_until, "measured_cp")
     for name in SERVICES:
         ros_node.wait_for_service(f"/{arm_ns}/{name}", timeout=15)
     fk = ros_node.ServiceProxy(f"/{arm_ns}/forward_kinematics", srv.QueryForwardKinematics)

@@ -19,29 +19,14 @@ from collections.abc import Callable
 import numpy as np
 
 from app.backend.crtk.jointmap import JointMap
+from app.backend.crtk.simulated.psm_jaw import Jaw, JointSample
 from app.backend.crtk.simulated.psm_kinematics import PsmKinematics
-from app.backend.crtk.simulated.trajectory import TOOL_A_MAX, TOOL_V_MAX, Trajectory, psm_limits
+from app.backend.crtk.simulated.trajectory import Trajectory, psm_limits
 from app.interfaces.arm import Arm, ArmState, OperatingState
-
-#: Jaw limits of the known tools (dVRK 2.4 tool files), rad; others use the 400117's.
-JAW_LIMITS = {"LARGE_NEEDLE_DRIVER_400006": (-0.698132, 1.39626)}
-DEFAULT_JAW_LIMITS = (-0.349066, 0.872665)
 
 
 class Refused(RuntimeError):
     """A command the dVRK ignores; the message is its warning text (``servo_jp, arm not ready``)."""
-
-
-@dataclasses.dataclass(frozen=True)
-class JointSample:
-    """Positions, velocities and efforts of a set of joints at one instant."""
-
-    position: np.ndarray
-    """rad or m."""
-    velocity: np.ndarray
-    """rad/s or m/s."""
-    effort: np.ndarray
-    """N m or N (commanded; the simulation has no dynamics)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,6 +49,8 @@ class PsmMotion:
         kinematics: The chain, for Cartesian commands (None: joint space only).
         period_s: Control period, s (a move lasts at least one).
         clock: Monotonic time source, s.
+        on_fault: Called with the tracking-error mask ``(N,) bool`` when a goal faults the arm,
+            before the FAULT state can be read (the dVRK's error message comes first).
     """
 
     def __init__(
@@ -73,7 +60,9 @@ class PsmMotion:
         kinematics: PsmKinematics | None = None,
         period_s: float = 0.01,
         clock: Callable[[], float] = time.monotonic,
+        on_fault: Callable[[np.ndarray], None] | None = None,
     ) -> None:
+        self._on_fault = on_fault
         self.arm, self.map, self.kin, self.period_s, self._clock = (
             arm,
             jm,
@@ -85,15 +74,13 @@ class PsmMotion:
         self.v_max, self.a_max = psm_limits(n)
         self.ratio = 1.0
         """``trajectory_j/ratio``: fraction of ``v_max`` / ``a_max`` used by moves, in (0, 1]."""
-        self.jaw_limits = JAW_LIMITS.get(kinematics.tool if kinematics else "", DEFAULT_JAW_LIMITS)
+        self.jaw = Jaw(kinematics.tool if kinematics else "", period_s)
+        """The jaw joint (``/PSM1/jaw/*``)."""
         self._lock = threading.RLock()
         self._sp = jm.home.copy()  # full setpoint; the arm's inputs override the driven joints
         self._sp_v = np.zeros(n)
         self._effort = np.zeros(n)
-        self._jaw = self._jaw_meas = 0.0
-        self._jaw_v, self._jaw_effort = 0.0, 0.0
         self._traj: Trajectory | None = None
-        self._jaw_traj: Trajectory | None = None
         self._overlay: ArmState | None = None
         self._unhomed = False
         self._homing = False
@@ -107,15 +94,16 @@ class PsmMotion:
 
     # --- state ---------------------------------------------------------------------------------
     def _busy(self) -> bool:
-        return self._traj is not None or self._jaw_traj is not None
+        return self._traj is not None or self.jaw.busy
 
     def state(self) -> OperatingState:
         """The published state: the arm's, with the node's FAULT/PAUSED, unhome and moves."""
-        s = self.arm.operating_state()
-        homed = s.is_homed and not self._unhomed and not self._homing
-        if self._overlay is not None:
-            return OperatingState(self._overlay, homed, False)
-        return OperatingState(s.state, homed, s.is_busy or self._homing or self._busy())
+        with self._lock:
+            s = self.arm.operating_state()
+            homed = s.is_homed and not self._unhomed and not self._homing
+            if self._overlay is not None:
+                return OperatingState(self._overlay, homed, False)
+            return OperatingState(s.state, homed, s.is_busy or self._homing or self._busy())
 
     def _ready(self, what: str) -> None:
         s = self.state()
@@ -161,8 +149,11 @@ class PsmMotion:
             excess = np.abs(goal - self._measured()) > self.map.tolerance
             if np.any(excess):
                 self._overlay = ArmState.FAULT
-                self._traj = self._jaw_traj = None
+                self._traj = None
+                self.jaw.hold()
                 self.arm.disable()  # the PID disables itself
+                if self._on_fault is not None:
+                    self._on_fault(excess)
                 return excess
             self._traj = None
             self._effort[:] = 0.0
@@ -212,9 +203,9 @@ class PsmMotion:
     def hold(self) -> None:
         """Stop any move or effort command and hold the current setpoint."""
         with self._lock:
-            self._traj = self._jaw_traj = None
+            self._traj = None
             self._effort[:] = 0.0
-            self._jaw_effort = 0.0
+            self.jaw.hold()
             self.arm.hold()
 
     def set_ratio(self, ratio: float) -> None:
@@ -228,31 +219,19 @@ class PsmMotion:
         """Stream the jaw angle, rad (clipped to the tool's jaw limits)."""
         with self._lock:
             self._ready("jaw/servo_jp")
-            self._jaw_traj = None
-            self._jaw_effort = 0.0
-            self._jaw = float(np.clip(q, *self.jaw_limits))
+            self.jaw.servo_jp(q)
 
     def jaw_move_jp(self, q: float) -> None:
         """Move the jaw along a trajectory, rad; the arm is busy until it ends."""
         with self._lock:
             self._ready("jaw/move_jp")
-            goal = float(np.clip(q, *self.jaw_limits))
-            self._jaw_effort = 0.0
-            self._jaw_traj = Trajectory(
-                np.array([self._jaw]),
-                np.array([goal]),
-                np.array([TOOL_V_MAX * self.ratio]),
-                np.array([TOOL_A_MAX * self.ratio]),
-                self._clock(),
-                self.period_s,
-            )
+            self.jaw.move_jp(q, self.ratio, self._clock())
 
     def jaw_servo_jf(self, effort: float) -> None:
         """Jaw effort, N m (held position, reported effort)."""
         with self._lock:
             self._ready("jaw/servo_jf")
-            self._jaw_traj = None
-            self._jaw_effort = float(effort)
+            self.jaw.servo_jf(effort)
 
     # --- Cartesian ------------------------------------------------------------------------------
     def _ik(self, pose: np.ndarray, what: str) -> np.ndarray:
@@ -295,11 +274,12 @@ class PsmMotion:
 
     def disable(self) -> None:
         with self._lock:
-            self._overlay, self._traj, self._jaw_traj = None, None, None
+            self._overlay, self._traj = None, None
+            self.jaw.hold()
             self.arm.disable()
 
     def home(self) -> None:
-        """Home the arm (blocking); virtual joints and jaw go home along a trajectory."""
+        """Home the arm (blocking), then its virtual joints along a trajectory."""
         with self._lock:
             if self._overlay is ArmState.FAULT:
                 raise Refused("home, arm in FAULT, enable first")
@@ -320,7 +300,8 @@ class PsmMotion:
 
     def unhome(self) -> None:
         with self._lock:
-            self._traj = self._jaw_traj = None
+            self._traj = None
+            self.jaw.hold()
             self._unhomed = True
 
     def pause(self) -> None:
@@ -341,28 +322,17 @@ class PsmMotion:
             now = self._clock()
             if self._traj is not None:
                 self._advance(now)
-            if self._jaw_traj is not None:
-                jaw_q, jaw_dq = self._jaw_traj.at(now)
-                self._jaw, self._jaw_v = float(jaw_q[0]), float(jaw_dq[0])
-                if self._jaw_traj.done(now):
-                    self._jaw_traj, self._jaw_v = None, 0.0
-            else:
-                self._jaw_v = 0.0
+            jaw = self.jaw.tick(now)
             measured, setpoint = self._measured(), self._setpoint()
             if self._prev is not None and now > self._prev[0]:
                 raw = (measured - self._prev[1]) / (now - self._prev[0])
                 self._meas_v = 0.5 * self._meas_v + 0.5 * raw  # light smoothing of the difference
             self._prev = (now, measured)
-            jaw_v = self._jaw_v
             return Snapshot(
                 measured=JointSample(measured, self._meas_v.copy(), self._effort.copy()),
                 setpoint=JointSample(setpoint, self._sp_v.copy(), self._effort.copy()),
-                jaw_measured=JointSample(
-                    np.array([self._jaw]), np.array([jaw_v]), np.array([self._jaw_effort])
-                ),
-                jaw_setpoint=JointSample(
-                    np.array([self._jaw]), np.array([jaw_v]), np.array([self._jaw_effort])
-                ),
+                jaw_measured=jaw,
+                jaw_setpoint=jaw,
                 state=self.state(),
             )
 

@@ -91,7 +91,9 @@ class PsmNode:
         self._ns = "/" + c.arm.strip("/")
         self._names = list(jm.names(c.joint_names))
         self.kinematics = psm_kinematics(jm.names(), jm.lower, jm.upper)
-        self.motion = PsmMotion(arm, jm, self.kinematics, period_s=1.0 / c.rate_hz)
+        self.motion = PsmMotion(
+            arm, jm, self.kinematics, period_s=1.0 / c.rate_hz, on_fault=self._report_fault
+        )
         self.settings = {"tool_present": False, "gravity_compensation": False, "cf_absolute": False}
         """Flags set by ``emulate_tool_present``, ``use_gravity_compensation``,
         ``body/set_cf_orientation_absolute`` (recorded; the simulation has no dynamics)."""
@@ -132,12 +134,12 @@ class PsmNode:
             (
                 "servo_jr",
                 js,
-                lambda x: self._fault_or_none(m.servo_jr(self._joints(x, "servo_jr"))),
+                lambda x: m.servo_jr(self._joints(x, "servo_jr")),
             ),
             ("servo_jf", js, lambda x: m.servo_jf(self._efforts(x, "servo_jf"))),
             ("move_jp", js, lambda x: self._move(m.move_jp, self._joints(x, "move_jp"))),
             ("move_jr", js, lambda x: self._move(m.move_jr, self._joints(x, "move_jr"))),
-            ("servo_cp", pose, lambda x: self._fault_or_none(m.servo_cp(self._pose(x)))),
+            ("servo_cp", pose, lambda x: m.servo_cp(self._pose(x))),
             ("move_cp", pose, lambda x: self._move(m.move_cp, self._pose(x))),
             ("spatial/servo_cf", wrench, lambda x: m.servo_cf(self._wrench(x), body=False)),
             ("body/servo_cf", wrench, lambda x: m.servo_cf(self._wrench(x), body=True)),
@@ -239,11 +241,9 @@ class PsmNode:
         self.counters["servo_jp"] += 1
         q = self._joints(msg, "servo_jp")
         v = np.asarray(msg.velocity, float) if len(msg.velocity) == len(q) else None
-        self._fault_or_none(self.motion.servo_jp(q, v))
+        self.motion.servo_jp(q, v)
 
-    def _fault_or_none(self, excess: np.ndarray | None) -> None:
-        if excess is None:
-            return
+    def _report_fault(self, excess: np.ndarray) -> None:
         self.counters["faults"] += 1
         mask = "".join("1" if e else "0" for e in excess)
         self._say(
