@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -87,3 +88,22 @@ def test_a_new_move_pre_empts_the_running_one_from_where_it_is() -> None:
     mid = m.setpoint()[0]
     run_until(m, lambda: not m.state().is_busy)
     assert mid < start[0] + 1.0 and np.allclose(m.setpoint(), start, atol=1e-9)
+
+
+def test_limits_are_narrowed_to_what_the_wrapped_arm_accepts() -> None:
+    jm = load_joint_map("snake5mm")
+    config = KinematicArmConfig.from_joint_map(jm)
+    arm = KinematicArm(
+        dataclasses.replace(config, lower=(-1.3, -1.3, -1.2), upper=(1.3, 1.3, 1.2))
+    )  # the MuJoCo endowrist5's roll range
+    m = PsmMotion(arm, jm)
+    assert m.lower[3] == -1.2 and m.upper[3] == 1.2  # roll: the arm's, not the tool's 4.538
+    assert m.upper[4] == pytest.approx(min(0.3927, 1.3 * 0.30208))
+    m.enable()
+    m.home()
+    run_until(m, lambda: not m.state().is_busy)
+    goal = m.setpoint()
+    goal[3] = 3.0
+    m.move_jp(goal)
+    run_until(m, lambda: not m.state().is_busy)
+    assert m.setpoint()[3] == pytest.approx(1.2)  # the PSM's setpoint is what the arm does

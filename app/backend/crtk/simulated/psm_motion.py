@@ -25,6 +25,19 @@ from app.backend.crtk.simulated.trajectory import Trajectory, psm_limits
 from app.interfaces.arm import Arm, ArmState, OperatingState
 
 
+def joint_limits(jm: JointMap, arm: Arm) -> tuple[np.ndarray, np.ndarray]:
+    """Joint limits ``(lower, upper)`` of the PSM: the joint map's, narrowed for driven joints to
+    what the wrapped arm's input limits allow (``q_j = s_j u_i``), so that no goal the PSM
+    accepts is clipped again, differently, by the arm."""
+    lower, upper = jm.lower.copy(), jm.upper.copy()
+    limits = arm.joint_limits
+    a = jm.matrix
+    for j, i in zip(*np.nonzero(a), strict=True):
+        ends = sorted((a[j, i] * limits.lower[i], a[j, i] * limits.upper[i]))
+        lower[j], upper[j] = max(lower[j], ends[0]), min(upper[j], ends[1])
+    return lower, upper
+
+
 class Refused(RuntimeError):
     """A command the dVRK ignores; the message is its warning text (``servo_jp, arm not ready``)."""
 
@@ -71,6 +84,8 @@ class PsmMotion:
             clock,
         )
         n = len(jm.joints)
+        self.lower, self.upper = joint_limits(jm, arm)
+        """Joint limits, rad or m (:func:`joint_limits`)."""
         self.v_max, self.a_max = psm_limits(n)
         self.ratio = 1.0
         """``trajectory_j/ratio``: fraction of ``v_max`` / ``a_max`` used by moves, in (0, 1]."""
@@ -145,7 +160,7 @@ class PsmMotion:
         """Stream an absolute goal (no interpolation); returns the tracking-error mask on a fault."""
         with self._lock:
             self._ready(what)
-            goal = np.clip(q, self.map.lower, self.map.upper)
+            goal = np.clip(q, self.lower, self.upper)
             excess = np.abs(goal - self._measured()) > self.map.tolerance
             if np.any(excess):
                 self._overlay = ArmState.FAULT
@@ -176,7 +191,7 @@ class PsmMotion:
         """Start a trajectory to ``q`` from the current setpoint (pre-empts any move or servo)."""
         with self._lock:
             self._ready(what)
-            goal = np.clip(q, self.map.lower, self.map.upper)
+            goal = np.clip(q, self.lower, self.upper)
             self._effort[:] = 0.0
             self._traj = Trajectory(
                 self._setpoint(),

@@ -38,7 +38,7 @@ from app.backend.crtk._rospy import ensure_node
 from app.backend.crtk.jointmap import JointMap, load_joint_map
 from app.backend.crtk.msgconv import message_class
 from app.backend.crtk.simulated.psm_kinematics import psm_kinematics
-from app.backend.crtk.simulated.psm_motion import PsmMotion, Refused
+from app.backend.crtk.simulated.psm_motion import PsmMotion, Refused, joint_limits
 from app.backend.crtk.simulated.psm_publisher import PsmPublisher
 from app.interfaces.arm import Arm, ArmFault, OperatingState
 
@@ -90,7 +90,7 @@ class PsmNode:
         self.name = c.arm.strip("/").split("/")[-1]
         self._ns = "/" + c.arm.strip("/")
         self._names = list(jm.names(c.joint_names))
-        self.kinematics = psm_kinematics(jm.names(), jm.lower, jm.upper)
+        self.kinematics = psm_kinematics(jm.names(), *joint_limits(jm, arm))
         self.motion = PsmMotion(
             arm, jm, self.kinematics, period_s=1.0 / c.rate_hz, on_fault=self._report_fault
         )
