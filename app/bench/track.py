@@ -24,8 +24,8 @@ import time
 
 import cv2
 import numpy as np
-import tyro
 
+from app.backend.cli.args import parse
 from app.bench.output import finish
 from app.bench.step import _machine
 
@@ -155,7 +155,7 @@ def _table(result: dict) -> None:
 
 def main(argv: list[str]) -> int:
     """Entry point of ``ddpmi bench track``."""
-    cfg = tyro.cli(TrackBenchConfig, args=argv, prog="ddpmi bench track", description=__doc__)
+    cfg = parse(TrackBenchConfig, argv, "ddpmi bench track", __doc__)
     bad = [c for c in cfg.conditions if c not in CONDITIONS]
     if bad:
         print(
