@@ -104,3 +104,12 @@ def start_console():
 def operator():
     """``operator(app, chromium) -> (page, session)``: the first browser, holding control."""
     return _operator
+
+
+@pytest.fixture(scope="module")
+def ui(app, chromium, operator):
+    """The operator's page and its session on the module's console (``app``, defined by
+    each test module)."""
+    page, session = operator(app, chromium)
+    yield page, session
+    page.context.close()

@@ -30,14 +30,6 @@ def app(tmp_path_factory, free_port, start_console):
     console_app.stop()
 
 
-@pytest.fixture(scope="module")
-def ui(app, chromium, operator):
-    """The operator's page and its session on the console."""
-    page, session = operator(app, chromium)
-    yield page, session
-    page.context.close()
-
-
 def _enable(page, engine) -> None:
     bd.open_tab(page, "Run")
     page.get_by_role("button", name="Enable + home").click()

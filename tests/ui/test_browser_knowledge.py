@@ -28,13 +28,6 @@ def app(tmp_path_factory, start_console):
     console_app.stop()
 
 
-@pytest.fixture(scope="module")
-def ui(app, chromium, operator):
-    page, session = operator(app, chromium)
-    yield page, session
-    page.context.close()
-
-
 def _go(page, s, engine, u: float, v: float) -> None:
     """Click a target and wait until the loop has it (and runs)."""
     bd.close_notifications(page)

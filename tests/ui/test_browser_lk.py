@@ -24,13 +24,6 @@ def app(start_console):
     console_app.stop()
 
 
-@pytest.fixture(scope="module")
-def ui(app, chromium, operator):
-    page, session = operator(app, chromium)
-    yield page, session
-    page.context.close()
-
-
 def pick(page, s, engine, points) -> None:
     page.get_by_role("button", name="points", exact=True).click()
     bd.wait_for(lambda: s.tool.mode == "points", 30, "the points click mode")
