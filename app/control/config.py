@@ -38,6 +38,9 @@ class J0Config:
     robot and camera catch up; raise it when the robot lags more than one period)."""
     probe_min_motion: float = 0.2
     """A probed joint that moved less than this fraction of its δ keeps the prior column."""
+    probe_return: bool = True
+    """Move each probed joint back before the next (its column fits both differences);
+    False: leave it displaced by δ and measure the forward difference only (half the calls)."""
 
     def __post_init__(self) -> None:
         if self.mode not in ("ones", "scaled", "identity", "matrix", "probe"):

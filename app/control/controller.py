@@ -328,7 +328,11 @@ class DDPMIController:
             cfg = self._cfg.j0
             assert self._probe_deltas is not None  # the config requires a probing move size
             self._prober = Prober(
-                self._J, self._probe_deltas, cfg.probe_settle_calls, cfg.probe_min_motion
+                self._J,
+                self._probe_deltas,
+                cfg.probe_settle_calls,
+                cfg.probe_min_motion,
+                return_moves=cfg.probe_return,
             )
             self._probe_pending = False
             self._stall.reset()

@@ -4,7 +4,9 @@ For each joint ``i`` the prober issues, one controller call at a time::
 
     push +s e_i → settle (k calls, zero step) → measure, return −s e_i → settle (k calls)
 
-and then measures the returned state as the next joint's baseline. With the baseline
+and then measures the returned state as the next joint's baseline. Without return moves
+(``return_moves=False``: half the calls) the column is the forward difference alone and the
+next joint starts from the displaced state. With the baseline
 ``(θ0, Γ0)``, the displaced state ``(θ+, Γ+)`` and the returned state ``(θ1, Γ1)``, and the
 *measured* joint changes ``a = θ+_i − θ0_i``, ``b = θ+_i − θ1_i``, the column is the least-
 squares fit of both differences:
@@ -44,17 +46,26 @@ class Prober:
     """The probing sequence as a small state machine (one :meth:`step` per control call)."""
 
     def __init__(
-        self, prior: np.ndarray, deltas: np.ndarray, settle_calls: int, min_motion: float
+        self,
+        prior: np.ndarray,
+        deltas: np.ndarray,
+        settle_calls: int,
+        min_motion: float,
+        *,
+        return_moves: bool = True,
     ) -> None:
         """Args:
         prior: Ĵ used for columns that cannot be probed, ``(N, n)``.
         deltas: |δ_i| per joint, ``(n,)`` joint units (> 0).
         settle_calls: zero-motion calls between a move and its measurement (>= 0).
         min_motion: fraction of δ_i a joint must move for its column to be measured.
+        return_moves: move each joint back (both differences fit its column); False: the
+            forward difference only, and the next joint starts from the displaced state.
         """
         self._J = np.array(prior, dtype=float)
         self._deltas = np.asarray(deltas, dtype=float)
         self._settle = int(settle_calls)
+        self._return = bool(return_moves)
         self._min_motion = float(min_motion)
         self._n = self._J.shape[1]
         self._measured = np.zeros(self._n)  # 1 for the columns probing has measured
@@ -77,10 +88,12 @@ class Prober:
         """Index of the joint being probed (n when done)."""
         return self._joint
 
-    def _finish_column(self, theta: np.ndarray, gamma: np.ndarray) -> None:
+    def _finish_column(
+        self, theta: np.ndarray, gamma: np.ndarray, *, forward_only: bool = False
+    ) -> None:
         i = self._joint
         (t0, g0), (tp, gp) = self._base, self._out  # type: ignore[misc]
-        a, b = tp[i] - t0[i], tp[i] - theta[i]
+        a, b = tp[i] - t0[i], 0.0 if forward_only else tp[i] - theta[i]
         if max(abs(a), abs(b)) < self._min_motion * abs(self._s):
             self.notes.append(f"joint {i} moved {a:.3g}/{b:.3g} of {self._s:.3g}: prior kept")
         else:
@@ -119,6 +132,11 @@ class Prober:
             if self._wait <= 0:
                 self._phase = "measure" if self._phase == "settle_out" else "push"
             return ProbeAction(zero, False, f"probe joint {self._joint + 1}/{self._n}: settle")
+        if self._phase == "measure" and not self._return:
+            self._out = (theta.copy(), gamma.copy())
+            self._finish_column(theta, gamma, forward_only=True)
+            self._phase = "push"
+            return self.step(theta, gamma, lb, ub)
         if self._phase == "measure":
             self._out = (theta.copy(), gamma.copy())
             self._phase = "settle_back" if self._settle > 0 else "push"

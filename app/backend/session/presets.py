@@ -94,7 +94,10 @@ def method_config(
         backlash = ROBOT_BACKLASH.get(robot) if method == "ddpmi" else None
         return ControllerConfig(
             beta=0.7,
-            j0=J0Config(mode="probe", probe_settle_calls=2),
+            # the probe moves each joint back only where the drive has play (the cm3): the
+            # EndoWrist's return moves measured nothing new (dev runs, 7 seeds x 8 scenes:
+            # without them 6 of 8 medians fell by 10-25 %); the cm3 was slower without them
+            j0=J0Config(mode="probe", probe_settle_calls=2, probe_return=robot in ROBOT_BACKLASH),
             eps=1.0,
             filter_lambda=FILTER_LAMBDA if method == "ddpmi" else 2.0,
             period_s=period_s,
