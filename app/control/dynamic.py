@@ -15,7 +15,8 @@ A static Broyden update on Δe instead learns the target's motion as if the robo
 DD-PMI learns from ΔΓ (the features' change), and :math:`Δe − \frac{∂e}{∂t}Δt = ΔΓ` when the
 target displacement is known: :class:`DynamicDDPMIController` performs Piepmeier's update
 with the exact displacement of the goal between the two update instants (so its Ĵ equals
-the static controller's on the same data, to rounding), and changes the *step*:
+the static controller's on the same data, to rounding; with ``estimator = "rls"`` that ΔΓ
+goes to the RLS estimate as it is), and changes the *step*:
 
 * feed-forward: the step's goal is :math:`Γ_d + \dot Γ_d\,(Δt + t_{lead})`, the target one
   period (plus the arm's lag) ahead;
@@ -135,7 +136,8 @@ class DynamicDDPMIController(DDPMIController):
 
     def _update_jacobian(self, dtheta: np.ndarray, dgamma: np.ndarray) -> JacobianUpdate:
         g0, g1 = self._goal_at_anchor, self._gamma_d
-        if g0 is None or g1 is None or np.array_equal(g0, g1):
+        if g0 is None or g1 is None or np.array_equal(g0, g1) or self._cfg.estimator == "rls":
+            # Piepmeier's Δe − ∂e/∂t·Δt is the measured ΔΓ: RLS learns from ΔΓ as it is
             return super()._update_jacobian(dtheta, dgamma)
         # Δe and ∂e/∂t·Δt of Piepmeier's update, from the measured ΔΓ_f and the known goal
         de_dt_dt = -(g1 - g0)

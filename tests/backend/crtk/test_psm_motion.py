@@ -15,25 +15,54 @@ from app.backend.crtk.simulated.psm_motion import PsmMotion, Refused
 from app.interfaces.arm import ArmState
 
 
+class Clock:
+    """The motion controller's time, advanced by exactly one period per tick: a loaded
+    machine cannot stretch a period of the trajectory. The arm keeps the wall clock, and a
+    tick lasts at least a period of it, so the arm never has less time than the trajectory
+    to follow (a stall only lets it catch up)."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+TICK_S = 0.005
+CLOCKS: dict[int, Clock] = {}
+
+
 def motion(**arm: float) -> PsmMotion:
     jm = load_joint_map("snake5mm")
+    clock = Clock()
     m = PsmMotion(
         KinematicArm(KinematicArmConfig.from_joint_map(jm, **arm)),
         jm,
         psm_kinematics(jm.names(), jm.lower, jm.upper),
+        clock=clock,
     )
+    CLOCKS[id(m)] = clock
     m.enable()
     m.home()
     run_until(m, lambda: not m.state().is_busy)
     return m
 
 
+def tick(m: PsmMotion) -> None:
+    """One period of the node's loop: at least TICK_S of wall time, exactly TICK_S of the
+    controller's time, then the tick."""
+    time.sleep(TICK_S)
+    CLOCKS[id(m)].t += TICK_S
+    m.tick()
+
+
 def run_until(m: PsmMotion, done, timeout_s: float = 30.0) -> None:
-    deadline = time.monotonic() + timeout_s
+    """Tick until ``done()``, within ``timeout_s`` of simulated time."""
+    clock = CLOCKS[id(m)]
+    deadline = clock.t + timeout_s
     while not done():
-        assert time.monotonic() < deadline, m.state()
-        m.tick()
-        time.sleep(0.005)
+        assert clock.t < deadline, m.state()
+        tick(m)
 
 
 def test_commands_before_homing_are_refused_with_the_dvrk_text() -> None:
@@ -56,11 +85,10 @@ def test_a_slow_arm_is_never_led_into_a_tracking_fault() -> None:
     m.move_jp(goal)
     margin = 0.5 * np.array(KinematicArmConfig.from_joint_map(m.map).fault_threshold)
     while m.state().is_busy:
-        m.tick()
+        tick(m)
         lead = np.abs(m.arm.setpoint_js().position - m.arm.measured_js().position)
         assert np.all(lead <= margin + 1e-9)
         assert m.state().state is ArmState.ENABLED
-        time.sleep(0.005)
     assert np.allclose(m.setpoint(), goal, atol=1e-9)
 
 
@@ -96,7 +124,9 @@ def test_limits_are_narrowed_to_what_the_wrapped_arm_accepts() -> None:
     arm = KinematicArm(
         dataclasses.replace(config, lower=(-1.3, -1.3, -1.2), upper=(1.3, 1.3, 1.2))
     )  # the MuJoCo endowrist5's roll range
-    m = PsmMotion(arm, jm)
+    clock = Clock()
+    m = PsmMotion(arm, jm, clock=clock)
+    CLOCKS[id(m)] = clock
     assert m.lower[3] == -1.2 and m.upper[3] == 1.2  # roll: the arm's, not the tool's 4.538
     assert m.upper[4] == pytest.approx(min(0.3927, 1.3 * 0.30208))
     m.enable()

@@ -23,9 +23,13 @@ def by_name(checks) -> dict[str, str]:
 
 def test_smoke_passes_on_a_healthy_arm(psm, arm_ns, ros_master) -> None:
     psm(joint_names="outer")
-    checks = run_checks(ReadOnly(ros_master.uri), SmokeArgs(arm=arm_ns, duration_s=0.6))
+    # the rate floor is a figure of the machine (a loaded CI box publishes slower), not of
+    # the arm's health: judged by `python -m app.backend.crtk.smoke` on the lab machine
+    args = SmokeArgs(arm=arm_ns, duration_s=0.6, min_rate_hz=0.0)
+    checks = run_checks(ReadOnly(ros_master.uri), args)
     status = by_name(checks)
     assert set(status.values()) == {"pass"}, checks
+    assert "measured_js rate" in status and "setpoint_js rate" in status
     detail = {c.name: c.detail for c in checks}
     assert "2.0-2.2 (outer_*)" in detail["measured_js joint names"]
     assert "DISABLED" in detail["operating_state"]
