@@ -144,6 +144,29 @@ def click_pixel(page: Any, session: Any, u: float, v: float) -> tuple[int, int]:
     return xi, yi
 
 
+def click_target(
+    page: Any, session: Any, console: Any, u: float, v: float, timeout_s: float = 30.0
+) -> None:
+    """Click a tip target at image pixel ``(u, v)`` and wait until the engine has it; a click
+    that the reachable-region hint holds (far outside where the tip has been) is confirmed
+    by clicking the same spot again, as the operator is told to.
+
+    Raises:
+        TimeoutError: when neither the goal nor a held click shows up in ``timeout_s``.
+    """
+    engine, reach = console.engine, console.live.reach
+
+    def has_goal() -> bool:
+        goal = engine.goal
+        return goal is not None and math.dist(goal.gamma_d[:2], (u, v)) <= 1.0
+
+    click_pixel(page, session, u, v)
+    wait_for(lambda: has_goal() or session.source in reach._pending, timeout_s, "the click")
+    if not has_goal():  # held: the same click again sends it
+        click_pixel(page, session, u, v)
+    wait_for(has_goal, timeout_s, "the engine to take the target")
+
+
 def open_tab(page: Any, name: str) -> None:
     """Select a tab of the control panel."""
     page.get_by_role("tab", name=name, exact=True).click()

@@ -60,9 +60,7 @@ def test_click_sets_the_target_at_the_clicked_pixel(app, ui, artifacts):
     assert app.urls.gui.startswith("http://127.0.0.1:")
     for u, v in ((160.0, 120.0), (250.3, 200.7), (30.5, 180.25), (300.9, 20.1)):
         bd.close_notifications(page)
-        before = engine.goal
-        bd.click_pixel(page, s, u, v)
-        bd.wait_for(lambda b=before: engine.goal is not b, 30, "the target command")
+        bd.click_target(page, s, app.console, u, v)
         gu, gv = engine.goal.gamma_d
         assert abs(gu - u) <= 0.5 and abs(gv - v) <= 0.5, (gu, gv, u, v)
     page.screenshot(path=str(artifacts / "click_target.png"))
@@ -108,10 +106,7 @@ def test_start_converges_while_plots_and_status_update(app, ui, artifacts):
     _enable(page, engine)
     u, v = engine.parts.world.sample_target(np.random.default_rng(3))
     bd.close_notifications(page)
-    bd.click_pixel(page, s, u, v)
-    bd.wait_for(
-        lambda: engine.goal is not None and abs(engine.goal.gamma_d[0] - u) < 0.5, 30, "goal"
-    )
+    bd.click_target(page, s, app.console, u, v)
     plots_before = s.panel.plot_updates
     start_step = engine.latest.step
     page.get_by_role("button", name="Start", exact=True).click()
@@ -136,7 +131,7 @@ def test_escape_estop_halts_motion(app, ui, artifacts):
     start = np.asarray(engine.latest.theta)
     u, v = engine.parts.world.sample_target(rng)
     bd.close_notifications(page)
-    bd.click_pixel(page, s, u, v)
+    bd.click_target(page, s, app.console, u, v)
     bd.wait_for(lambda: engine.state.value == "RUNNING", 30, "control to resume on the new target")
     bd.wait_for(lambda: np.max(np.abs(engine.latest.theta - start)) > 0.02, 30, "the arm to move")
     after = Records()  # every control step from the E-stop on

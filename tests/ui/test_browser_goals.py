@@ -125,7 +125,9 @@ def test_a_drawn_path_is_sent_as_setpath_and_followed(app, ui, artifacts):
     lengths = np.linalg.norm(np.diff(drawn, axis=0), axis=1)
     assert np.allclose(engine.path.points, drawn)
     assert np.allclose(engine.path.times, np.concatenate([[0.0], np.cumsum(lengths)]) / 5.0)
-    assert engine.path_dynamic and len(s.tool.path) == 0  # accepted: the draft is cleared
+    # accepted: the draft is cleared (by the GUI thread, after the engine took the path)
+    bd.wait_for(lambda: len(s.tool.path) == 0, 30, "the sent draft to be cleared")
+    assert engine.path_dynamic
     data, img = drawn_after(
         live, live.frames_encoded, until=lambda d: d.path is not None and not d.draft
     )
