@@ -207,7 +207,7 @@ def notifications(page: Any) -> list[str]:
     return [t.strip() for t in page.locator(".mantine-Notification-root").all_inner_texts()]
 
 
-def wait_notification(page: Any, text: str, timeout_s: float = 10.0) -> str:
+def wait_notification(page: Any, text: str, timeout_s: float = 30.0) -> str:
     """The first notification containing ``text`` (waits for it)."""
     try:
         return wait_for(

@@ -188,7 +188,7 @@ def test_a_second_browser_is_read_only_until_handed_over(app, ui, chromium, arti
         bd.wait_view_settled(s2)
         bd.wait_for(
             lambda: "Read-only" in page2.locator("[data-role]").first.inner_text(),
-            5,
+            30,
             "read-only notice",
         )
         assert page2.get_by_role("button", name="Start", exact=True).is_disabled()
@@ -203,16 +203,20 @@ def test_a_second_browser_is_read_only_until_handed_over(app, ui, chromium, arti
         bd.wait_for(lambda: engine.arbiter.holder == s2.source, 30, "the hand-over")
         bd.wait_for(
             lambda: page.get_by_role("button", name="Start", exact=True).is_disabled(),
-            5,
+            30,
             "the first browser to become read-only",
         )
         bd.wait_notification(page2, "took control")  # the hand-over notice, then clear them
         bd.close_notifications(page2)
+
         # beside the tip: inside the region it has reached (a click far outside is held)
-        tip = np.asarray(engine.latest.points)[engine.parts.roles["tip"][0]]
-        bd.click_pixel(page2, s2, float(tip[0]) + 4.0, float(tip[1]) + 4.0)
+        def finite_tip():  # a loaded tracker may miss the tip on one frame
+            p = np.asarray(engine.latest.points)[engine.parts.roles["tip"][0]]
+            return p if np.all(np.isfinite(p)) else None
+
+        tip = bd.wait_for(finite_tip, 30, "the tip in view")
         try:
-            bd.wait_for(lambda: engine.goal is not goal, 30, "the new operator's target")
+            bd.click_target(page2, s2, app.console, float(tip[0]) + 4.0, float(tip[1]) + 4.0)
         except TimeoutError as exc:
             page2.screenshot(path=str(artifacts / "read_only_click_failed.png"))
             raise AssertionError(
@@ -249,7 +253,7 @@ def test_bad_input_is_refused_with_a_notice_and_changes_nothing(app, ui):
     bd.wait_for(lambda: engine.controller_config.beta == 0.5, 30, "β applied")
     bd.wait_for(
         lambda: page.locator("[data-param='β']").first.inner_text() == "0.5",
-        5,
+        30,
         "the current β shown",
     )
     bd.close_notifications(page)

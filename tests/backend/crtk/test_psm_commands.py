@@ -162,10 +162,18 @@ def test_effort_commands_are_reported_and_map_through_the_jacobian(
     ready_client, wait_until
 ) -> None:
     _, c = ready_client
-    held = c.position("setpoint_js")
+
+    def newest_setpoint() -> np.ndarray:
+        """A setpoint_js published after this call (not one still in flight from before)."""
+        n = len(c.topics["setpoint_js"].all())
+        assert wait_until(lambda: len(c.topics["setpoint_js"].all()) > n + 1)
+        return np.asarray(c.position("setpoint_js"))
+
+    assert wait_until(lambda: not c.state()["is_busy"])  # earlier moves are over
+    held = newest_setpoint()
     c.send("servo_jf", effort=[0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     assert wait_until(lambda: c.last("measured_js")["effort"][2] == 1.0)
-    assert np.allclose(c.position("setpoint_js"), held)  # no dynamics: the position holds
+    assert np.allclose(newest_setpoint(), held)  # no dynamics: the position holds
     wrench = c.pubs["spatial/servo_cf"].data_class()
     wrench.wrench.force.x, wrench.wrench.torque.z = 0.5, 0.01
     c.pubs["spatial/servo_cf"].publish(wrench)
