@@ -212,7 +212,7 @@ def test_a_second_browser_is_read_only_until_handed_over(app, ui, chromium, arti
         # beside the tip: inside the region it has reached (a click far outside is held)
         def finite_tip():  # a loaded tracker may miss the tip on one frame
             p = np.asarray(engine.latest.points)[engine.parts.roles["tip"][0]]
-            return p if np.all(np.isfinite(p)) else None
+            return (float(p[0]), float(p[1])) if np.all(np.isfinite(p)) else None
 
         tip = bd.wait_for(finite_tip, 30, "the tip in view")
         try:
