@@ -161,7 +161,7 @@ def click_target(
         return goal is not None and math.dist(goal.gamma_d[:2], (u, v)) <= 1.0
 
     click_pixel(page, session, u, v)
-    wait_for(lambda: has_goal() or session.source in reach._pending, timeout_s, "the click")
+    wait_for(lambda: has_goal() or reach.holds(session.source), timeout_s, "the click")
     if not has_goal():  # held: the same click again sends it
         click_pixel(page, session, u, v)
     wait_for(has_goal, timeout_s, "the engine to take the target")

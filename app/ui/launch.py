@@ -92,7 +92,6 @@ class ConsoleApp:
                 cfg.robot,
                 len(parts.arm.joint_names),
                 period_s=1.0 / hz,
-                realtime=True,
             )
             if cfg.step_scale != 1.0:
                 bounds = tuple(x * cfg.step_scale for x in ctrl.step_max or ())

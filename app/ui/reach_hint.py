@@ -78,6 +78,11 @@ class ReachHint:
             return None
         return hull.copy()
 
+    def holds(self, source: str) -> bool:
+        """A target click of ``source`` is held, waiting for its confirmation."""
+        with self._lock:
+            return source in self._pending
+
     def outside_px(self, u: float, v: float) -> float | None:
         """How far ``(u, v)`` lies outside the region, px (0 inside; None: no region yet)."""
         hull = self.hull()

@@ -402,7 +402,6 @@ class SessionEngine:
                 parts.robot,
                 len(parts.arm.joint_names),
                 period_s=self.period_s,
-                realtime=not parts.lockstep,
             )
         except ValueError:
             return  # a method we have no preset for: keep what the operator set

@@ -70,11 +70,9 @@ def method_config(
     n_joints: int,
     *,
     period_s: float = 1.0 / 15.0,
-    realtime: bool = False,
 ) -> ControllerConfig:
-    """The controller configuration of ``method`` on ``robot``; ``realtime``: for a loop on
-    a live camera (the console). It changes nothing today: every ``ddpmi`` loop compensates
-    the lag of its frames (kept so that callers need not change when a preset differs).
+    """The controller configuration of ``method`` on ``robot`` (lockstep and real time alike:
+    every ``ddpmi`` loop compensates the lag of its frames).
 
     Raises:
         ValueError: for an unknown method.
