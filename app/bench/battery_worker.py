@@ -62,13 +62,15 @@ def sample_goal(spec: RunSpec) -> dict[str, Any]:
         "error": None,
     }
     try:
+        from app.backend.session.headless import random_target
+
         rng = np.random.default_rng([spec.seed, 11])  # the stream headless.run_session uses
         world = _world(spec, render=False)
         try:
             if spec.goal == "radius":
                 row["radius_px"] = float(world.sample_radius(rng))
-            else:
-                row["target_px"] = tuple(float(x) for x in world.sample_target(rng))
+            else:  # the same oracle-checked draw as ``ddpmi run --target random``
+                row["target_px"] = random_target(spec.robot, spec.scene, spec.seed, world)
         finally:
             world.close()
     except Exception as exc:  # noqa: BLE001 - reported on every run that needed this goal

@@ -28,7 +28,18 @@ from app.control.phase_scoring import intervals_from_flags
 from app.control.phases import CONTACT, LEARNING, PhaseConfig, PhaseDetector
 
 #: detector inputs logged per step (keyword arguments of PhaseDetector.update)
-FIELDS = ("dgamma", "prediction", "ymm", "converged", "probing", "theta", "points", "points_valid")
+FIELDS = (
+    "dgamma",
+    "prediction",
+    "ymm",
+    "converged",
+    "probing",
+    "theta",
+    "points",
+    "points_valid",
+    "step_scale",
+    "backlash",
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,7 +70,7 @@ def _log_runs(specs: Sequence[Any], out: pathlib.Path) -> None:
     detector class for the duration, as ``benchmark_engine_config`` wraps its config)."""
     from app.backend.engine import core as engine_mod
     from app.backend.session.headless import RunConfig, run_session
-    from app.bench.battery_worker import _radius, benchmark_engine_config
+    from app.bench.battery_worker import _radius, benchmark_engine_config, sample_goal
     from app.bench.progress import note, track
 
     benchmark_engine_config()
@@ -86,9 +97,14 @@ def _log_runs(specs: Sequence[Any], out: pathlib.Path) -> None:
                     {"inputs": kw, "contact": bool(rec.contact_true), "phase": rec.phase.value}
                 )
 
-            goal: dict[str, Any] = (
-                {"radius": _radius(spec)} if spec.goal == "radius" else {"target": "random"}
-            )
+            if spec.goal == "radius":
+                goal: dict[str, Any] = {"radius": _radius(spec)}
+            else:  # sampled (and oracle-checked) before, not logged
+                drawn = sample_goal(spec)
+                if drawn["error"]:
+                    note(f"{path.name}: goal: {drawn['error']}")
+                    continue
+                goal = {"target": "{!r},{!r}".format(*drawn["target_px"])}
             cfg = RunConfig(
                 robot=spec.robot,
                 scene=spec.scene,

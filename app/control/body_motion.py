@@ -14,8 +14,12 @@ over a window of ``w`` control steps (raw points and inputs: the difference of t
 samples has the same noise whatever ``w``, while the motion grows with it), with
 :math:`X \in R^{2M}` all tracked points stacked and :math:`J_b` estimated by recursive least
 squares with forgetting :math:`\lambda` (effective memory :math:`1/(1-\lambda)` windows).
-Inputs are scaled by their largest window move so far, so that the covariance does not
-depend on joint units.
+Inputs are scaled by the controller's step box Δθmax when it is given (else by their
+largest window move so far), so that the covariance does not depend on joint units; a
+window that moves an input by more than ``max_scaled_move`` boxes is no control step (the
+homing move before probing, a jog) and is neither learned from nor judged: before this
+rule one homing jump set the EndoWrist's scale, every later control step looked too small
+to learn from, and the monitor never armed.
 """
 
 from __future__ import annotations
@@ -31,14 +35,20 @@ import numpy as np
 class BodyMotionConfig:
     """Window and estimator of :class:`BodyMotion`."""
 
-    window: int = 1
-    """Steps between the two samples whose difference is one observation."""
+    window: int = 3
+    """Steps between the two samples whose difference is one observation (3: a probe's push
+    and its two settle calls in one window, so probing teaches the settled motion; the
+    EndoWrist's best linear fit then predicts free motion to r = 0.99, 10-90 % 0.6-1.3,
+    against 0.2-1.8 per single step: docs/design/control.md)."""
     forgetting: float = 0.99
     """RLS forgetting factor λ per learned window (memory ≈ 1/(1 − λ) windows)."""
     initial_covariance: float = 1e3
     """RLS covariance at reset, per scaled input (large: the first moves dominate)."""
     min_scaled_move: float = 0.2
     """Smallest ‖Δθ / scale‖ that is learned from (smaller moves carry mostly noise)."""
+    max_scaled_move: float = 3.0
+    """A window moving an input by more than this many step boxes is skipped (with a
+    given scale only)."""
     max_covariance: float = 1e3
     """Trace of the covariance (scaled inputs) is clamped to this: anti-windup in the
     directions a long straight move does not excite."""
@@ -80,10 +90,15 @@ class BodyMotion:
         return None if self._J.size == 0 else self._J.copy()
 
     def observe(
-        self, theta: np.ndarray, points: np.ndarray, valid: np.ndarray | None = None
+        self,
+        theta: np.ndarray,
+        points: np.ndarray,
+        valid: np.ndarray | None = None,
+        scale: np.ndarray | None = None,
     ) -> Window | None:
-        """Add one sample; the window ending here, or None (a lost or non-finite point, or
-        not enough samples yet: the window restarts)."""
+        """Add one sample; the window ending here, or None (a lost or non-finite point, a
+        move larger than ``max_scaled_move`` step boxes, or not enough samples yet: the
+        window restarts). ``scale``: the step box Δθmax per input (None: running max)."""
         th = np.asarray(theta, dtype=float).ravel()
         x = np.asarray(points, dtype=float).ravel()
         ok = bool(np.all(np.isfinite(th)) and np.all(np.isfinite(x)))
@@ -103,7 +118,15 @@ class BodyMotion:
             return None
         (th0, x0), (th1, x1) = self._buf[0], self._buf[-1]
         dth = th1 - th0
-        self._scale = np.maximum(self._scale, np.abs(dth))
+        box = None if scale is None else np.asarray(scale, dtype=float).ravel()
+        if box is not None and box.shape == th.shape and np.all(box > 0):
+            if np.any(np.abs(dth) > self.config.max_scaled_move * self.config.window * box):
+                self._buf.clear()
+                self._buf.append((th, x))
+                return None
+            self._scale = box
+        else:
+            self._scale = np.maximum(self._scale, np.abs(dth))
         z = self._scaled(dth)
         return Window(x1 - x0, dth, self._J @ dth, float(z @ self._P @ z))
 

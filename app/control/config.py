@@ -119,6 +119,12 @@ class ControllerConfig:
     ``rls_forgetting``; :mod:`app.control.rls`). ``rls`` needs ``step_max``."""
     rls_forgetting: float = 0.9
     """λ of ``rls`` in (0, 1]: a secant's weight decays by λ per update (memory ~1/(1 − λ))."""
+    excitation: float = 0.0
+    """With ``rls``: add this fraction of the step (in step-box units) along the input
+    direction Ĵ has learned least about, when the RLS covariance is ill-conditioned
+    (:mod:`app.control.excitation`); 0: off (the paper)."""
+    excitation_ratio: float = 10.0
+    """Condition number of the RLS covariance above which a step is excited."""
 
     backlash: tuple[float, ...] | None = None
     """Dead band of each input's drive at a reversal, joint units (an actuator fact: gear
@@ -173,6 +179,10 @@ def _validate(c: ControllerConfig) -> None:
         raise ValueError("estimator 'rls' needs step_max (its normalisation)")
     if not 0.0 < c.rls_forgetting <= 1.0:
         raise ValueError(f"rls_forgetting must be in (0, 1], got {c.rls_forgetting}")
+    if not (math.isfinite(c.excitation) and 0.0 <= c.excitation <= 1.0):
+        raise ValueError(f"excitation must be in [0, 1], got {c.excitation}")
+    if not (math.isfinite(c.excitation_ratio) and c.excitation_ratio >= 1.0):
+        raise ValueError(f"excitation_ratio must be >= 1, got {c.excitation_ratio}")
     if c.backlash is not None and not all(math.isfinite(w) and w >= 0.0 for w in c.backlash):
         raise ValueError(f"backlash entries must be finite and >= 0, got {c.backlash}")
     if c.max_consecutive_solver_failures < 1:

@@ -45,6 +45,7 @@ from app.control.estimator import (
     broyden_update,
     initial_jacobian,
 )
+from app.control.excitation import excite
 from app.control.features import FeatureFunction, feature_error
 from app.control.filters import LowPass
 from app.control.metrics import ede as ede_of
@@ -117,6 +118,7 @@ class DDPMIController:
         self._apply_config(config)
         self._J = initial_jacobian(config.j0, self._N, self._n)
         self._P = np.eye(self._n)
+        self._excite_sign = 1.0  # alternates between excited steps (app/control/excitation.py)
         self.reset()
 
     # --- configuration -------------------------------------------------------------------
@@ -446,7 +448,22 @@ class DDPMIController:
         self._solve_time = res.solve_time_s
         if res.status == "optimal":
             self._failures = 0
-            return self._emit(res.dtheta, "ok", "")
+            dtheta = res.dtheta
+            if self._cfg.estimator == "rls" and self._gate_scale is not None:
+                dtheta, used = excite(
+                    dtheta,
+                    P=self._P,
+                    scale=self._gate_scale,
+                    lb=bounds.lb,
+                    ub=bounds.ub,
+                    G=G,
+                    h=h,
+                    fraction=self._cfg.excitation,
+                    ratio=self._cfg.excitation_ratio,
+                    sign=self._excite_sign,
+                )
+                self._excite_sign = -used if used else self._excite_sign
+            return self._emit(dtheta, "ok", "")
         self._failures += 1
         status = (
             "fault_solver"

@@ -24,11 +24,14 @@ its relative error κ), divided by the window w because successive windows overl
 motion (small ‖p‖) thus weighs little, a clear shortfall of a large move a lot.
 
 **Slack.** A tendon's slack or backlash also holds the body back, but only right after an
-input reverses. After a reversal (of an input that had moved ``slack_min_run`` steps one way),
-windows carry no evidence until ``slack_resume_steps`` consecutive ones show the body
-moving as predicted again (:math:`r \ge` ``slack_resume``), or ``slack_max_steps`` have
-passed. A contact made right after a reversal is thus seen a few
-steps late, the price of never calling slack a contact.
+input *with play* reverses (the drive's declared dead band ``backlash``, as the controller
+gets it; an input without play, like the EndoWrist's, never enters slack: before this, every
+roll reversal masked the contact that followed it for up to ``slack_max_steps``). After such a
+reversal (of an input that had moved ``slack_min_run`` steps one way), windows carry no
+evidence until the reversed inputs have moved their play since, or ``slack_resume_steps``
+consecutive windows show the body moving as predicted again (:math:`r \ge`
+``slack_resume``), or ``slack_max_steps`` have passed. A contact made right after a reversal
+is thus seen a few steps late, the price of never calling slack a contact.
 
 State machine (docs/design/control.md):
 
@@ -71,7 +74,7 @@ class PhaseConfig:
     """The all-points motion model (window, forgetting)."""
     noise_px: float = 0.3
     """Pixel noise σ of one point coordinate, px."""
-    model_error: float = 0.2
+    model_error: float = 0.1
     """Relative error κ of the body model's prediction in free motion (linearisation,
     forgetting, excitation)."""
     model_error_ema: float = 0.0
@@ -152,6 +155,7 @@ class PhaseDetector:
         self._last_sign: np.ndarray | None = None
         self._slack = False
         self._slack_steps = 0
+        self._play_left = np.zeros(0)
         self._resumed = 0
         self._run: np.ndarray | None = None
 
@@ -171,6 +175,8 @@ class PhaseDetector:
         theta: np.ndarray | None = None,
         points: np.ndarray | None = None,
         points_valid: np.ndarray | None = None,
+        step_scale: np.ndarray | None = None,
+        backlash: np.ndarray | None = None,
     ) -> PhaseUpdate:
         """Advance one step.
 
@@ -183,6 +189,10 @@ class PhaseDetector:
             theta: Measured inputs θ, ``(n,)`` joint units.
             points: Every tracked point, ``(M, D)`` px (raw, as the tracker gives them).
             points_valid: ``(M,)`` bool, False for points the tracker lost.
+            step_scale: the controller's step box Δθmax, ``(n,)`` joint units: the body
+                model's input scale (None: its running max).
+            backlash: the drive's play per input, ``(n,)`` joint units (None: none): only
+                a reversal of an input with play enters slack.
 
         Returns:
             The label after this step and the signals behind it.
@@ -191,8 +201,8 @@ class PhaseDetector:
         cfg = self.config
         own = theta is not None and points is not None
         if theta is not None and points is not None:
-            win = self._body.observe(theta, points, points_valid)
-            self._track_reversals(np.asarray(theta, dtype=float))
+            win = self._body.observe(theta, points, points_valid, step_scale)
+            self._track_reversals(np.asarray(theta, dtype=float), backlash)
         else:
             win = Window(np.asarray(dgamma, float), np.zeros(0), np.asarray(prediction, float), 0.0)
         r, nu, llr, spread = self._evidence(win)
@@ -247,7 +257,7 @@ class PhaseDetector:
         nu = float(np.linalg.norm(g - p)) / math.sqrt(pp)
         if self._slack:
             self._resumed = self._resumed + 1 if r >= cfg.slack_resume else 0
-            if self._resumed < cfg.slack_resume_steps:
+            if self._resumed < cfg.slack_resume_steps and np.any(self._play_left > 0):
                 return r, nu, 0.0, math.inf  # the cable may still be taking up its slack
             self._slack = False
         noise_r = 2.0 * cfg.noise_px**2 * (1.0 + win.uncertainty) / pp
@@ -261,22 +271,31 @@ class PhaseDetector:
         llr = (1.0 - r1) * (1.0 + r1 - 2.0 * rc) / (2.0 * var_r) / cfg.body.window
         return r, nu, llr, math.sqrt(var_r)
 
-    def _track_reversals(self, th: np.ndarray) -> None:
-        """Enter slack when an input reverses after a sustained move (a dithering input,
-        reversing every step or two, stays inside its slack and changes nothing)."""
+    def _track_reversals(self, th: np.ndarray, backlash: np.ndarray | None) -> None:
+        """Enter slack when an input with play reverses after a sustained move (a dithering
+        input, reversing every step or two, stays inside its play and changes nothing);
+        count down the play the reversed inputs still have to take up."""
         prev, last, run = self._prev_theta, self._last_sign, self._run
         if prev is None or last is None or run is None or prev.shape != th.shape:
             self._prev_theta, self._last_sign = th, np.zeros(th.size)
             self._run = np.zeros(th.size, dtype=int)
+            self._play_left = np.zeros(th.size)
             return
-        sign = np.sign(th - prev)
+        play = np.zeros(th.size) if backlash is None else np.asarray(backlash, dtype=float)
+        if play.shape != th.shape:
+            play = np.zeros(th.size)
+        move = th - prev
+        sign = np.sign(move)
         self._prev_theta = th
         moving = sign != 0
         flipped = moving & (last != 0) & (sign != last)
-        if np.any(flipped & (run >= self.config.slack_min_run)):
+        entering = flipped & (run >= self.config.slack_min_run) & (play > 0)
+        if np.any(entering):
             self._slack, self._slack_steps, self._resumed = True, 0, 0
+            self._play_left = np.where(entering, play, self._play_left) - np.abs(move)
         elif self._slack:
             self._slack_steps += 1
+            self._play_left = self._play_left - np.abs(move)
             self._slack = self._slack_steps < self.config.slack_max_steps
         self._run = np.where(flipped, 1, np.where(moving, run + 1, run))
         self._last_sign = np.where(moving, sign, last)

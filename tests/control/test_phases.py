@@ -69,6 +69,8 @@ def _drive(
             theta=body.theta.copy(),
             points=x,
             probing=probing,
+            step_scale=np.full(3, size),  # the controller's step box, as the engine passes it
+            backlash=np.full(3, 2.0 * body.slack) if body.slack else None,  # the drive's play
         )
         out.append(upd.phase)
     return out
@@ -177,3 +179,27 @@ def test_detection_score():
     both = pool([s, score_detection([], [], 100)])
     assert both.true_contacts == 2 and both.contact_free_steps == 158 + 100
     assert score_detection([], [], 50).recall == 1.0
+
+
+def test_a_homing_jump_before_control_does_not_keep_the_monitor_from_arming():
+    """The engine's first sample can be the pose before homing: one window moves the inputs
+    by tens of step boxes. It is no control step; the monitor still learns and arms."""
+    det = PhaseDetector()
+    body = Body(6)
+    x = body.step(np.zeros(3))
+    det.update(dgamma=np.zeros(2), prediction=np.zeros(2), theta=body.theta.copy(), points=x)
+    body.step(np.array([0.9, -0.6, 1.2]))  # homing: 12-24 boxes of 0.05
+    labels = _drive(det, body, 60)
+    assert det.armed and labels[-1] == CONVERGING
+
+
+def test_a_reversal_without_declared_play_does_not_mask_the_contact_after_it():
+    """Slack is an actuator fact: an input the drive declares no play for (the EndoWrist's)
+    reverses, and a contact right after it is seen as promptly as any other."""
+    det = PhaseDetector()
+    body = Body(7)
+    _drive(det, body, 100, period=30)
+    body._dir = -body._dir  # every input reverses ...
+    body.block_tip()  # ... into an obstacle
+    blocked = _drive(det, body, 20, period=1000)
+    assert CONTACT in blocked[:8]

@@ -283,6 +283,8 @@ class ControlStep:
             theta=theta,
             points=sample.points,
             points_valid=np.array([st.value == "ok" for st in sample.status], dtype=bool),
+            step_scale=_config_array(s.controller, "step_max"),
+            backlash=_config_array(s.controller, "backlash"),
         )
         phase = _PHASES[upd.phase]
         if phase is not s.phase:
@@ -370,3 +372,10 @@ class ControlStep:
         n = len(js.position)
         rec = self.record(js, sp, None, sp.position.copy(), np.zeros(n), "fault", False, None)
         return dataclasses.replace(rec, arm_joints=joints)
+
+
+def _config_array(controller: Any, name: str) -> np.ndarray | None:
+    """A per-input field of the controller's config (``step_max``: the phase monitor's input
+    scale; ``backlash``: the drive's play), or None without one."""
+    value = getattr(getattr(controller, "config", None), name, None)
+    return None if value is None else np.asarray(value, dtype=float)

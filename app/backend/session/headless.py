@@ -32,6 +32,13 @@ from app.backend.session.presets import (
     controller_factory,
     method_config,
 )
+from app.backend.session.reachable_goal import (
+    Pixel,
+    TargetCheck,
+    UnreachableSample,
+    reachable_target,
+    target_rng,
+)
 from app.backend.session.video import VideoOptions
 from app.control.phase_scoring import intervals_from_flags
 from app.interfaces.robots import RobotName
@@ -49,6 +56,10 @@ class RunConfig:
     """Built-in scene name or path to a scene .toml file."""
     target: str | None = None
     """Overlay goal: ``U,V`` in px, or ``random`` (a reachable target sampled from the seed)."""
+    check_target: bool = True
+    """With ``--target random``: keep only a target the oracle (true Jacobian) reaches from
+    the start, drawing the next candidate otherwise (one oracle run, a few seconds;
+    ``--no-check-target``: the first candidate as it is)."""
     radius: float | None = None
     """Shape goal: radius of curvature 1/κd, px (the paper uses 300)."""
     method: MethodName = DEFAULT_METHOD
@@ -138,7 +149,6 @@ def _goal_command(cfg: RunConfig, engine: SessionEngine) -> c.Command:
             " (both at once: --shape mixed)"
         )
     world = engine.parts.world
-    rng = np.random.default_rng([cfg.seed, 11])
     if cfg.radius is not None:
         return c.SetCurvature(radius_px=float(cfg.radius), source=SOURCE)
     target = parse_target(cfg.target or "")
@@ -147,9 +157,46 @@ def _goal_command(cfg: RunConfig, engine: SessionEngine) -> c.Command:
             raise RunError(
                 "--target random needs the simulator (--arm sim) to know what is reachable"
             )
-        u, v = world.sample_target(rng)
+        u, v = random_target(cfg.robot, cfg.scene, cfg.seed, world, check=cfg.check_target)
         return c.SetTarget(u=float(u), v=float(v), source=SOURCE)
     return c.SetTarget(u=target[0], v=target[1], source=SOURCE)
+
+
+def random_target(robot: str, scene: str, seed: int, world: Any, *, check: bool = True) -> Pixel:
+    """The ``--target random`` of this seed: the first candidate of the seed's stream that
+    the oracle reaches (:mod:`app.backend.session.reachable_goal`), or with ``check=False``
+    the first candidate.
+
+    Raises:
+        RunError: the oracle reached none of the candidates.
+    """
+    rng = target_rng(seed)
+
+    def draw() -> Pixel:
+        u, v = world.sample_target(rng)
+        return float(u), float(v)
+
+    if not check:
+        return draw()
+    limits = TargetCheck()
+
+    def oracle_reaches(uv: Pixel) -> bool:
+        probe = RunConfig(
+            robot=robot,  # type: ignore[arg-type]
+            scene=scene,
+            seed=seed,
+            target=f"{uv[0]!r},{uv[1]!r}",
+            method="oracle",
+            render=False,
+            max_steps=limits.max_steps,
+        )
+        result, _ = run_session(probe, engine_config=EngineConfig(unreachable_window_s=0.0))
+        return bool(result["converged"])
+
+    try:
+        return reachable_target(draw, oracle_reaches, limits)
+    except UnreachableSample as exc:
+        raise RunError(f"--target random ({robot}/{scene}, seed {seed}): {exc}") from None
 
 
 def phase_intervals(records: list[StepRecord]) -> list[dict[str, Any]]:
