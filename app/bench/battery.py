@@ -132,8 +132,8 @@ def run(cfg: BatteryConfig, argv: list[str]) -> tuple[pathlib.Path, list[dict]]:
         specs = [s for s in specs if spec_key(s) not in store.done]
         if cfg.report_only or not specs:
             return
-        specs, failed = with_shared_goals(specs, **ex, known=known_goals(store.rows))
-        for row in failed:
+        specs, made = with_shared_goals(specs, **ex, known=known_goals(store.rows))
+        for row in made:
             store.append(row)
         for row in stream_specs(sorted(specs, key=lambda s: s.seed), desc=desc, **ex):
             store.append(row)

@@ -194,6 +194,23 @@ def known_goals(rows: Sequence[dict]) -> dict[tuple, dict]:
     return out
 
 
+def checked_oracle_row(spec: RunSpec, goal: dict) -> dict | None:
+    """The row of ``spec`` from the oracle run that checked its goal, when ``spec`` is that
+    run (the plain oracle, no overrides, ground truth, on the same target), else None."""
+    ran = goal.get("oracle_row")
+    if ran is None or spec.method != "oracle" or spec.overrides or spec.render or spec.trace:
+        return None
+    if spec.variant or spec.goal != "target" or spec.target_px is not None:
+        return None
+    return {
+        **ran,
+        "group": spec.group,
+        "experiment": spec.experiment,
+        "label": spec.label,
+        "max_steps": spec.max_steps,
+    }
+
+
 def with_shared_goals(
     specs: Sequence[RunSpec],
     executor: str,
@@ -204,8 +221,10 @@ def with_shared_goals(
 ) -> tuple[list[RunSpec], list[dict]]:
     """Sample each (robot, scene, seed, goal kind) once and give it to every method's spec.
 
-    Returns the specs to run and the error rows of specs whose goal could not be sampled
-    (e.g. no reachable target with contact in a scene). ``known`` goals are not sampled again.
+    Returns the specs still to run and the rows already made: error rows of specs whose goal
+    could not be sampled (e.g. no reachable target with contact in a scene) and the plain
+    oracle's rows, which the goal check ran (:func:`checked_oracle_row`). ``known`` goals are
+    not sampled again.
     """
     from app.bench.battery_worker import goal_key, sample_goal
 
@@ -221,19 +240,21 @@ def with_shared_goals(
         list(need.values()), executor, workers, address=address, desc="goals", fn=sample_goal
     )
     goals.update({tuple(r["key"]): r for r in found})
-    runnable, failed = [], []
+    runnable, made = [], []
     for s in specs:
         g = goals.get(goal_key(s))
-        if g is None:
+        if g is not None and not g["error"] and (kept := checked_oracle_row(s, g)) is not None:
+            made.append(kept)  # already run: the goal check's oracle run is this row
+        elif g is None:
             runnable.append(s)
         elif g["error"]:
             row = crashed_row(s, "")
             row["error"] = f"goal: {g['error']}"
-            failed.append(row)
+            made.append(row)
         elif s.goal == "target" and s.target_px is None:
             runnable.append(dataclasses.replace(s, target_px=tuple(g["target_px"])))
         elif s.goal == "radius" and s.radius_px is None:
             runnable.append(dataclasses.replace(s, radius_px=g["radius_px"]))
         else:
             runnable.append(s)
-    return runnable, failed
+    return runnable, made

@@ -60,9 +60,30 @@ def sample_goal(spec: RunSpec) -> dict[str, Any]:
         "target_px": None,
         "radius_px": None,
         "error": None,
+        "oracle_row": None,
     }
     try:
         from app.backend.session.headless import random_target
+        from app.backend.session.reachable_goal import TargetCheck
+
+        def reaches(uv: tuple[float, float]) -> bool:
+            """The oracle's own battery run on the candidate (kept as its row when reached:
+            within the check's budget it is the run the battery's budget would make)."""
+            check = dataclasses.replace(
+                spec,
+                method="oracle",
+                variant="",
+                overrides=(),
+                render=False,
+                target_px=uv,
+                max_steps=TargetCheck().max_steps,
+                trace=False,
+            )
+            ran = execute(check)
+            if ran.get("converged") and ran.get("error") is None:
+                row["oracle_row"] = ran
+                return True
+            return False
 
         rng = np.random.default_rng([spec.seed, 11])  # the stream headless.run_session uses
         world = _world(spec, render=False)
@@ -70,7 +91,9 @@ def sample_goal(spec: RunSpec) -> dict[str, Any]:
             if spec.goal == "radius":
                 row["radius_px"] = float(world.sample_radius(rng))
             else:  # the same oracle-checked draw as ``ddpmi run --target random``
-                row["target_px"] = random_target(spec.robot, spec.scene, spec.seed, world)
+                row["target_px"] = random_target(
+                    spec.robot, spec.scene, spec.seed, world, reaches=reaches
+                )
         finally:
             world.close()
     except Exception as exc:  # noqa: BLE001 - reported on every run that needed this goal

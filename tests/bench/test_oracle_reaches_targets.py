@@ -3,19 +3,33 @@ the check that the plant and the sampler are right (issue 16). Lockstep, determi
 
 from __future__ import annotations
 
-import pytest
-
+from app.backend.session.headless import random_target
+from app.bench.battery_exec import with_shared_goals
 from app.bench.battery_specs import RunSpec
-from app.bench.battery_worker import execute
+from sim import SimWorld
 
 
-@pytest.mark.parametrize(
-    ("robot", "scene", "seed"),
-    [("cm3", "free", 0), ("cm3", "free", 2), ("cm3", "rigid_flat", 1), ("cm3", "air_cushion", 0)],
-)
-def test_the_oracle_reaches_the_sampled_target(robot, scene, seed):
-    spec = RunSpec("main", f"{robot}/{scene}", robot, scene, "oracle", seed, max_steps=600)
-    row = execute(spec)
-    assert row["error"] is None, row["error"]
-    assert row["converged"], f"EDE {row['final_ede_px']:.2f} after {row['steps']} steps"
-    assert row["start_px"] is not None and row["target_px"] is None  # sampled in the run
+def test_a_candidate_the_oracle_cannot_reach_is_replaced_by_one_it_reaches():
+    """endowrist5/rigid_convex seed 3: the ramp bent the wrist around the dome with roll
+    -0.68 rad; from the start the oracle rolls the other way and stops 12 px short."""
+    robot, scene, seed = "endowrist5", "rigid_convex", 3
+    with SimWorld(scene, robot, seed=seed, render=False) as world:
+        first = random_target(robot, scene, seed, world, check=False)
+    spec = RunSpec("main", f"{robot}/{scene}", robot, scene, "oracle", seed)
+    runnable, made = with_shared_goals([spec], "local", 1)
+    assert runnable == []  # the oracle's row is the run that checked the goal
+    (row,) = made
+    assert row["error"] is None and row["converged"], row
+    assert row["label"] == "oracle" and row["max_steps"] == 1500
+    assert tuple(row["target_px"]) != first
+
+
+def test_the_other_methods_get_the_checked_target_and_the_oracle_is_not_run_twice():
+    specs = [
+        RunSpec("main", "cm3/free", "cm3", "free", method, 0, max_steps=600)
+        for method in ("oracle", "ddpmi")
+    ]
+    runnable, made = with_shared_goals(specs, "local", 1)
+    assert [s.method for s in runnable] == ["ddpmi"]
+    assert [r["method"] for r in made] == ["oracle"] and made[0]["converged"]
+    assert runnable[0].target_px == tuple(made[0]["target_px"])

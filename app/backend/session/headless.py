@@ -162,10 +162,19 @@ def _goal_command(cfg: RunConfig, engine: SessionEngine) -> c.Command:
     return c.SetTarget(u=target[0], v=target[1], source=SOURCE)
 
 
-def random_target(robot: str, scene: str, seed: int, world: Any, *, check: bool = True) -> Pixel:
+def random_target(
+    robot: str,
+    scene: str,
+    seed: int,
+    world: Any,
+    *,
+    check: bool = True,
+    reaches: Callable[[Pixel], bool] | None = None,
+) -> Pixel:
     """The ``--target random`` of this seed: the first candidate of the seed's stream that
     the oracle reaches (:mod:`app.backend.session.reachable_goal`), or with ``check=False``
-    the first candidate.
+    the first candidate. ``reaches`` replaces the oracle run that checks a candidate (the
+    battery keeps the run it makes as its oracle row).
 
     Raises:
         RunError: the oracle reached none of the candidates.
@@ -194,7 +203,7 @@ def random_target(robot: str, scene: str, seed: int, world: Any, *, check: bool 
         return bool(result["converged"])
 
     try:
-        return reachable_target(draw, oracle_reaches, limits)
+        return reachable_target(draw, reaches or oracle_reaches, limits)
     except UnreachableSample as exc:
         raise RunError(f"--target random ({robot}/{scene}, seed {seed}): {exc}") from None
 
