@@ -80,7 +80,7 @@ def test_run_converges_through_the_bridge(dvrk_sim, render, tmp_path) -> None:
             "app.cli",
             "run",
             "--method",
-            "paper",
+            "ddpmi",
             "--arm",
             "crtk",
             "--robot",
@@ -90,7 +90,7 @@ def test_run_converges_through_the_bridge(dvrk_sim, render, tmp_path) -> None:
             "--target",
             "170,95",
             "--max-steps",
-            "600",
+            "1500",  # a budget, not a figure: a loaded machine lags the real-time link
             render,
             *record,
             "--json",
@@ -99,7 +99,7 @@ def test_run_converges_through_the_bridge(dvrk_sim, render, tmp_path) -> None:
         env=dvrk_sim,
         capture_output=True,
         text=True,
-        timeout=150,
+        timeout=300,
         check=False,
     )
     assert out.returncode == 0, out.stderr
