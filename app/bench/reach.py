@@ -71,11 +71,12 @@ def run_case(
 ) -> dict[str, Any]:
     """One console session: the time to each of ``cfg.targets`` targets."""
     from app.backend.engine import EngineConfig
+    from app.backend.engine.config import CONSOLE_CONTROL_HZ
     from app.backend.engine import commands as c
     from app.ui.config import ConsoleConfig
     from app.ui.launch import ConsoleApp
 
-    engine_cfg = EngineConfig() if hz <= 0 else EngineConfig(control_hz=hz)
+    engine_cfg = EngineConfig(control_hz=CONSOLE_CONTROL_HZ if hz <= 0 else hz)
     app = ConsoleApp(
         ConsoleConfig(
             robot=robot,  # type: ignore[arg-type]

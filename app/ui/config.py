@@ -7,7 +7,7 @@ import pathlib
 from typing import Literal
 
 from app.backend.crtk.session import CrtkSessionConfig
-from app.backend.engine.config import EngineConfig
+from app.backend.engine.config import CONSOLE_CONTROL_HZ, EngineConfig
 from app.backend.session.video import VideoOptions
 from app.interfaces.robots import RobotName
 
@@ -107,9 +107,11 @@ class ConsoleConfig:
             camera=self.camera, tracker=self.tracker, points=self.points, appearance=self.appearance
         )
 
-    engine: EngineConfig = dataclasses.field(default_factory=EngineConfig)
+    engine: EngineConfig = dataclasses.field(
+        default_factory=lambda: EngineConfig(control_hz=CONSOLE_CONTROL_HZ)
+    )
     """Session engine: control and camera rates, tracking and feedback timeouts (its
-    ``method`` is set from ``--method``)."""
+    ``method`` is set from ``--method``). The console's loop runs at the camera's 25 Hz."""
     gui: GuiConfig = dataclasses.field(default_factory=GuiConfig)
     """GUI refresh rates and looks."""
     crtk: CrtkSessionConfig = dataclasses.field(default_factory=CrtkSessionConfig)

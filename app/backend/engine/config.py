@@ -6,6 +6,13 @@ import dataclasses
 import math
 
 
+CONSOLE_CONTROL_HZ = 25.0
+"""The console's control rate, Hz: the camera's frame rate. The paper's 15 Hz was MATLAB's
+limit; with the lag-compensated step a click converges sooner at 25 Hz (`ddpmi bench reach
+--robots endowrist5 --scenes free --control-hz 15 25`: median 4.70 s at 15 Hz, 3.99 s at 25 Hz;
+docs/benchmarks.md). Headless runs and the battery keep 15 Hz (steps comparable to the paper)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class EngineConfig:
     """Rates, timeouts and modes of the session engine."""
