@@ -71,8 +71,8 @@ def run_case(
 ) -> dict[str, Any]:
     """One console session: the time to each of ``cfg.targets`` targets."""
     from app.backend.engine import EngineConfig
-    from app.backend.engine.config import CONSOLE_CONTROL_HZ
     from app.backend.engine import commands as c
+    from app.backend.engine.config import CONSOLE_CONTROL_HZ
     from app.ui.config import ConsoleConfig
     from app.ui.launch import ConsoleApp
 

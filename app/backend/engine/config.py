@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import math
 
-
 CONSOLE_CONTROL_HZ = 25.0
 """The console's control rate, Hz: the camera's frame rate. The paper's 15 Hz was MATLAB's
 limit; with the lag-compensated step a click converges sooner at 25 Hz (`ddpmi bench reach
