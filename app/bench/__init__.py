@@ -22,6 +22,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "track": ("app.bench.track", "LK tracking error, losses and cost on the bare-metal sim"),
     "phases": ("app.bench.phases", "contact detection: log the detector inputs, replay offline"),
     "reach": ("app.bench.reach", "time to target: click -> CONVERGED in the real-time console"),
+    "rerun": ("app.bench.rerun_lag", "how far the live Rerun web viewer is behind the engine"),
 }
 
 

@@ -13,12 +13,14 @@ import os
 #: benchmark -> Python modules it imports (all in the `bench` extra)
 MODULES: dict[str, tuple[str, ...]] = {
     "gui": ("playwright",),
+    "rerun": ("playwright",),
     "battery": ("matplotlib",),
     "beyond": ("matplotlib",),
 }
 #: benchmark -> executables it starts, with the Debian set-up that provides them
 EXECUTABLES: dict[str, tuple[tuple[str, str], ...]] = {
     "gui": (("/usr/bin/chromium", "scripts/setup-system.sh browser (or: make system)"),),
+    "rerun": (("/usr/bin/chromium", "scripts/setup-system.sh browser (or: make system)"),),
 }
 INSTALL = "pip install -e '.[bench]' (in the console's venv: .venv/bin/pip install -e '.[bench]')"
 
