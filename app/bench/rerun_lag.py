@@ -192,9 +192,11 @@ def run(cfg: RerunBenchConfig) -> dict[str, Any]:
             t_open, frames0 = time.monotonic(), page.frames()
             page.bytes_received = 0  # the viewer's own files (~30 MB of wasm) are not data
             done = 0.0
-            while (elapsed := time.monotonic() - t0) < checkpoints[-1]:
+            # until a sample at or after the last checkpoint (a slow start may pass it)
+            while not samples or samples[-1][0] < checkpoints[-1]:
                 page.pump(cfg.sample_s)
                 samples.append((time.monotonic() - t0, _sample(page, clock)))
+                elapsed = samples[-1][0]
                 progress.update(round(min(elapsed, checkpoints[-1]) - done, 1))
                 done = min(elapsed, checkpoints[-1])
                 if any(done >= cp > done - cfg.sample_s - 0.5 for cp in checkpoints):

@@ -54,12 +54,17 @@ COMMANDS = [
     ),
     ("bench-crtk", "bench crtk --json --n 10", (pytest.mark.ros,)),
     ("bench-gui", "bench gui --json --clicks 2", (pytest.mark.browser, pytest.mark.slow)),
+    (
+        "bench-rerun",
+        "bench rerun --json --checkpoints-s 6 --open-after-s 1 --window-s 3",
+        (pytest.mark.browser, pytest.mark.slow),
+    ),
 ]
 
 
 def _requirements(name: str) -> str | None:
     """Why ``name`` cannot run on this machine (None: it can)."""
-    if name == "bench-gui" and not pathlib.Path("/usr/bin/chromium").exists():
+    if name in ("bench-gui", "bench-rerun") and not pathlib.Path("/usr/bin/chromium").exists():
         return "Debian chromium is not installed"
     if name == "bench-crtk":
         from app.backend.crtk._rospy import RosUnavailable, import_rospy
@@ -101,6 +106,9 @@ def test_a_json_command_prints_exactly_one_object_on_stdout(name, args, tmp_path
     assert proc.returncode == 0, proc.stderr[-2000:]
     obj = json.loads(proc.stdout)  # exactly one JSON document: nothing before or after it
     assert only_one_object(proc.stdout) == obj and obj
+    if name == "bench-rerun":  # the viewer was read, the engine stepped, the figures are keyed
+        assert set(obj["viewer_lag_s"]) == {"6"} and obj["samples"], obj
+        assert obj["engine_steps"] > 0 and obj["recording_entities"] > 0, obj
     if name == "bench-soak-load":  # every fault injected on purpose was caught (and held)
         assert obj["faults_injected"] >= 1 and obj["faults_caught"] == obj["faults_injected"], obj
 

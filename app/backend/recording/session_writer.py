@@ -43,6 +43,8 @@ class SessionStats:
     frames_written: int = 0
     events_written: int = 0
     rerun_frames_skipped: int = 0
+    live_frames_sent: int | None = None
+    """Camera frames the thinned live stream carried (None: the live viewer got the .rrd's)."""
     mcap_write_errors: int = 0
     steps_lost: int = 0
     rerun_errors: int = 0
@@ -81,7 +83,10 @@ class SessionWriter:
             self.directory / MCAP_FILE, meta, flush_interval_s=flush_interval_s
         )
         self._rr: Any = None
-        self._logger: Any = None
+        self._live_rr: Any = None
+        self._loggers: list[Any] = []
+        """The ``.rrd``'s step logger (every step) and the live one (thinned), if any."""
+        self._live_logger: Any = None
         if rrd or live_uri:
             try:
                 self._open_rerun(rrd, live_uri, rerun_cfg)
@@ -92,17 +97,36 @@ class SessionWriter:
                 ) from exc
 
     def _open_rerun(self, rrd: bool, live_uri: str | None, cfg: RerunLogConfig) -> None:
+        """The ``.rrd``'s stream (every step) and the live viewer's (thinned, same id)."""
+        import uuid
+
         from app.backend.rerun_log.session_stream import open_session_stream
         from app.backend.rerun_log.step_logger import StepLogger
 
-        self._rr = open_session_stream(
-            self.meta,
-            cfg,
-            rrd_path=self.directory / RRD_FILE if rrd else None,
-            live_uri=live_uri,
-            name=self.directory.name,
-        )
-        self._logger = StepLogger(self._rr, self.meta, cfg)
+        rid, name = uuid.uuid4(), self.directory.name
+        thin = live_uri is not None and cfg.live.thin
+        if rrd or not thin:
+            self._rr = open_session_stream(
+                self.meta,
+                cfg,
+                rrd_path=self.directory / RRD_FILE if rrd else None,
+                live_uri=None if thin else live_uri,
+                name=name,
+                recording_id=rid,
+            )
+            self._loggers.append(StepLogger(self._rr, self.meta, cfg))
+        if thin:
+            self._live_rr = open_session_stream(
+                self.meta,
+                cfg,
+                rrd_path=None,
+                live_uri=live_uri,
+                name=name,
+                recording_id=rid,
+                flush_tick_s=cfg.live.batch_s,
+            )
+            self._live_logger = StepLogger(self._live_rr, self.meta, cfg, live=cfg.live)
+            self._loggers.append(self._live_logger)
 
     # -- writing ---------------------------------------------------------------------------
     def _mcap_error(self, exc: OSError) -> None:
@@ -148,11 +172,12 @@ class SessionWriter:
                 self._mcap_error(exc)
         else:
             self.stats.steps_lost += 1
-        if self._logger is not None:
+        if self._loggers:
             if rec.frame is not None and jpeg is not None and not log_frame:
                 self.stats.rerun_frames_skipped += 1
             try:
-                self._logger.log_step(rec, jpeg=jpeg, with_frame=log_frame)
+                for logger in self._loggers:
+                    logger.log_step(rec, jpeg=jpeg, with_frame=log_frame)
             except Exception as exc:  # a Rerun hiccup must not stop the durable record
                 self._rerun_error(exc)
 
@@ -164,11 +189,11 @@ class SessionWriter:
                 self.stats.events_written += 1
             except OSError as exc:
                 self._mcap_error(exc)
-        if self._logger is not None:
-            try:
-                self._logger.log_event(ev, wall_time_s)
-            except Exception as exc:
-                self._rerun_error(exc)
+        try:
+            for logger in self._loggers:
+                logger.log_event(ev, wall_time_s)
+        except Exception as exc:
+            self._rerun_error(exc)
 
     def _rerun_error(self, exc: Exception) -> None:
         self.stats.rerun_errors += 1
@@ -186,15 +211,21 @@ class SessionWriter:
     # -- closing ---------------------------------------------------------------------------
     def _close_rerun(self) -> str | None:
         """Flush and close the Rerun stream, then compact the file; returns a note."""
-        if self._rr is None:
+        if self._rr is None and self._live_rr is None:
             return None
         from app.backend.rerun_log.session_stream import close_session_stream, optimize_rrd
 
-        try:
-            close_session_stream(self._rr)
-        except Exception as exc:
-            self._rerun_error(exc)
-        self._rr = self._logger = None
+        if self._live_logger is not None:
+            self.stats.live_frames_sent = self._live_logger.frames_logged
+        for stream in (self._live_rr, self._rr):
+            if stream is None:
+                continue
+            try:
+                close_session_stream(stream)
+            except Exception as exc:
+                self._rerun_error(exc)
+        self._rr = self._live_rr = self._live_logger = None
+        self._loggers = []
         path = self.directory / RRD_FILE
         if not (self.rerun_cfg.optimize_rrd and path.is_file()):
             return "written" if path.is_file() else None

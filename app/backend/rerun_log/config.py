@@ -24,11 +24,35 @@ class ViewerConfig:
     """Address the gRPC server binds (``0.0.0.0`` for remote operators)."""
     host: str = "127.0.0.1"
     """Host name written into the viewer URL (what the operator's browser can reach)."""
-    server_memory_limit: str = "256MiB"
-    """Memory the gRPC server keeps for late viewers; the oldest data goes first."""
+    server_memory_limit: str = "4MiB"
+    """Memory the gRPC server keeps for late viewers; the oldest data goes first. Small on
+    purpose: a viewer that opens late ingests all of it before it shows "now" (4 MiB is
+    about a minute of the thinned live stream; the ``.rrd`` keeps everything)."""
     cors_allow_origin: tuple[str, ...] = ()
     """Extra browser origins allowed to pull data, e.g. ``("http://console-pc:9877",)``
     (rerun-sdk 0.41 always allows localhost and rerun.io besides)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class LiveStreamConfig:
+    """What the live viewer is sent; the ``.rrd`` keeps every step and frame regardless.
+
+    The web viewer ingests new data once per frame it draws, and in headless Chromium with
+    software rendering a frame of the console's layout took about a second: sent every step
+    in 0.2 s chunks (16 entities, ~80 chunks/s), the viewer fell further behind the longer
+    the session ran (``ddpmi bench rerun``). So the live stream is a separate, thinned
+    stream of the same recording: fewer, larger chunks and fewer camera frames.
+    """
+
+    thin: bool = True
+    """Send the live viewer the thinned stream below; False: exactly what the ``.rrd`` gets."""
+    batch_s: float = 1.0
+    """Batch period of the live stream, s: one chunk per entity per period (the viewer's
+    cost is per chunk); the viewer is up to this much behind on top of its frame time."""
+    image_hz: float = 2.0
+    """Camera frames per second sent live (their overlays with them); 0: none."""
+    trace: bool = True
+    """Send the tip trace (a polyline of ``trace_length`` points, re-sent with each frame)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,6 +79,8 @@ class RerunLogConfig:
     """Rerun application id (the viewer keys its layout by it)."""
     log_truth: bool = True
     """Also draw the simulator's ground-truth feature pixels when present."""
+    live: LiveStreamConfig = dataclasses.field(default_factory=LiveStreamConfig)
+    """What the live viewer gets (a thinned copy of the recording)."""
 
 
 def grpc_uri(cfg: ViewerConfig) -> str:

@@ -19,8 +19,10 @@ def open_session_stream(
     rrd_path: Path | None,
     live_uri: str | None,
     name: str,
+    recording_id: uuid.UUID | None = None,
+    flush_tick_s: float | None = None,
 ) -> rr.RecordingStream:
-    """A new recording (fresh id) teed to ``rrd_path`` and to the live server at ``live_uri``.
+    """A recording teed to ``rrd_path`` and to the live server at ``live_uri``.
 
     Args:
         meta: the session (stored as recording properties).
@@ -28,14 +30,18 @@ def open_session_stream(
         rrd_path: the ``.rrd`` file to write, or None.
         live_uri: ``rerun+http://…/proxy`` of the live server, or None.
         name: the recording's display name (the recording folder's name).
+        recording_id: the recording's id (a fresh one when None); the thinned live stream
+            and the file's stream of one session share it.
+        flush_tick_s: batcher tick, s (``cfg.flush_tick_s`` when None).
 
     Returns:
         The stream; keep a reference until :func:`close_session_stream`.
     """
+    tick = cfg.flush_tick_s if flush_tick_s is None else flush_tick_s
     rec = rr.RecordingStream(
         cfg.application_id,
-        recording_id=uuid.uuid4(),
-        batcher_config=rr.ChunkBatcherConfig(flush_tick=cfg.flush_tick_s),
+        recording_id=recording_id or uuid.uuid4(),
+        batcher_config=rr.ChunkBatcherConfig(flush_tick=tick),
     )
     sinks: list[object] = []
     if rrd_path is not None:

@@ -16,7 +16,7 @@ import rerun as rr
 from app.backend.engine.telemetry import SessionEvent, StepRecord
 from app.backend.recording.meta import SessionMeta
 from app.backend.rerun_log import blueprint as bp
-from app.backend.rerun_log.config import RerunLogConfig
+from app.backend.rerun_log.config import LiveStreamConfig, RerunLogConfig
 from app.backend.rerun_log.geometry import circle_polyline, circumcircle, shape_points
 from app.backend.rerun_log.video import H264Encoder, encode_jpeg
 
@@ -55,9 +55,22 @@ def _shape_points(meta: SessionMeta, pts: np.ndarray) -> np.ndarray:
 class StepLogger:
     """Turns steps and events into Rerun entities; keeps the trace and change detectors."""
 
-    def __init__(self, rec: rr.RecordingStream, meta: SessionMeta, cfg: RerunLogConfig) -> None:
-        """Log the static parts (series names, video codec) once."""
-        self.rec, self.meta, self.cfg = rec, meta, cfg
+    def __init__(
+        self,
+        rec: rr.RecordingStream,
+        meta: SessionMeta,
+        cfg: RerunLogConfig,
+        *,
+        live: LiveStreamConfig | None = None,
+    ) -> None:
+        """Log the static parts (series names, video codec) once.
+
+        Args:
+            live: thin the stream for a live viewer (camera frames at ``live.image_hz``,
+                overlays only with a frame); None: log every step in full (the ``.rrd``).
+        """
+        self.rec, self.meta, self.cfg, self.live = rec, meta, cfg, live
+        self._last_frame_wall_s = -math.inf
         self._trace: collections.deque[tuple[float, float]] = collections.deque(
             maxlen=cfg.trace_length
         )
@@ -96,8 +109,9 @@ class StepLogger:
         """
         rec = self.rec
         self.set_time(r.step, r.wall_time_s)
-        logged = with_frame and self._log_frame(r, jpeg)
-        self._log_overlays(r)
+        logged = with_frame and self._frame_due(r) and self._log_frame(r, jpeg)
+        # Live, the overlays go with the frame they are drawn on (the trace keeps growing).
+        self._log_overlays(r, emit=self.live is None or logged)
         rec.log(bp.EDE, rr.Scalars(float(r.ede)))
         rec.log(bp.YMM, rr.Scalars(float(r.ymm)))
         rec.log(bp.THETA, rr.Scalars(np.asarray(r.theta, dtype=np.float64)))
@@ -118,6 +132,14 @@ class StepLogger:
         if self._last_state.get(entity) != value:
             self.rec.log(entity, rr.StateChange(state=value))
             self._last_state[entity] = value
+
+    def _frame_due(self, r: StepRecord) -> bool:
+        """Live: whether ``r``'s frame is at least ``1 / image_hz`` after the last one sent."""
+        if self.live is None:
+            return True
+        hz = self.live.image_hz
+        # 1 % slack: a 25 Hz camera sampled at 5 Hz must not skip every other due frame
+        return hz > 0 and r.wall_time_s - self._last_frame_wall_s >= 0.99 / hz
 
     def _log_frame(self, r: StepRecord, jpeg: bytes | None) -> bool:
         f = r.frame
@@ -140,7 +162,7 @@ class StepLogger:
                     bp.CAMERA,
                     rr.VideoStream.from_fields(sample=pkt.data, is_keyframe=pkt.is_keyframe),
                 )
-        self._last_frame = f.index
+        self._last_frame, self._last_frame_wall_s = f.index, r.wall_time_s
         self.frames_logged += 1
         return True
 
@@ -153,10 +175,16 @@ class StepLogger:
             self.rec.log(entity, rr.Clear(recursive=False))
             self._shown.discard(entity)
 
-    def _log_overlays(self, r: StepRecord) -> None:
+    def _log_overlays(self, r: StepRecord, *, emit: bool = True) -> None:
         pts = np.asarray(r.points, dtype=np.float64).reshape(-1, 2)
         valid = np.asarray(r.points_valid, dtype=bool).reshape(-1) & np.isfinite(pts).all(1)
         m = len(pts)
+        if m:
+            tip = _tip_index(self.meta, m)
+            if valid[tip]:
+                self._trace.append((float(pts[tip, 0]), float(pts[tip, 1])))
+        if not emit:
+            return
         names = [
             self.meta.marker_names[i] if i < len(self.meta.marker_names) else f"p{i}"
             for i in range(m)
@@ -179,14 +207,11 @@ class StepLogger:
                 np.asarray(r.true_points).reshape(-1, 2), radii=1.5, colors=[[255, 255, 255]]
             )
         self._show(f"{bp.CAMERA}/truth", truth)
-        if m:
-            tip = _tip_index(self.meta, m)
-            if valid[tip]:
-                self._trace.append((float(pts[tip, 0]), float(pts[tip, 1])))
+        trace = self.live is None or self.live.trace
         self._show(
             f"{bp.CAMERA}/trace",
             rr.LineStrips2D([list(self._trace)], colors=[[255, 200, 0]], radii=1.0)
-            if len(self._trace) > 1
+            if trace and len(self._trace) > 1
             else None,
         )
         gd = np.asarray(r.gamma_d, dtype=np.float64).reshape(-1)
