@@ -13,6 +13,8 @@ views are drawn at; the viewer follows the live edge) and the latest wall time i
   checkpoint (``--checkpoints-s``, seconds of running session): the median of the samples of
   the last ``--window-s``.
 * ``received_lag_s``: the same for the latest step the viewer has *received* (not only shown).
+* ``first_shown_s``: from opening the page to the first sample with a step on screen (the
+  viewer's own start: ~30 MB of WebAssembly to compile).
 * ``viewer_fps``: animation frames the viewer drew per second; ``viewer_kbytes_per_s``: what
   the page received over the network (Chromium's CDP), both over the whole run.
 
@@ -35,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from app.backend.cli.args import parse
+from app.backend.rerun_log.config import LiveStreamConfig
 from app.bench.output import finish
 
 
@@ -64,6 +67,8 @@ class RerunBenchConfig:
     """Browser viewport height, CSS px."""
     screenshot: Path | None = None
     """Save what the viewer shows at the end to this PNG."""
+    live: LiveStreamConfig = dataclasses.field(default_factory=LiveStreamConfig)
+    """What the console sends the live viewer (``--live.no-thin``: what the ``.rrd`` gets)."""
 
 
 def _free_port() -> int:
@@ -166,6 +171,7 @@ def run(cfg: RerunBenchConfig) -> dict[str, Any]:
             recordings=tmp,
             rerun_port=_free_port(),
             rerun_grpc_port=_free_port(),
+            live=cfg.live,
         )
     )
     load_before = os.getloadavg()
@@ -191,16 +197,16 @@ def run(cfg: RerunBenchConfig) -> dict[str, Any]:
             page.wait_started(120.0)
             t_open, frames0 = time.monotonic(), page.frames()
             page.bytes_received = 0  # the viewer's own files (~30 MB of wasm) are not data
-            done = 0.0
+            last_t = 0.0
             # until a sample at or after the last checkpoint (a slow start may pass it)
             while not samples or samples[-1][0] < checkpoints[-1]:
                 page.pump(cfg.sample_s)
                 samples.append((time.monotonic() - t0, _sample(page, clock)))
-                elapsed = samples[-1][0]
-                progress.update(round(min(elapsed, checkpoints[-1]) - done, 1))
-                done = min(elapsed, checkpoints[-1])
-                if any(done >= cp > done - cfg.sample_s - 0.5 for cp in checkpoints):
-                    note(f"{done:.0f} s: {samples[-1][1]}")
+                t = samples[-1][0]
+                progress.update(int(min(t, checkpoints[-1])) - progress.n)
+                if any(last_t < cp <= t for cp in checkpoints):
+                    note(f"{t:.0f} s: {samples[-1][1]}")
+                last_t = t
             window = time.monotonic() - t_open
             fps = (page.frames() - frames0) / window
             kbytes = page.bytes_received / 1e3 / window
@@ -214,6 +220,8 @@ def run(cfg: RerunBenchConfig) -> dict[str, Any]:
     finally:
         app.stop()
     rows, static = rrd_content(Path(session_dir) / "session.rrd")
+    shown_at = [t for t, s in samples if s["shown_step"] is not None]
+    first_shown = round(shown_at[0] - cfg.open_after_s, 1) if shown_at else None
 
     def at(cp: float, key: str) -> float | None:
         # the samples of the window before ``cp``; a viewer too busy to answer that often
@@ -226,6 +234,7 @@ def run(cfg: RerunBenchConfig) -> dict[str, Any]:
         "viewer_lag_s": {f"{cp:g}": at(cp, "lag_s") for cp in checkpoints},
         "received_lag_s": {f"{cp:g}": at(cp, "received_lag_s") for cp in checkpoints},
         "goal_s": 1.0,
+        "first_shown_s": first_shown,
         "viewer_fps": round(fps, 2),
         "viewer_kbytes_per_s": round(kbytes, 1),
         "engine_steps": clock.latest,
@@ -233,6 +242,7 @@ def run(cfg: RerunBenchConfig) -> dict[str, Any]:
         "recording_entities": len(set(rows) | static),
         "recording_rows": sum(rows.values()),
         "samples": [{"t_s": round(t, 1), **s} for t, s in samples],
+        "live": dataclasses.asdict(cfg.live),
         "open_after_s": cfg.open_after_s,
         "viewport": [cfg.width, cfg.height],
         "load_average": [round(x, 2) for x in (*load_before, *os.getloadavg())],

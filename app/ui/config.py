@@ -8,6 +8,7 @@ from typing import Literal
 
 from app.backend.crtk.session import CrtkSessionConfig
 from app.backend.engine.config import EngineConfig
+from app.backend.rerun_log.config import LiveStreamConfig
 from app.backend.session.video import VideoOptions
 from app.interfaces.robots import RobotName
 
@@ -115,6 +116,8 @@ class ConsoleConfig:
     crtk: CrtkSessionConfig = dataclasses.field(default_factory=CrtkSessionConfig)
     """With ``--arm crtk``: namespace, transport (ros1 | rosbridge), URIs, joint map, camera
     topic (the same options as ``ddpmi run``)."""
+    live: LiveStreamConfig = dataclasses.field(default_factory=LiveStreamConfig)
+    """What the live Rerun viewer is sent (a thinned copy; the recording keeps every step)."""
 
     def __post_init__(self) -> None:
         if not 0.0 < self.step_scale <= 5.0:

@@ -134,19 +134,22 @@ class ConsoleApp:
         if not self.cfg.record:
             return None, "off (--no-record: no recording and no live viewer)"
         from app.backend.recording import Recorder, RecorderConfig, RecordingError
-        from app.backend.rerun_log.config import ViewerConfig
+        from app.backend.rerun_log.config import RerunLogConfig, ViewerConfig
         from app.ui.session_recording import SessionRecording
 
         cfg = self.cfg
         viewer = ViewerConfig(web_port=cfg.rerun_port, grpc_port=cfg.rerun_grpc_port)
+        rerun = RerunLogConfig(live=cfg.live)
         note = ""
         try:
-            self.recorder = Recorder(RecorderConfig(root=cfg.recordings, viewer=viewer))
+            self.recorder = Recorder(
+                RecorderConfig(root=cfg.recordings, viewer=viewer, rerun=rerun)
+            )
             self.recorder.start()
         except RecordingError as exc:
             note = f"not available ({exc}); recording to files only"
             log.warning("Rerun viewer: %s", note)
-            self.recorder = Recorder(RecorderConfig(root=cfg.recordings, viewer=None))
+            self.recorder = Recorder(RecorderConfig(root=cfg.recordings, viewer=None, rerun=rerun))
             try:
                 self.recorder.start()
             except RecordingError as exc2:

@@ -24,10 +24,14 @@ class ViewerConfig:
     """Address the gRPC server binds (``0.0.0.0`` for remote operators)."""
     host: str = "127.0.0.1"
     """Host name written into the viewer URL (what the operator's browser can reach)."""
-    server_memory_limit: str = "4MiB"
+    server_memory_limit: str = "1MiB"
     """Memory the gRPC server keeps for late viewers; the oldest data goes first. Small on
-    purpose: a viewer that opens late ingests all of it before it shows "now" (4 MiB is
-    about a minute of the thinned live stream; the ``.rrd`` keeps everything)."""
+    purpose: a late viewer ingests all of it before it follows the live edge again (1 MiB is
+    about 30 s of the thinned live stream; the ``.rrd`` keeps everything)."""
+    newest_first: bool = True
+    """A viewer that connects late gets the newest data first, so it shows "now" at once
+    and fills in the history after (in arrival order it replayed the whole buffer first,
+    tens of seconds behind on a software-rendered browser)."""
     cors_allow_origin: tuple[str, ...] = ()
     """Extra browser origins allowed to pull data, e.g. ``("http://console-pc:9877",)``
     (rerun-sdk 0.41 always allows localhost and rerun.io besides)."""

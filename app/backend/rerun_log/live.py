@@ -61,6 +61,7 @@ class LiveServer:
             cfg.bind,
             cfg.grpc_port,
             server_memory_limit=cfg.server_memory_limit,
+            newest_first=cfg.newest_first,
             cors_allow_origin=list(cfg.cors_allow_origin) or None,
         )
         self._host.set_sinks(sink)
