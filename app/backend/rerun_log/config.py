@@ -24,14 +24,14 @@ class ViewerConfig:
     """Address the gRPC server binds (``0.0.0.0`` for remote operators)."""
     host: str = "127.0.0.1"
     """Host name written into the viewer URL (what the operator's browser can reach)."""
-    server_memory_limit: str = "1MiB"
+    server_memory_limit: str = "256KiB"
     """Memory the gRPC server keeps for late viewers; the oldest data goes first. Small on
-    purpose: a late viewer ingests all of it before it follows the live edge again (1 MiB is
-    about 30 s of the thinned live stream; the ``.rrd`` keeps everything)."""
+    purpose: a viewer ingests all of it before it follows the live edge (256 KiB is about
+    10 s of the thinned live stream; with 1 MiB a viewer opened 10 s into a session started
+    ~35 s in the past and stayed there). The ``.rrd`` keeps everything."""
     newest_first: bool = True
-    """A viewer that connects late gets the newest data first, so it shows "now" at once
-    and fills in the history after (in arrival order it replayed the whole buffer first,
-    tens of seconds behind on a software-rendered browser)."""
+    """A viewer that connects late gets the newest buffered data first (rerun-sdk's
+    ``newest_first``; measured, it did not by itself make the viewer start at "now")."""
     cors_allow_origin: tuple[str, ...] = ()
     """Extra browser origins allowed to pull data, e.g. ``("http://console-pc:9877",)``
     (rerun-sdk 0.41 always allows localhost and rerun.io besides)."""
@@ -50,10 +50,11 @@ class LiveStreamConfig:
 
     thin: bool = True
     """Send the live viewer the thinned stream below; False: exactly what the ``.rrd`` gets."""
-    batch_s: float = 1.0
-    """Batch period of the live stream, s: one chunk per entity per period (the viewer's
-    cost is per chunk); the viewer is up to this much behind on top of its frame time."""
-    image_hz: float = 2.0
+    batch_s: float = 2.0
+    """Batch period of the live stream, s: one chunk per entity per period. The viewer
+    ingests messages (chunks) for at most 10 ms per frame it draws; at 1 s it took ~5 of the
+    engine's 15 steps/s, at 2 s all of them. The view updates at this period."""
+    image_hz: float = 1.0
     """Camera frames per second sent live (their overlays with them); 0: none."""
     trace: bool = True
     """Send the tip trace (a polyline of ``trace_length`` points, re-sent with each frame)."""
