@@ -50,12 +50,15 @@ class LiveStreamConfig:
 
     thin: bool = True
     """Send the live viewer the thinned stream below; False: exactly what the ``.rrd`` gets."""
-    batch_s: float = 2.0
+    batch_s: float = 4.0
     """Batch period of the live stream, s: one chunk per entity per period. The viewer
-    ingests messages (chunks) for at most 10 ms per frame it draws; at 1 s it took ~5 of the
-    engine's 15 steps/s, at 2 s all of them. The view updates at this period."""
-    image_hz: float = 1.0
-    """Camera frames per second sent live (their overlays with them); 0: none."""
+    ingests messages (chunks) for at most 10 ms per frame it draws (1-3 s per frame here):
+    with 1 s chunks it took ~5 of the engine's 15 steps/s, with 2 s nearly all but it never
+    caught up after its start, with 4 s it caught up within ~70 s and stayed 3-7 s behind.
+    The view updates at this period."""
+    image_hz: float = 0.5
+    """Camera frames per second sent live (their overlays with them); 0: none. The console's
+    GUI shows the camera live; this is the monitor's thumbnail."""
     trace: bool = True
     """Send the tip trace (a polyline of ``trace_length`` points, re-sent with each frame)."""
 
