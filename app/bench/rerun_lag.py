@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import shutil
 import socket
 import statistics
 import sys
@@ -220,6 +221,7 @@ def run(cfg: RerunBenchConfig) -> dict[str, Any]:
     finally:
         app.stop()
     rows, static = rrd_content(Path(session_dir) / "session.rrd")
+    shutil.rmtree(tmp, ignore_errors=True)  # the session's recording: only its counts are kept
     shown_at = [t for t, s in samples if s["shown_step"] is not None]
     first_shown = round(shown_at[0] - cfg.open_after_s, 1) if shown_at else None
 
