@@ -24,11 +24,43 @@ class ViewerConfig:
     """Address the gRPC server binds (``0.0.0.0`` for remote operators)."""
     host: str = "127.0.0.1"
     """Host name written into the viewer URL (what the operator's browser can reach)."""
-    server_memory_limit: str = "256MiB"
-    """Memory the gRPC server keeps for late viewers; the oldest data goes first."""
+    server_memory_limit: str = "256KiB"
+    """Memory the gRPC server keeps for late viewers; the oldest data goes first. Small on
+    purpose: a viewer ingests all of it before it follows the live edge (256 KiB is about
+    10 s of the thinned live stream; with 1 MiB a viewer opened 10 s into a session started
+    ~35 s in the past and stayed there). The ``.rrd`` keeps everything."""
+    newest_first: bool = True
+    """A viewer that connects late gets the newest buffered data first (rerun-sdk's
+    ``newest_first``; measured, it did not by itself make the viewer start at "now")."""
     cors_allow_origin: tuple[str, ...] = ()
     """Extra browser origins allowed to pull data, e.g. ``("http://console-pc:9877",)``
     (rerun-sdk 0.41 always allows localhost and rerun.io besides)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class LiveStreamConfig:
+    """What the live viewer is sent; the ``.rrd`` keeps every step and frame regardless.
+
+    The web viewer ingests new data once per frame it draws, and in headless Chromium with
+    software rendering a frame of the console's layout took about a second: sent every step
+    in 0.2 s chunks (16 entities, ~80 chunks/s), the viewer fell further behind the longer
+    the session ran (``ddpmi bench rerun``). So the live stream is a separate, thinned
+    stream of the same recording: fewer, larger chunks and fewer camera frames.
+    """
+
+    thin: bool = True
+    """Send the live viewer the thinned stream below; False: exactly what the ``.rrd`` gets."""
+    batch_s: float = 4.0
+    """Batch period of the live stream, s: one chunk per entity per period. The viewer
+    ingests messages (chunks) for at most 10 ms per frame it draws (1-3 s per frame here):
+    with 1 s chunks it took ~5 of the engine's 15 steps/s, with 2 s nearly all but it never
+    caught up after its start, with 4 s it caught up within ~70 s and stayed 3-7 s behind.
+    The view updates at this period."""
+    image_hz: float = 0.5
+    """Camera frames per second sent live (their overlays with them); 0: none. The console's
+    GUI shows the camera live; this is the monitor's thumbnail."""
+    trace: bool = True
+    """Send the tip trace (a polyline of ``trace_length`` points, re-sent with each frame)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,6 +87,8 @@ class RerunLogConfig:
     """Rerun application id (the viewer keys its layout by it)."""
     log_truth: bool = True
     """Also draw the simulator's ground-truth feature pixels when present."""
+    live: LiveStreamConfig = dataclasses.field(default_factory=LiveStreamConfig)
+    """What the live viewer gets (a thinned copy of the recording)."""
 
 
 def grpc_uri(cfg: ViewerConfig) -> str:
