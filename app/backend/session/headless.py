@@ -179,6 +179,8 @@ def random_target(
     Raises:
         RunError: the oracle reached none of the candidates.
     """
+    from sim.targets import TargetError
+
     rng = target_rng(seed)
 
     def draw() -> Pixel:
@@ -188,6 +190,12 @@ def random_target(
     if not check:
         return draw()
     limits = TargetCheck()
+
+    def draw_checked() -> Pixel | None:
+        try:
+            return draw()
+        except TargetError:
+            return None  # this draw's tries found none; the next draw tries again
 
     def oracle_reaches(uv: Pixel) -> bool:
         probe = RunConfig(
@@ -203,7 +211,7 @@ def random_target(
         return bool(result["converged"])
 
     try:
-        return reachable_target(draw, reaches or oracle_reaches, limits)
+        return reachable_target(draw_checked, reaches or oracle_reaches, limits)
     except UnreachableSample as exc:
         raise RunError(f"--target random ({robot}/{scene}, seed {seed}): {exc}") from None
 

@@ -9,7 +9,10 @@ all three joints at their limits; docs/method.md). A target no controller can be
 reach says nothing about a controller, so a candidate is kept only when the oracle (the
 true Jacobian, the same step bounds, the same seed's camera) converges to it within
 :attr:`TargetCheck.max_steps`; otherwise the next candidate of the same random stream is
-drawn. A seed whose first candidate passes keeps the target it had before the check.
+drawn. A seed whose first candidate passes keeps the target it had before the check. A
+draw in which the sampler found no candidate at all (an obstructed scene whose contact
+targets are rare) counts as a failed candidate, so the seed goes on to the next draw instead
+of failing as a whole.
 """
 
 from __future__ import annotations
@@ -43,27 +46,28 @@ def target_rng(seed: int) -> np.random.Generator:
 
 
 def reachable_target(
-    draw: Callable[[], Pixel],
+    draw: Callable[[], Pixel | None],
     oracle_reaches: Callable[[Pixel], bool],
     check: TargetCheck = TargetCheck(),
 ) -> Pixel:
     """The first drawn target the oracle reaches.
 
     Args:
-        draw: Draws the next candidate ``(u, v)`` px (the simulator's sampler on one stream).
+        draw: Draws the next candidate ``(u, v)`` px (the simulator's sampler on one stream),
+            or None when the sampler found none in its tries.
         oracle_reaches: True when the oracle converges to ``(u, v)`` from the start pose.
         check: Candidate count.
 
     Raises:
         UnreachableSample: none of ``check.candidates`` candidates was reached.
     """
-    tried: list[Pixel] = []
+    tried: list[Pixel | None] = []
     for _ in range(check.candidates):
         uv = draw()
-        if oracle_reaches(uv):
+        if uv is not None and oracle_reaches(uv):
             return uv
         tried.append(uv)
-    shown = ", ".join(f"({u:.1f}, {v:.1f})" for u, v in tried)
+    shown = ", ".join("(none sampled)" if p is None else f"({p[0]:.1f}, {p[1]:.1f})" for p in tried)
     raise UnreachableSample(
         f"the oracle reached none of {len(tried)} sampled targets within"
         f" {check.max_steps} steps: {shown}"

@@ -34,3 +34,13 @@ def test_a_seed_whose_first_candidate_the_oracle_reaches_keeps_its_unchecked_tar
     with SimWorld("free", "endowrist5", seed=1, render=False) as world:
         checked = random_target("endowrist5", "free", 1, world)
     assert checked == pytest.approx(first)
+
+
+def test_a_draw_in_which_the_sampler_found_nothing_moves_on_to_the_next_draw():
+    # endowrist5/rigid_flat seed 14: the oracle missed the first candidate and the second
+    # draw's 100 tries found no contact target; the seed then failed for every method.
+    drawn = iter([(1.0, 2.0), None, (5.0, 6.0)])
+    assert reachable_target(lambda: next(drawn), lambda uv: uv == (5.0, 6.0)) == (5.0, 6.0)
+    drawn = iter([None, None])
+    with pytest.raises(UnreachableSample, match=r"\(none sampled\), \(none sampled\)"):
+        reachable_target(lambda: next(drawn), lambda uv: True, TargetCheck(candidates=2))
