@@ -13,6 +13,7 @@ import atexit
 import dataclasses
 import logging
 import queue
+import threading
 import time
 import weakref
 from pathlib import Path
@@ -33,6 +34,19 @@ from app.backend.recording.manifest import (
 from app.backend.recording.meta import SessionMeta, recording_dir_name
 
 _log = logging.getLogger(__name__)
+
+
+class _Counts(NamedTuple):
+    """What happened to the records handed to the recorder in this session."""
+
+    given: int
+    """Step records handed over (``outcome.steps``)."""
+    sent: int
+    """Steps and events put on the logger's queue."""
+    dropped: int
+    """Steps and events dropped (queue full)."""
+    in_flight: bool
+    """A step is being handed over right now."""
 
 
 class RecorderHealth(NamedTuple):
@@ -84,7 +98,9 @@ class Recorder:
         self._directory: Path | None = None
         self._given_dir_used = False
         self._accepting = self._closing = False
-        self._sent = self._steps_dropped = self._frames_dropped = self._steps_given = 0
+        self._frames_dropped = 0
+        self._counts = _Counts(0, 0, 0, False)
+        self._writer = 0  # thread ident of the last write()
         self._last_step = 0
         ref = weakref.ref(self)
         atexit.register(lambda: (r := ref()) is not None and r._at_exit())
@@ -150,7 +166,8 @@ class Recorder:
             raise RecordingError(info)
         self._given_dir_used = self._given_dir_used or self.config.directory is not None
         self._directory = directory
-        self._sent = self._steps_dropped = self._frames_dropped = self._steps_given = 0
+        self._frames_dropped = 0
+        self._counts = _Counts(0, 0, 0, False)
         self._closing, self._accepting = False, True
 
     @property
@@ -162,21 +179,25 @@ class Recorder:
         """Enqueue one step; never blocks (unless ``lossless``), never raises."""
         if not self._accepting or self._client is None:
             return
-        self._last_step = rec.step
-        self._steps_given += 1
+        self._last_step, self._writer = rec.step, threading.get_ident()
         q, lossless = self._client.queue, self.config.lossless
         if rec.frame is not None and not lossless and q.qsize() >= self._strip_at:
             rec = dataclasses.replace(rec, frame=None)
             self._frames_dropped += 1
         item = (self._session_no, "step", rec, 0.0)
+        # the counters change in single assignments of one tuple, so that a close() from a
+        # signal handler that interrupts this call (or from another thread) sees the step
+        # either not given, given and in flight, or given and accounted for
+        g, sent, dropped, _ = self._counts
+        self._counts = _Counts(g, sent, dropped, True)
         try:
             if lossless:
                 q.put(item, timeout=self.config.lossless_timeout_s)
             else:
                 q.put_nowait(item)
-            self._sent += 1
+            self._counts = _Counts(g + 1, sent + 1, dropped, False)
         except queue.Full:
-            self._steps_dropped += 1
+            self._counts = _Counts(g + 1, sent, dropped + 1, False)
 
     def write_event(self, ev: SessionEvent) -> None:
         """Enqueue an event that is not part of a step record (a goal set while idle ...)."""
@@ -184,9 +205,11 @@ class Recorder:
             return
         try:
             self._client.queue.put((self._session_no, "event", ev, time.time()), timeout=1.0)
-            self._sent += 1
+            c = self._counts
+            self._counts = c._replace(sent=c.sent + 1)
         except queue.Full:
-            self._steps_dropped += 1
+            c = self._counts
+            self._counts = c._replace(dropped=c.dropped + 1)
 
     def close(self, outcome: dict) -> dict | None:
         """Finish the session's files and manifest; returns the manifest. Idempotent.
@@ -196,14 +219,18 @@ class Recorder:
         if not self._accepting or self._closing or self._client is None:
             return None
         self._closing, self._accepting = True, False
+        c = self._settled_counts()
+        # a step still being handed over counts as given and dropped: it may or may not reach
+        # the files (never beyond what was given), and the logger waits only for `sent`
+        given, dropped = c.given + c.in_flight, c.dropped + c.in_flight
         # one meaning everywhere: the step records this session produced (sent to the logger)
-        outcome = {**outcome, "steps": self._steps_given}
+        outcome = {**outcome, "steps": given}
         extra = {
-            "steps_sent": self._sent,
-            "steps_dropped": self._steps_dropped,
+            "steps_sent": c.sent,
+            "steps_dropped": dropped,
             "frames_dropped": self._frames_dropped,
         }
-        cmd = ("close", self._session_no, dict(outcome), self._sent, extra)
+        cmd = ("close", self._session_no, dict(outcome), c.sent, extra)
         try:
             _, manifest = self._client.request(
                 cmd, ("closed",), self.config.close_timeout_s, "close"
@@ -211,6 +238,17 @@ class Recorder:
             return manifest
         except RecordingError as exc:
             return self._close_without_logger(outcome, extra, str(exc))
+
+    def _settled_counts(self) -> _Counts:
+        """The counters once a write in another thread has finished handing its step over
+        (at most 1 s); a close that interrupted a write in its own thread takes them as
+        they are."""
+        deadline = time.monotonic() + 1.0
+        while self._counts.in_flight and self._writer != threading.get_ident():
+            if time.monotonic() > deadline:
+                break
+            time.sleep(0.001)
+        return self._counts
 
     def _close_without_logger(self, outcome: dict, extra: dict, why: str) -> dict | None:
         """The logger is gone: record the outcome in the manifest ourselves."""
@@ -246,8 +284,8 @@ class Recorder:
         return RecorderHealth(
             self._accepting,
             self._directory,
-            self._sent,
-            self._steps_dropped,
+            self._counts.sent,
+            self._counts.dropped,
             self._frames_dropped,
             c[lp.STEPS_WRITTEN],
             c[lp.FRAMES_WRITTEN],

@@ -17,8 +17,11 @@ import rerun_bindings
 from mcap.reader import make_reader
 
 from app.backend.recording import msgdefs as md
+from app.backend.recording.config import RecorderConfig
 from app.backend.recording.mcap_read import scan
 from app.backend.recording.reader import load_recording
+from app.backend.recording.recorder import Recorder
+from app.backend.recording.synthetic import synthetic_meta, synthetic_steps
 
 QUEUE_SIZE = 32  # session_child's queue: what may still be in flight besides the last second
 
@@ -130,3 +133,40 @@ def test_sigterm_and_sigint_close_both_files_properly(tmp_path, start_child, sig
     # outcome.steps: every step the session handed over, also those dropped under load
     written, dropped = m["stats"]["steps_written"], m["stats"]["steps_dropped"]
     assert written <= m["outcome"]["steps"] <= written + dropped  # (dropped counts events too)
+
+
+class _CloseDuringPut:
+    """The logger's queue, with a close() (a signal handler's) just before or after a put."""
+
+    def __init__(self, q, rec: Recorder, at_step: int, after: bool) -> None:
+        self._q, self._rec, self._at, self._after, self._n = q, rec, at_step, after, 0
+
+    def qsize(self) -> int:
+        return self._q.qsize()
+
+    def put_nowait(self, item) -> None:
+        self._n += 1
+        if self._n == self._at and not self._after:
+            self._rec.close({"status": "interrupted"})
+        self._q.put_nowait(item)
+        if self._n == self._at and self._after:
+            self._rec.close({"status": "interrupted"})
+
+
+@pytest.mark.parametrize("after", [False, True], ids=["before-put", "after-put"])
+def test_a_close_that_interrupts_a_write_counts_the_step_in_flight(tmp_path, after):
+    # CI under load: SIGTERM landed inside write(); outcome.steps said 40 of 39 written, 0
+    # dropped. The step in flight is given and dropped: written <= steps <= written + dropped
+    with Recorder(RecorderConfig(root=tmp_path)) as rec:
+        rec.open(synthetic_meta())
+        assert rec._client is not None
+        rec._client.queue = _CloseDuringPut(rec._client.queue, rec, 20, after)  # type: ignore[assignment]
+        for s in synthetic_steps(30, seed=1):
+            rec.write(s)
+        directory = rec.directory
+    assert directory is not None
+    m = json.loads((directory / "manifest.json").read_text())
+    written, dropped = m["stats"]["steps_written"], m["stats"]["steps_dropped"]
+    assert m["outcome"]["steps"] == 20 and written in (19, 20)
+    assert written <= m["outcome"]["steps"] <= written + dropped
+    assert m["stats"]["steps_never_received"] == 0 and m["complete"] is True
