@@ -77,7 +77,7 @@ def wait_for(predicate: Any, timeout_s: float, what: str, poll_s: float = 0.05) 
     raise TimeoutError(f"timed out after {timeout_s:g} s waiting for {what}")
 
 
-def session_for(console: Any, known: set[int], timeout_s: float = 10.0) -> Any:
+def session_for(console: Any, known: set[int], timeout_s: float = 60.0) -> Any:
     """The console's session of the browser that connected last (not in ``known``)."""
 
     def find() -> Any:
@@ -96,8 +96,12 @@ def canvas_box(page: Any) -> dict[str, float]:
     return max(boxes, key=lambda b: b["width"] * b["height"])
 
 
-def wait_view_settled(session: Any, timeout_s: float = 10.0, quiet_s: float = 0.4) -> None:
-    """Until the browser reports the preset pose back and its camera has been still."""
+def wait_view_settled(session: Any, timeout_s: float = 90.0, quiet_s: float = 0.4) -> None:
+    """Until the browser reports the preset pose back and its camera has been still.
+
+    A wait, not a timing check: with software WebGL on two loaded cores the browser went
+    13 s without reporting its camera (a fresh-clone CI run beside another), so the cap is
+    generous."""
 
     def settled() -> bool:
         cam = session.client.camera

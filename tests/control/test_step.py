@@ -110,7 +110,9 @@ def test_objective_agrees_across_backends(p, damping):
         objective(J, e, constrained_step(J, e, lb, ub, G, h, backend=b, damping=damping).dtheta)
         for b in BACKENDS
     ]
-    assert f[0] == pytest.approx(f[1], rel=1e-6, abs=1e-9 * (1.0 + float(e @ e)))
+    # to the solvers' accuracy (primal tolerance ~1e-6 on Δθ): a fresh CI run's examples found
+    # 7.17271e-4 against 7.17255e-4, inside it but outside the former 1e-9 (1 + ‖e‖²)
+    assert f[0] == pytest.approx(f[1], rel=1e-5, abs=1e-7 * (1.0 + float(e @ e)))
 
 
 @settings(deadline=None, max_examples=150)
