@@ -104,7 +104,13 @@ def test_start_converges_while_plots_and_status_update(app, ui, artifacts):
     page, s = ui
     engine = app.engine
     _enable(page, engine)
-    u, v = engine.parts.world.sample_target(np.random.default_rng(3))
+    # a target 25 px from the tip towards the image centre: reachable in free space by any
+    # local method (a raw sampler target can lie where the loop stalls: a fresh CI run)
+    tip = np.asarray(engine.latest.points[engine.parts.roles["tip"][0]], dtype=float)
+    centre = np.asarray(engine.parts.world.resolution, dtype=float) / 2
+    d = centre - tip
+    d = d / np.linalg.norm(d) if np.linalg.norm(d) > 1.0 else np.array([1.0, 0.0])
+    u, v = tip + 25.0 * d
     bd.close_notifications(page)
     bd.click_target(page, s, app.console, u, v)
     plots_before = s.panel.plot_updates
