@@ -131,6 +131,15 @@ class ControllerConfig:
     backlash, or a cable's friction loop). Ĵ learns from, and the lag compensation
     predicts with, the input after this play (the motion that reaches the robot),
     y ← clip(y, θ − w/2, θ + w/2), low-pass filtered as θ is. None: none (the paper)."""
+    backlash_takeup: float = 0.0
+    """Fraction f in [0, 1] of the declared ``backlash`` a reversing step adds to its command
+    (backlash inverse, :mod:`app.control.play`): the QP's step is the motion that reaches the
+    robot, and the command first crosses the play. 0: off (the paper). Needs ``backlash``
+    and ``step_max``."""
+    backlash_takeup_min: float = 0.75
+    """|Δy| / Δθmax below which an input takes up no play: a small step of either sign near
+    the target would jump across the play and back (with 0.25 the cm3 chattered there and
+    slipped in contact, 2-4 px a step)."""
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -185,6 +194,12 @@ def _validate(c: ControllerConfig) -> None:
         raise ValueError(f"excitation_ratio must be >= 1, got {c.excitation_ratio}")
     if c.backlash is not None and not all(math.isfinite(w) and w >= 0.0 for w in c.backlash):
         raise ValueError(f"backlash entries must be finite and >= 0, got {c.backlash}")
+    if not (math.isfinite(c.backlash_takeup) and 0.0 <= c.backlash_takeup <= 1.0):
+        raise ValueError(f"backlash_takeup must be in [0, 1], got {c.backlash_takeup}")
+    if c.backlash_takeup > 0.0 and c.step_max is None:
+        raise ValueError("backlash_takeup > 0 needs step_max (its minimum step is relative to it)")
+    if not 0.0 <= c.backlash_takeup_min <= 1.0:
+        raise ValueError(f"backlash_takeup_min must be in [0, 1], got {c.backlash_takeup_min}")
     if c.max_consecutive_solver_failures < 1:
         raise ValueError("max_consecutive_solver_failures must be >= 1")
     if (c.j0.mode == "probe" or c.stall_reprobe) and c.j0.probe_delta is None and not c.step_max:

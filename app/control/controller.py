@@ -50,6 +50,7 @@ from app.control.features import FeatureFunction, feature_error
 from app.control.filters import LowPass
 from app.control.metrics import ede as ede_of
 from app.control.metrics import ymm
+from app.control.play import take_up_play
 from app.control.probing import Prober, StallMonitor
 from app.control.protocol import STATUSES, Controller, ControllerState, StepOutput
 from app.control.rls import rls_update
@@ -417,6 +418,27 @@ class DDPMIController:
                 return out
         return self._solve(self._step_error(e, points), bounds, points)
 
+    def _take_up(self, dy: np.ndarray) -> np.ndarray:
+        """The command that moves the robot by the QP's step ``dy``: it first crosses the
+        drive's declared play where the step reverses an input (:mod:`app.control.play`)."""
+        assert self._backlash is not None and self._gate_scale is not None
+        parts = [] if self._joint_ineq is None else [self._joint_ineq]
+        if self._coupling is not None:
+            parts.append(coupling_rows(*self._coupling, self._ref))
+        rows = stack(parts)
+        return take_up_play(
+            dy,
+            play=self._through_play(self._ref, keep=False),
+            theta_ref=self._ref,
+            width=self._backlash,
+            fraction=self._cfg.backlash_takeup,
+            step_scale=self._gate_scale,
+            min_fraction=self._cfg.backlash_takeup_min,
+            limits=self._limits,
+            G=None if rows is None else rows.G,
+            h=None if rows is None else rows.h,
+        )
+
     def _inequalities(self, points: np.ndarray) -> LinearInequality | None:
         """The rows ``G Δθ <= h`` of this step: the paper's A Δθ <= b, the arm's coupling,
         and the feature constraints."""
@@ -463,6 +485,8 @@ class DDPMIController:
                     sign=self._excite_sign,
                 )
                 self._excite_sign = -used if used else self._excite_sign
+            if self._backlash is not None and self._cfg.backlash_takeup > 0.0:
+                dtheta = self._take_up(dtheta)
             return self._emit(dtheta, "ok", "")
         self._failures += 1
         status = (

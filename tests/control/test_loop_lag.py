@@ -76,3 +76,27 @@ def test_declared_backlash_keeps_the_estimate_through_reversals():
     err_plain = np.linalg.norm(plain.jacobian[:, 0] - A[:, 0]) / np.linalg.norm(A[:, 0])
     err_aware = np.linalg.norm(aware.jacobian[:, 0] - A[:, 0]) / np.linalg.norm(A[:, 0])
     assert err_aware < 0.5 * err_plain, (err_aware, err_plain)
+
+
+def test_taking_up_the_declared_play_moves_the_robot_on_the_first_reversing_step():
+    w = 0.05  # five steps of play
+    base = dataclasses.replace(paper_config(2, STEP), beta=0.0, lag_compensation=True)
+    moved = {}
+    for takeup in (0.0, 1.0):
+        ctrl = DDPMIController(
+            dataclasses.replace(base, backlash=(w, w), backlash_takeup=takeup), Overlay(), 2
+        )
+        ctrl.set_jacobian(A)
+        plant, theta = Play(w), np.zeros(2)
+        ctrl.set_goal(linear(np.array([1.0, 0.0])))  # far upwards first
+        for _ in range(20):  # input 0 moves up (at the step bound): the play trails it
+            theta = (
+                theta + ctrl.step(theta, plant(theta).reshape(1, 2), theta_reference=theta).dtheta
+            )
+        assert theta[0] > 0.15
+        y_before = plant(theta)
+        ctrl.set_goal(linear(np.array([-0.1, 0.0])))  # reverse input 0
+        out = ctrl.step(theta, plant(theta).reshape(1, 2), theta_reference=theta)
+        moved[takeup] = float(np.linalg.norm(plant(theta + out.dtheta) - y_before))
+    assert moved[0.0] == 0.0  # the step stays inside the play
+    assert moved[1.0] > 0.5 * np.linalg.norm(A[:, 0]) * STEP[0]  # the robot moves at once

@@ -1,5 +1,6 @@
 """Property: over 10,000 random sessions and command sequences no joint limit is exceeded
-and no step is larger than Δθmax.
+and no step is larger than Δθmax (plus, for an input with declared play that the controller
+takes up, that play: it moves nothing).
 
 One simulated world per robot is built once and reset to a new seed per case
 (``world.reset(seed)``: camera perturbation and noise redrawn, home pose, arm DISABLED); a
@@ -111,7 +112,11 @@ def _check(engine: SessionEngine, steps: int) -> None:
         assert np.all(cmd >= lo) and np.all(cmd <= hi), f"command {cmd} outside [{lo}, {hi}]"
         assert np.all(rec.theta >= lo - 1e-12) and np.all(rec.theta <= hi + 1e-12)
         step = np.abs(cmd - ref)
-        assert np.all(step <= np.asarray(bound) + 1e-12), f"step {step} > Δθmax {bound}"
+        # an input with declared play may cross it on top of its box: the play moves nothing
+        cfg = engine.controller_config
+        play = cfg.backlash if cfg.backlash and cfg.backlash_takeup > 0 else 0.0
+        limit = np.asarray(bound) + np.asarray(play)
+        assert np.all(step <= limit + 1e-12), f"step {step} > Δθmax {bound} + play {play}"
 
 
 def test_no_joint_limit_or_step_bound_is_exceeded(worlds, record_property):

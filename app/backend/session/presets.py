@@ -42,6 +42,12 @@ FILTER_LAMBDA = 6.0
 #: the free-space Ĵ a few steps after contact (docs/method.md, the battery's candidates).
 RLS_FORGETTING = 0.9
 
+#: Share of the declared play ``ddpmi`` takes up when a step reverses an input (the cm3's
+#: cables; app/control/play.py): all of it made the cm3 chatter across the play near some
+#: targets (the tip jumped 2-4 px a step and the engine's jump gate held it), half of it left
+#: a roll-limit trap (docs/method.md).
+BACKLASH_TAKEUP = 0.75
+
 #: Per-robot |Δθ| bound of one control step, in the order of the arm's controlled inputs.
 #: endowrist5: (wrist pitch rad, wrist yaw rad, roll rad); cm3: (tendon A m, tendon B m, roll rad).
 ROBOT_STEP_MAX: dict[str, tuple[float, ...]] = {
@@ -107,6 +113,7 @@ def method_config(
             estimator="rls" if method == "ddpmi" else "broyden",
             rls_forgetting=RLS_FORGETTING,
             backlash=backlash if backlash and len(backlash) == n_joints else None,
+            backlash_takeup=BACKLASH_TAKEUP if backlash and len(backlash) == n_joints else 0.0,
         )
     raise ValueError(f"unknown method {method!r}; one of {', '.join(METHODS)}")
 
