@@ -43,10 +43,13 @@ FILTER_LAMBDA = 6.0
 RLS_FORGETTING = 0.9
 
 #: Share of the declared play ``ddpmi`` takes up when a step reverses an input (the cm3's
-#: cables; app/control/play.py): all of it made the cm3 chatter across the play near some
-#: targets (the tip jumped 2-4 px a step and the engine's jump gate held it), half of it left
-#: a roll-limit trap (docs/method.md).
-BACKLASH_TAKEUP = 0.75
+#: cables; app/control/play.py). Less than all of it, as the declared width is known to
+#: ~10-15 % only (the simulator's loop is within 15 % of its setting, a real drive's no
+#: better): crossing more than the play moves the tip by the excess at once (with all of it
+#: the cm3 chattered across the play near some targets, 2-4 px a step, held by the engine's
+#: jump gate), crossing less only delays the motion. 20-seed battery: 0.75 / 0.9 / 1.0 ->
+#: 14 / 15 / 15 of 17 experiments at >= 98 % (docs/method.md).
+BACKLASH_TAKEUP = 0.9
 
 #: Per-robot |Δθ| bound of one control step, in the order of the arm's controlled inputs.
 #: endowrist5: (wrist pitch rad, wrist yaw rad, roll rad); cm3: (tendon A m, tendon B m, roll rad).
