@@ -104,6 +104,9 @@ class ControllerConfig:
     """K: control steps over which EDE must improve (stall re-probe)."""
     stall_improvement: float = 0.01
     """Relative EDE improvement required over K steps (0.01 = 1 %)."""
+    stall_noise_ratio: float = 0.0
+    """r: no stall while the smallest EDE of the last K steps is within r standard deviations
+    of their EDE (the loop is at its noise floor, a new Ĵ cannot help); 0: off."""
     max_consecutive_solver_failures: int = 5
     """After this many failed solves in a row the status becomes ``fault_solver``."""
     lag_compensation: bool = False
@@ -182,6 +185,8 @@ def _validate(c: ControllerConfig) -> None:
         raise ValueError(f"stall_window must be >= 2 steps, got {c.stall_window}")
     if not 0.0 < c.stall_improvement < 1.0:
         raise ValueError(f"stall_improvement must be in (0, 1), got {c.stall_improvement}")
+    if not (math.isfinite(c.stall_noise_ratio) and c.stall_noise_ratio >= 0.0):
+        raise ValueError(f"stall_noise_ratio must be finite and >= 0, got {c.stall_noise_ratio}")
     if c.estimator not in ("broyden", "rls"):
         raise ValueError(f"estimator must be 'broyden' or 'rls', got {c.estimator!r}")
     if c.estimator == "rls" and c.step_max is None:

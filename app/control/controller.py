@@ -144,7 +144,7 @@ class DDPMIController:
         if cfg.backlash is not None and len(cfg.backlash) != n:
             raise ValueError(f"backlash has {len(cfg.backlash)} entries for {n} joints")
         self._backlash = None if not cfg.backlash else np.array(cfg.backlash, dtype=float)
-        self._stall = StallMonitor(cfg.stall_window, cfg.stall_improvement)
+        self._stall = StallMonitor(cfg.stall_window, cfg.stall_improvement, cfg.stall_noise_ratio)
         self._cfg = cfg
 
     def set_config(self, config: ControllerConfig) -> None:

@@ -166,32 +166,55 @@ class Prober:
 
 class StallMonitor:
     """Flags a stall: the best EDE has not improved by ``improvement`` (relative) for
-    ``window`` steps.
+    ``window`` steps, and the EDE is not just noise around a floor.
 
     Comparing with the running best (not with the value K steps ago) keeps the damped
-    overshoot that the low-pass lag causes from counting as a stall.
+    overshoot that the low-pass lag causes from counting as a stall. A noisy feature (the
+    radius of three nearly collinear points moves tens of px with 0.3 px of pixel noise)
+    sets a lucky best that nothing beats for K steps although the loop is at its noise floor,
+    where a new Ĵ cannot help: with ``noise_ratio`` r > 0 no stall is flagged while the window's
+    smallest EDE is within r standard deviations of the window's EDE, min(e_K) <= r·std(e_K).
     """
 
-    def __init__(self, window: int, improvement: float) -> None:
+    def __init__(self, window: int, improvement: float, noise_ratio: float = 0.0) -> None:
         """Args:
         window: K, control steps (>= 2).
         improvement: required relative improvement of the best EDE, e.g. 0.01.
+        noise_ratio: r >= 0 (0: no noise check).
         """
         self._window = int(window)
         self._keep = 1.0 - float(improvement)
+        self._ratio = float(noise_ratio)
         self.reset()
 
     def reset(self) -> None:
         """Forget the history (after a goal change, a probe, convergence)."""
         self._best = math.inf
         self._since = 0
+        self._recent: list[float] = []
+
+    def _noise_floor(self) -> bool:
+        """The window's EDE is noise around its floor: min <= r·std."""
+        if self._ratio <= 0.0 or len(self._recent) < 2:
+            return False
+        e = np.asarray(self._recent)
+        return float(e.min()) <= self._ratio * float(e.std())
 
     def update(self, ede: float) -> bool:
         """Record this step's EDE; True (and a fresh history) once K steps passed without a
-        new best below (1 − improvement)·best."""
+        new best below (1 − improvement)·best (and not at the noise floor)."""
+        self._recent = [*self._recent[-(self._window - 1) :], ede]
         if ede < self._keep * self._best:
             self._best, self._since = ede, 0
             return False
+        self._since += 1
+        if self._since >= self._window:
+            if self._noise_floor():
+                self._since = 0  # look again after another window
+                return False
+            self.reset()
+            return True
+        return False
         self._since += 1
         if self._since >= self._window:
             self.reset()

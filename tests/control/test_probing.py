@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.control.probing import Prober
+from app.control.probing import Prober, StallMonitor
 
 J_TRUE = np.array([[120.0, -40.0, 15.0], [30.0, 90.0, -60.0]])
 DELTAS = np.array([0.01, 0.01, 0.02])
@@ -42,3 +42,15 @@ def test_without_return_moves_the_probe_takes_half_the_calls():
     _, with_return = _probe(True, settle=2)
     _, without = _probe(False, settle=2)
     assert without - 1 == (with_return - 1) // 2
+
+
+def test_a_stall_is_flagged_above_the_noise_floor_and_not_at_it():
+    rng = np.random.default_rng(0)
+    stuck = StallMonitor(window=15, improvement=0.01, noise_ratio=1.0)
+    fired = [stuck.update(45.0 + 0.3 * rng.standard_normal()) for _ in range(40)]
+    assert any(fired)  # a steady 45 px: trapped, re-probe
+    noisy = StallMonitor(window=15, improvement=0.01, noise_ratio=1.0)
+    fired = [noisy.update(abs(20.0 * rng.standard_normal())) for _ in range(200)]
+    assert not any(fired)  # noise around the goal: a new Ĵ cannot help
+    plain = StallMonitor(window=15, improvement=0.01)  # without the check it fires on noise
+    assert any(plain.update(abs(20.0 * rng.standard_normal())) for _ in range(200))

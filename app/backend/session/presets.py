@@ -42,6 +42,12 @@ FILTER_LAMBDA = 6.0
 #: the free-space Ĵ a few steps after contact (docs/method.md, the battery's candidates).
 RLS_FORGETTING = 0.9
 
+#: ``ddpmi`` re-probes on a stall only above its noise floor (min EDE of the stall window >
+#: 1 std of it): the radius of the cm3's shape goal moves tens of px with 0.3 px of pixel
+#: noise, a lucky best EDE set a "stall" every 15 steps and each re-probe cost ~18 steps
+#: (20-seed battery, cm3/free shape median 112 -> 94 steps; targets unchanged).
+STALL_NOISE_RATIO = 1.0
+
 #: Share of the declared play ``ddpmi`` takes up when a step reverses an input (the cm3's
 #: cables; app/control/play.py). Less than all of it, as the declared width is known to
 #: ~10-15 % only (the simulator's loop is within 15 % of its setting, a real drive's no
@@ -112,6 +118,7 @@ def method_config(
             min_update_step=min(step_max) * 1e-3,
             gate_fraction=0.0,
             stall_reprobe=True,
+            stall_noise_ratio=STALL_NOISE_RATIO if method == "ddpmi" else 0.0,
             lag_compensation=True,
             estimator="rls" if method == "ddpmi" else "broyden",
             rls_forgetting=RLS_FORGETTING,
