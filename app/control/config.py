@@ -104,6 +104,11 @@ class ControllerConfig:
     """K: control steps over which EDE must improve (stall re-probe)."""
     stall_improvement: float = 0.01
     """Relative EDE improvement required over K steps (0.01 = 1 %)."""
+    limit_margin: float = 0.0
+    """m: inside this fraction of its half range next to a joint limit, an input's step pays
+    ``limit_weight`` px² at the limit (:mod:`app.control.limit_margin`); 0: off (the paper)."""
+    limit_weight: float = 100.0
+    """μ, px²: the margin term's weight at the limit (100: as much as 10 px of error)."""
     stall_noise_ratio: float = 0.0
     """r: no stall while the smallest EDE of the last K steps is within r standard deviations
     of their EDE (the loop is at its noise floor, a new Ĵ cannot help); 0: off."""
@@ -185,6 +190,10 @@ def _validate(c: ControllerConfig) -> None:
         raise ValueError(f"stall_window must be >= 2 steps, got {c.stall_window}")
     if not 0.0 < c.stall_improvement < 1.0:
         raise ValueError(f"stall_improvement must be in (0, 1), got {c.stall_improvement}")
+    if not (math.isfinite(c.limit_margin) and 0.0 <= c.limit_margin <= 1.0):
+        raise ValueError(f"limit_margin must be in [0, 1], got {c.limit_margin}")
+    if not (math.isfinite(c.limit_weight) and c.limit_weight >= 0.0):
+        raise ValueError(f"limit_weight must be finite and >= 0, got {c.limit_weight}")
     if not (math.isfinite(c.stall_noise_ratio) and c.stall_noise_ratio >= 0.0):
         raise ValueError(f"stall_noise_ratio must be finite and >= 0, got {c.stall_noise_ratio}")
     if c.estimator not in ("broyden", "rls"):

@@ -48,6 +48,7 @@ from app.control.estimator import (
 from app.control.excitation import excite
 from app.control.features import FeatureFunction, feature_error
 from app.control.filters import LowPass
+from app.control.limit_margin import limit_margin_rows
 from app.control.metrics import ede as ede_of
 from app.control.metrics import ymm
 from app.control.play import take_up_play
@@ -460,6 +461,10 @@ class DDPMIController:
         J = self._J
         if self._w is not None:  # weighted LS: min ‖W(ĴΔθ + e)‖²
             J, e = self._w[:, None] * J, self._w * e
+        if cfg.limit_margin > 0.0 and self._limits is not None:
+            rows = limit_margin_rows(self._ref, self._limits, cfg.limit_margin, cfg.limit_weight)
+            if rows is not None:  # a redundant input near its limit (app/control/limit_margin.py)
+                J, e = np.vstack([J, rows[0]]), np.concatenate([e, rows[1]])
         # the inputs are well formed here (finite Ĵ, e, G; lb <= 0 <= ub): skip re-validation
         return solve_validated(J, e, bounds.lb, bounds.ub, G, h, cfg.qp_backend, cfg.damping)
 

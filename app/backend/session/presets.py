@@ -48,6 +48,14 @@ RLS_FORGETTING = 0.9
 #: (20-seed battery, cm3/free shape median 112 -> 94 steps; targets unchanged).
 STALL_NOISE_RATIO = 1.0
 
+#: Per-robot joint-limit margin of ``ddpmi`` (fraction of the half range in which a step pays
+#: up to 100 px² at the limit; app/control/limit_margin.py). The cm3 bends in one plane: a
+#: target across the straight pose needs the bend to pass straight, where roll moves nothing,
+#: and a Ĵ that overrated roll ran it to its 1.2 rad limit and trapped the tip (20-seed
+#: battery: cm3 95-100 % -> 100 % in all nine experiments). The EndoWrist's two bending planes
+#: reach every side without roll; a margin there only cost it (85-95 % in five experiments).
+ROBOT_LIMIT_MARGIN: dict[str, float] = {"cm3": 0.25}
+
 #: Share of the declared play ``ddpmi`` takes up when a step reverses an input (the cm3's
 #: cables; app/control/play.py). Less than all of it, as the declared width is known to
 #: ~10-15 % only (the simulator's loop is within 15 % of its setting, a real drive's no
@@ -119,6 +127,7 @@ def method_config(
             gate_fraction=0.0,
             stall_reprobe=True,
             stall_noise_ratio=STALL_NOISE_RATIO if method == "ddpmi" else 0.0,
+            limit_margin=ROBOT_LIMIT_MARGIN.get(robot, 0.0) if method == "ddpmi" else 0.0,
             lag_compensation=True,
             estimator="rls" if method == "ddpmi" else "broyden",
             rls_forgetting=RLS_FORGETTING,

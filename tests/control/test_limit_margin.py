@@ -1,0 +1,50 @@
+"""The joint-limit margin term (app/control/limit_margin.py): rows only inside the margin,
+zero cost at its inner edge, μ at the limit, and a step that then stops short of the limit."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from app.control import DDPMIController, Overlay, paper_config
+from app.control.limit_margin import limit_margin_rows
+
+LIMITS = (np.array([-1.0, -2.0]), np.array([1.0, 2.0]))
+
+
+def test_no_rows_inside_the_range_and_none_when_off():
+    assert limit_margin_rows(np.zeros(2), LIMITS, 0.25, 100.0) is None
+    assert limit_margin_rows(np.array([0.9, 0.0]), LIMITS, 0.0, 100.0) is None
+    assert limit_margin_rows(np.array([0.9, 0.0]), LIMITS, 0.25, 0.0) is None
+
+
+def test_the_cost_is_zero_at_the_margin_edge_and_mu_at_the_limit():
+    for theta0, cost in ((0.75 + 1e-9, 0.0), (1.0, 100.0), (-1.0, 100.0)):
+        R, r = limit_margin_rows(np.array([theta0, 0.0]), LIMITS, 0.25, 100.0)
+        assert R.shape == (1, 2) and R[0, 1] == 0.0
+        assert float(r[0] ** 2) == pytest.approx(cost, abs=1e-6)
+    R, r = limit_margin_rows(np.array([0.9, -1.9]), LIMITS, 0.25, 100.0)
+    assert R.shape == (2, 2)  # both inputs inside their margins
+
+
+def test_the_step_stops_where_the_margin_outweighs_the_error():
+    # one input, a goal 5 px beyond the limit: without the margin it runs to the limit; with
+    # μ = 2500 px² the optimum of (100 θ − 105)² + μ ((θ − 0.75) / 0.25)² is θ = 0.81
+    A = np.array([[100.0], [0.0]])
+    base = dataclasses.replace(paper_config(1, (0.05,)), filter_lambda=np.inf)
+    ends = {}
+    for margin in (0.0, 0.25):
+        cfg = dataclasses.replace(base, beta=0.0, limit_margin=margin, limit_weight=2500.0)
+        ctrl = DDPMIController(cfg, Overlay(), 1, limits=(np.array([-1.0]), np.array([1.0])))
+        ctrl.set_jacobian(A)
+        ctrl.set_goal(np.array([105.0, 0.0]))  # 1.05 rad: 5 px beyond the limit
+        theta = np.zeros(1)
+        for _ in range(60):
+            theta = (
+                theta + ctrl.step(theta, (A @ theta).reshape(1, 2), theta_reference=theta).dtheta
+            )
+        ends[margin] = float(theta[0])
+    assert ends[0.0] == pytest.approx(1.0)
+    assert ends[0.25] == pytest.approx(0.81, abs=0.01)
