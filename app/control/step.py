@@ -82,7 +82,11 @@ def _solve_daqp(
     if G is None or h is None:  # given together (checked before)
         A, bu, bl = _no_rows(n), ub, lb
     else:
-        A, bu = G, np.concatenate((ub, h))
+        # unit-norm rows: DAQP's tolerances are absolute, and a row of norm 2e-3 (a coupling or
+        # feature row scaled by a small Ĵ entry) came back violated by 5e-5 (a Hypothesis case)
+        norm = np.sqrt(np.einsum("ij,ij->i", G, G))
+        scale = np.where(norm > 0.0, 1.0 / np.where(norm > 0.0, norm, 1.0), 1.0)
+        A, bu = G * scale[:, None], np.concatenate((ub, h * scale))
         bl = np.concatenate((lb, _minus_inf(h.shape[0])))
     x, _, exitflag, _ = daqp.solve(H, np.dot(e, J), A, bu, bl, eps_prox=_DAQP_EPS_PROX)
     if exitflag < 0:

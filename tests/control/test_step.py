@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import qpsolvers
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import lsq_linear, nnls
 
@@ -81,8 +81,19 @@ def kkt_residual(J, e, lb, ub, G, h, x, tol=1e-7):
     return resid / scale, len(rows)
 
 
+_TINY_ROW = (  # a fresh CI run's example: DAQP left a row of norm 2e-3 violated by 5e-5
+    np.array([[-693.18293585]]),
+    np.array([19.33075013]),
+    np.array([-0.0588758]),
+    np.array([0.06575342]),
+    np.array([[0.00170612]]),
+    np.array([0.02500802]),
+)
+
+
 @settings(deadline=None, max_examples=100)
 @given(step_problems(min_rows=1, max_rows=3, full_rank=True), st.sampled_from(BACKENDS))
+@example(_TINY_ROW, "daqp")
 def test_kkt_conditions_hold_with_active_inequalities(p, backend):
     J, e, lb, ub, G, _ = p
     h = np.zeros(G.shape[0])  # through the origin: active whenever the unconstrained step crosses
