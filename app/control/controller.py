@@ -423,10 +423,7 @@ class DDPMIController:
         """The command that moves the robot by the QP's step ``dy``: it first crosses the
         drive's declared play where the step reverses an input (:mod:`app.control.play`)."""
         assert self._backlash is not None and self._gate_scale is not None
-        parts = [] if self._joint_ineq is None else [self._joint_ineq]
-        if self._coupling is not None:
-            parts.append(coupling_rows(*self._coupling, self._ref))
-        rows = stack(parts)
+        rows = stack(self._joint_rows())
         return take_up_play(
             dy,
             play=self._through_play(self._ref, keep=False),
@@ -440,12 +437,17 @@ class DDPMIController:
             h=None if rows is None else rows.h,
         )
 
-    def _inequalities(self, points: np.ndarray) -> LinearInequality | None:
-        """The rows ``G Δθ <= h`` of this step: the paper's A Δθ <= b, the arm's coupling,
-        and the feature constraints."""
+    def _joint_rows(self) -> list[LinearInequality]:
+        """The joint-space rows of this step: the paper's A Δθ <= b and the arm's coupling."""
         parts = [] if self._joint_ineq is None else [self._joint_ineq]
         if self._coupling is not None:
             parts.append(coupling_rows(*self._coupling, self._ref))
+        return parts
+
+    def _inequalities(self, points: np.ndarray) -> LinearInequality | None:
+        """The rows ``G Δθ <= h`` of this step: the joint-space rows and the feature
+        constraints."""
+        parts = self._joint_rows()
         if self._feature_constraints:
             # linearise at the latest raw features, not the filtered ones: Γ_f lags by
             # ~1/Λ (0.5 s in the paper), and a keep-out region must hold for the real robot

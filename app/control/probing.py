@@ -25,6 +25,7 @@ its prior column.
 
 from __future__ import annotations
 
+import collections
 import math
 from typing import NamedTuple
 
@@ -191,7 +192,7 @@ class StallMonitor:
         """Forget the history (after a goal change, a probe, convergence)."""
         self._best = math.inf
         self._since = 0
-        self._recent: list[float] = []
+        self._recent: collections.deque[float] = collections.deque(maxlen=self._window)
 
     def _noise_floor(self) -> bool:
         """The window's EDE is noise around its floor: min <= r·std."""
@@ -203,7 +204,8 @@ class StallMonitor:
     def update(self, ede: float) -> bool:
         """Record this step's EDE; True (and a fresh history) once K steps passed without a
         new best below (1 − improvement)·best (and not at the noise floor)."""
-        self._recent = [*self._recent[-(self._window - 1) :], ede]
+        if self._ratio > 0.0:  # the window is only needed for the noise check
+            self._recent.append(ede)
         if ede < self._keep * self._best:
             self._best, self._since = ede, 0
             return False
