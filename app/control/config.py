@@ -109,6 +109,10 @@ class ControllerConfig:
     ``limit_weight`` px² at the limit (:mod:`app.control.limit_margin`); 0: off (the paper)."""
     limit_weight: float = 100.0
     """μ, px²: the margin term's weight at the limit (100: as much as 10 px of error)."""
+    limit_margin_on_stall: float = 0.0
+    """m: once a stall (``stall_reprobe``) finds an input inside this fraction of its half range
+    next to a limit, the margin term with this m applies until the next goal: a local step had
+    pinned that input at its limit where the others cannot finish the move; 0: off."""
     stall_noise_ratio: float = 0.0
     """r: no stall while the smallest EDE of the last K steps is within r standard deviations
     of their EDE (the loop is at its noise floor, a new Ĵ cannot help); 0: off."""
@@ -192,6 +196,8 @@ def _validate(c: ControllerConfig) -> None:
         raise ValueError(f"stall_improvement must be in (0, 1), got {c.stall_improvement}")
     if not (math.isfinite(c.limit_margin) and 0.0 <= c.limit_margin <= 1.0):
         raise ValueError(f"limit_margin must be in [0, 1], got {c.limit_margin}")
+    if not (math.isfinite(c.limit_margin_on_stall) and 0.0 <= c.limit_margin_on_stall <= 1.0):
+        raise ValueError(f"limit_margin_on_stall must be in [0, 1], got {c.limit_margin_on_stall}")
     if not (math.isfinite(c.limit_weight) and c.limit_weight >= 0.0):
         raise ValueError(f"limit_weight must be finite and >= 0, got {c.limit_weight}")
     if not (math.isfinite(c.stall_noise_ratio) and c.stall_noise_ratio >= 0.0):

@@ -48,7 +48,7 @@ from app.control.estimator import (
 from app.control.excitation import excite
 from app.control.features import FeatureFunction, feature_error
 from app.control.filters import LowPass
-from app.control.limit_margin import limit_margin_rows
+from app.control.limit_margin import inside_margin, limit_margin_rows
 from app.control.metrics import ede as ede_of
 from app.control.metrics import ymm
 from app.control.play import take_up_play
@@ -173,6 +173,7 @@ class DDPMIController:
             raise ValueError(f"gamma_d must be finite, got {g}")
         self._gamma_d = g.copy()
         self._stall.reset()
+        self._margin_armed = False
 
     def set_weights(self, weights: np.ndarray | None) -> None:
         """Per-component weights w ``(N,)`` (finite, > 0) of the step and the EDE; None: none."""
@@ -248,6 +249,7 @@ class DDPMIController:
         self._prober: Prober | None = None
         self._probe_pending = cfg.j0.mode == "probe"
         self._stall.reset()
+        self._margin_armed = False  # the stall-armed limit margin (limit_margin_on_stall)
         self._k = 0
         self._failures = 0
         self._theta_f: np.ndarray | None = None
@@ -414,7 +416,14 @@ class DDPMIController:
             self._rebase = True
             self._stall.reset()
             return self._emit(np.zeros(n), "converged", f"EDE {self._ede:.3g} <= ε")
-        if self._probe_pending or (self._cfg.stall_reprobe and self._stall.update(self._ede)):
+        stalled = (
+            not self._probe_pending and self._cfg.stall_reprobe and self._stall.update(self._ede)
+        )
+        if stalled and not self._margin_armed and self._cfg.limit_margin_on_stall > 0.0:
+            self._margin_armed = self._limits is not None and bool(
+                inside_margin(self._ref, self._limits, self._cfg.limit_margin_on_stall).any()
+            )
+        if self._probe_pending or stalled:
             if (out := self._probe(theta, points, bounds)) is not None:
                 return out
         return self._solve(self._step_error(e, points), bounds, points)
@@ -463,8 +472,9 @@ class DDPMIController:
         J = self._J
         if self._w is not None:  # weighted LS: min ‖W(ĴΔθ + e)‖²
             J, e = self._w[:, None] * J, self._w * e
-        if cfg.limit_margin > 0.0 and self._limits is not None:
-            rows = limit_margin_rows(self._ref, self._limits, cfg.limit_margin, cfg.limit_weight)
+        margin = max(cfg.limit_margin, cfg.limit_margin_on_stall if self._margin_armed else 0.0)
+        if margin > 0.0 and self._limits is not None:
+            rows = limit_margin_rows(self._ref, self._limits, margin, cfg.limit_weight)
             if rows is not None:  # a redundant input near its limit (app/control/limit_margin.py)
                 J, e = np.vstack([J, rows[0]]), np.concatenate([e, rows[1]])
         # the inputs are well formed here (finite Ĵ, e, G; lb <= 0 <= ub): skip re-validation

@@ -14,6 +14,12 @@ with h_i the half range, c_i the margin's inner edge on the side of θ_ref,i, m 
 fraction of h_i and μ (px²) the weight at the limit itself: the term is 0 inside the inner
 part of the range and μ at the limit, so it trades against μ px² of feature error there. It
 uses the joint limits only (an actuator fact), no kinematic model.
+
+Armed on a stall (``limit_margin_on_stall``), the same term is an escape: a stall with an
+input inside the margin means the local optimum sits on that limit, where the other inputs
+may be unable to finish the move (the EndoWrist pressed on a rigid plane with its pitch at
+the limit: its yaw and roll columns turn parallel); from then on the step keeps the input
+out of the margin and the re-probed Ĵ finds another way.
 """
 
 from __future__ import annotations
@@ -55,3 +61,17 @@ def limit_margin_rows(
     R = np.zeros((idx.size, theta_ref.size))
     R[np.arange(idx.size), idx] = scale
     return R, scale * (theta_ref[idx] - edge)
+
+
+def inside_margin(
+    theta_ref: np.ndarray, limits: tuple[np.ndarray, np.ndarray], margin: float
+) -> np.ndarray:
+    """``(n,) bool``: the inputs inside ``margin`` (fraction of the half range) of a finite
+    limit at ``theta_ref``."""
+    lo, hi = limits
+    half = (hi - lo) / 2.0
+    finite = np.isfinite(half) & (half > 0.0)
+    mid = np.where(finite, (lo + hi) / 2.0, 0.0)
+    u = np.abs(theta_ref - mid) / np.where(finite, half, 1.0)
+    inside: np.ndarray = finite & (u > 1.0 - margin)
+    return inside

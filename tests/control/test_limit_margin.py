@@ -48,3 +48,41 @@ def test_the_step_stops_where_the_margin_outweighs_the_error():
         ends[margin] = float(theta[0])
     assert ends[0.0] == pytest.approx(1.0)
     assert ends[0.25] == pytest.approx(0.81, abs=0.01)
+
+
+def _run_into_limit(on_stall: float, steps: int) -> list[float]:
+    """θ0 over ``steps`` calls: two inputs with limits at ±1 rad, a goal 5 px beyond the
+    first one's limit (the second is not needed)."""
+    A = np.array([[100.0, 0.0], [0.0, 100.0]])
+    cfg = dataclasses.replace(
+        paper_config(2, (0.05, 0.05)),
+        filter_lambda=np.inf,
+        beta=0.0,
+        stall_reprobe=True,
+        limit_margin_on_stall=on_stall,
+        limit_weight=2500.0,
+    )
+    limits = (np.array([-1.0, -1.0]), np.array([1.0, 1.0]))
+    ctrl = DDPMIController(cfg, Overlay(), 2, limits=limits)
+    ctrl.set_jacobian(A)
+    ctrl.set_goal(np.array([105.0, 0.0]))
+    theta, path = np.zeros(2), []
+    for _ in range(steps):
+        theta = theta + ctrl.step(theta, (A @ theta).reshape(1, 2), theta_reference=theta).dtheta
+        path.append(round(float(theta[0]), 9))
+    return path
+
+
+def test_a_stall_at_a_limit_arms_the_margin_until_the_next_goal():
+    off, armed = _run_into_limit(0.0, 120), _run_into_limit(0.25, 120)
+    first = off.index(1.0)  # both run to the limit alike: the margin is off until a stall
+    assert armed[: first + 1] == off[: first + 1]
+    assert off[-1] == pytest.approx(1.0)  # a stall there re-probes and stays pinned
+    assert armed[-1] == pytest.approx(0.81, abs=0.01)  # armed: back out of the margin
+
+
+def test_the_stall_margin_is_validated():
+    with pytest.raises(ValueError, match="limit_margin_on_stall"):
+        DDPMIController(
+            dataclasses.replace(paper_config(1, (0.05,)), limit_margin_on_stall=1.5), Overlay(), 1
+        )

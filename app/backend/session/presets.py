@@ -56,6 +56,14 @@ STALL_NOISE_RATIO = 1.0
 #: reach every side without roll; a margin there only cost it (85-95 % in five experiments).
 ROBOT_LIMIT_MARGIN: dict[str, float] = {"cm3": 0.25}
 
+#: ``ddpmi``'s stall-armed joint-limit margin on every robot (the same term, switched on for
+#: the rest of a goal once a stall finds an input inside this fraction of its half range next
+#: to a limit; app/control/limit_margin.py). endowrist5/rigid_flat seed 3 (rendered) pressed
+#: on the plane with its pitch at the 1.3 rad limit, where its yaw and roll columns turn
+#: parallel: 2.5 px short for 1500 steps and held as "unreachable" by the console; armed, it
+#: converged in 185 steps (the oracle: 88).
+LIMIT_MARGIN_ON_STALL = 0.25
+
 #: Share of the declared play ``ddpmi`` takes up when a step reverses an input (the cm3's
 #: cables; app/control/play.py). Less than all of it, as the declared width is known to
 #: ~10-15 % only (the simulator's loop is within 15 % of its setting, a real drive's no
@@ -128,6 +136,7 @@ def method_config(
             stall_reprobe=True,
             stall_noise_ratio=STALL_NOISE_RATIO if method == "ddpmi" else 0.0,
             limit_margin=ROBOT_LIMIT_MARGIN.get(robot, 0.0) if method == "ddpmi" else 0.0,
+            limit_margin_on_stall=LIMIT_MARGIN_ON_STALL if method == "ddpmi" else 0.0,
             lag_compensation=True,
             estimator="rls" if method == "ddpmi" else "broyden",
             rls_forgetting=RLS_FORGETTING,
