@@ -110,9 +110,10 @@ class ControllerConfig:
     limit_weight: float = 100.0
     """μ, px²: the margin term's weight at the limit (100: as much as 10 px of error)."""
     limit_margin_on_stall: float = 0.0
-    """m: once a stall (``stall_reprobe``) finds an input inside this fraction of its half range
-    next to a limit, the margin term with this m applies until the next goal: a local step had
-    pinned that input at its limit where the others cannot finish the move; 0: off."""
+    """m: once a stall (``stall_reprobe``) finds an input within one step bound of its limit,
+    the margin term with this m (fraction of the half range) applies until the next goal: a
+    local step had pinned that input at its limit where the others cannot finish the move;
+    0: off."""
     stall_noise_ratio: float = 0.0
     """r: no stall while the smallest EDE of the last K steps is within r standard deviations
     of their EDE (the loop is at its noise floor, a new Ĵ cannot help); 0: off."""
@@ -152,6 +153,10 @@ class ControllerConfig:
     """|Δy| / Δθmax below which an input takes up no play: a small step of either sign near
     the target would jump across the play and back (with 0.25 the cm3 chattered there and
     slipped in contact, 2-4 px a step)."""
+    backlash_chatter_steps: int = 0
+    """Window, steps: a take-up reversing the same input's previous take-up within it halves
+    that input's take-up fraction until the next goal (it crossed more than the real play;
+    :class:`app.control.play.TakeUpBrake`). 0: off."""
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -218,6 +223,8 @@ def _validate(c: ControllerConfig) -> None:
         raise ValueError(f"backlash_takeup must be in [0, 1], got {c.backlash_takeup}")
     if c.backlash_takeup > 0.0 and c.step_max is None:
         raise ValueError("backlash_takeup > 0 needs step_max (its minimum step is relative to it)")
+    if c.backlash_chatter_steps < 0:
+        raise ValueError(f"backlash_chatter_steps must be >= 0, got {c.backlash_chatter_steps}")
     if not 0.0 <= c.backlash_takeup_min <= 1.0:
         raise ValueError(f"backlash_takeup_min must be in [0, 1], got {c.backlash_takeup_min}")
     if c.max_consecutive_solver_failures < 1:

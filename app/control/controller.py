@@ -48,10 +48,10 @@ from app.control.estimator import (
 from app.control.excitation import excite
 from app.control.features import FeatureFunction, feature_error
 from app.control.filters import LowPass
-from app.control.limit_margin import inside_margin, limit_margin_rows
+from app.control.limit_margin import at_limit, limit_margin_rows
 from app.control.metrics import ede as ede_of
 from app.control.metrics import ymm
-from app.control.play import take_up_play
+from app.control.play import TakeUpBrake, take_up_play
 from app.control.probing import Prober, StallMonitor
 from app.control.protocol import STATUSES, Controller, ControllerState, StepOutput
 from app.control.rls import rls_update
@@ -174,6 +174,7 @@ class DDPMIController:
         self._gamma_d = g.copy()
         self._stall.reset()
         self._margin_armed = False
+        self._brake.reset()
 
     def set_weights(self, weights: np.ndarray | None) -> None:
         """Per-component weights w ``(N,)`` (finite, > 0) of the step and the EDE; None: none."""
@@ -250,6 +251,7 @@ class DDPMIController:
         self._probe_pending = cfg.j0.mode == "probe"
         self._stall.reset()
         self._margin_armed = False  # the stall-armed limit margin (limit_margin_on_stall)
+        self._brake = TakeUpBrake(self._n, cfg.backlash_chatter_steps)
         self._k = 0
         self._failures = 0
         self._theta_f: np.ndarray | None = None
@@ -421,7 +423,7 @@ class DDPMIController:
         )
         if stalled and not self._margin_armed and self._cfg.limit_margin_on_stall > 0.0:
             self._margin_armed = self._limits is not None and bool(
-                inside_margin(self._ref, self._limits, self._cfg.limit_margin_on_stall).any()
+                at_limit(self._ref, self._limits, self._step_lb, self._step_ub).any()
             )
         if self._probe_pending or stalled:
             if (out := self._probe(theta, points, bounds)) is not None:
@@ -433,18 +435,21 @@ class DDPMIController:
         drive's declared play where the step reverses an input (:mod:`app.control.play`)."""
         assert self._backlash is not None and self._gate_scale is not None
         rows = stack(self._joint_rows())
-        return take_up_play(
+        dtheta = take_up_play(
             dy,
             play=self._through_play(self._ref, keep=False),
             theta_ref=self._ref,
             width=self._backlash,
-            fraction=self._cfg.backlash_takeup,
+            fraction=self._brake.fractions(self._cfg.backlash_takeup),
             step_scale=self._gate_scale,
             min_fraction=self._cfg.backlash_takeup_min,
             limits=self._limits,
             G=None if rows is None else rows.G,
             h=None if rows is None else rows.h,
         )
+        near = self._ede < np.linalg.norm(self._J, axis=0) * self._backlash  # EDE in Γ units
+        self._brake.record(self._k, dtheta - dy, near)
+        return dtheta
 
     def _joint_rows(self) -> list[LinearInequality]:
         """The joint-space rows of this step: the paper's A Δθ <= b and the arm's coupling."""

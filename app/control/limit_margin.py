@@ -16,10 +16,10 @@ part of the range and μ at the limit, so it trades against μ px² of feature e
 uses the joint limits only (an actuator fact), no kinematic model.
 
 Armed on a stall (``limit_margin_on_stall``), the same term is an escape: a stall with an
-input inside the margin means the local optimum sits on that limit, where the other inputs
-may be unable to finish the move (the EndoWrist pressed on a rigid plane with its pitch at
-the limit: its yaw and roll columns turn parallel); from then on the step keeps the input
-out of the margin and the re-probed Ĵ finds another way.
+input within one step bound of its limit means the local optimum sits on that limit, where
+the other inputs may be unable to finish the move (the EndoWrist pressed on a rigid plane
+with its pitch at the limit: its yaw and roll columns turn parallel); from then on the step
+keeps the input out of the margin and the re-probed Ĵ finds another way.
 """
 
 from __future__ import annotations
@@ -63,15 +63,17 @@ def limit_margin_rows(
     return R, scale * (theta_ref[idx] - edge)
 
 
-def inside_margin(
-    theta_ref: np.ndarray, limits: tuple[np.ndarray, np.ndarray], margin: float
+def at_limit(
+    theta_ref: np.ndarray,
+    limits: tuple[np.ndarray, np.ndarray],
+    step_lb: np.ndarray,
+    step_ub: np.ndarray,
 ) -> np.ndarray:
-    """``(n,) bool``: the inputs inside ``margin`` (fraction of the half range) of a finite
-    limit at ``theta_ref``."""
+    """``(n,) bool``: the inputs within one step (bounds ``step_lb < 0 < step_ub``, ``(n,)``,
+    joint units) of a limit at ``theta_ref``: a step towards it is cut short by the limit.
+    An unbounded step counts only at the limit itself."""
     lo, hi = limits
-    half = (hi - lo) / 2.0
-    finite = np.isfinite(half) & (half > 0.0)
-    mid = np.where(finite, (lo + hi) / 2.0, 0.0)
-    u = np.abs(theta_ref - mid) / np.where(finite, half, 1.0)
-    inside: np.ndarray = finite & (u > 1.0 - margin)
-    return inside
+    up = np.where(np.isfinite(step_ub), np.maximum(step_ub, 0.0), 0.0)
+    down = np.where(np.isfinite(step_lb), np.maximum(-step_lb, 0.0), 0.0)
+    near: np.ndarray = (theta_ref >= hi - up) | (theta_ref <= lo + down)
+    return near

@@ -40,7 +40,7 @@ def take_up_play(
     play: np.ndarray,
     theta_ref: np.ndarray,
     width: np.ndarray,
-    fraction: float,
+    fraction: float | np.ndarray,
     step_scale: np.ndarray,
     min_fraction: float = 0.75,
     limits: tuple[np.ndarray, np.ndarray] | None = None,
@@ -54,7 +54,7 @@ def take_up_play(
         play: the play output y at the reference (``(n,)``).
         theta_ref: the reference the step adds to, ``(n,)``.
         width: the declared play w per input, ``(n,)`` (0: none).
-        fraction: f in [0, 1], the share of the gap taken up in this step.
+        fraction: f in [0, 1], the share of the gap taken up in this step (or one per input).
         step_scale: the step box Δθmax per input, ``(n,)`` (for ``min_fraction``).
         min_fraction: |Δy_i| / Δθmax_i below which input i takes up nothing.
         limits: absolute joint limits ``(lower, upper)``, or None.
@@ -78,3 +78,45 @@ def take_up_play(
             ratio = np.where(grow > 0, slack / grow, np.inf)
         alpha = min(alpha, float(np.min(np.maximum(ratio, 0.0))))
     return dy + alpha * extra
+
+
+class TakeUpBrake:
+    r"""Per-input take-up fractions that halve where the take-up overshoots.
+
+    A take-up that crosses more than the drive's real play moves the robot by the excess at
+    once; near a target the next step then reverses the input again, takes up the play the
+    other way and overshoots back (the cm3 pressed on a soft plate: 0.27 mm of cable each way,
+    the tip 12-18 px each way, for 1300 steps). The symptom is the reversal itself, where the
+    target is within the feature motion of one play width, :math:`\mathrm{EDE} < \lVert
+    Ĵ_{:,i}\rVert\, w_i` (farther out, reversals are the excitation's and the search's): a
+    take-up opposite to input i's previous one within ``window`` steps halves i's fraction,
+    :math:`f_i \leftarrow f_i / 2`, until the next goal; a take-up that crossed no more than
+    the play is followed by motion in its own direction.
+    """
+
+    def __init__(self, n: int, window: int) -> None:
+        self._n, self._window = n, window
+        self.reset()
+
+    def reset(self) -> None:
+        """Full fractions again (a new goal)."""
+        self._scale = np.ones(self._n)
+        self._last_dir = np.zeros(self._n)
+        self._last_step = np.full(self._n, -np.inf)
+
+    def fractions(self, fraction: float) -> np.ndarray:
+        """``(n,)``: the take-up fraction of each input, ``fraction`` times its scale."""
+        return fraction * self._scale
+
+    def record(self, step: int, extra: np.ndarray, near: np.ndarray) -> None:
+        """Log the take-up ``extra`` (``(n,)``, command minus step) issued at ``step``;
+        ``near`` (``(n,)`` bool): the target is within one play width of input i."""
+        if self._window <= 0:
+            return
+        sign = np.sign(extra)
+        taken = sign != 0.0
+        recent = step - self._last_step <= self._window
+        chatter = taken & near & (sign == -self._last_dir) & recent
+        self._scale[chatter] *= 0.5
+        self._last_dir[taken] = sign[taken]
+        self._last_step[taken] = step

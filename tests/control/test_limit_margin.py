@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from app.control import DDPMIController, Overlay, paper_config
-from app.control.limit_margin import limit_margin_rows
+from app.control.limit_margin import at_limit, limit_margin_rows
 
 LIMITS = (np.array([-1.0, -2.0]), np.array([1.0, 2.0]))
 
@@ -86,3 +86,18 @@ def test_the_stall_margin_is_validated():
         DDPMIController(
             dataclasses.replace(paper_config(1, (0.05,)), limit_margin_on_stall=1.5), Overlay(), 1
         )
+
+
+def test_at_limit_counts_the_inputs_one_step_from_a_limit():
+    limits = (np.full(3, -1.0), np.full(3, 1.0))
+    theta = np.array([0.96, -0.5, -0.99])
+    step = np.full(3, 0.05)
+    assert at_limit(theta, limits, -step, step).tolist() == [True, False, True]
+    assert at_limit(theta, limits, -step / 10, step / 10).tolist() == [False, False, False]
+    unbounded = np.full(3, np.inf)  # no step bound: only an input at the limit itself counts
+    assert at_limit(theta, limits, -unbounded, unbounded).tolist() == [False, False, False]
+    assert at_limit(np.array([1.0, 0.0, -1.0]), limits, -unbounded, unbounded).tolist() == [
+        True,
+        False,
+        True,
+    ]

@@ -1,14 +1,18 @@
 """Taking up a drive's declared play (app/control/play.py): the command crosses the play so
-the robot moves by the step the QP chose, within the limits and the coupling rows."""
+the robot moves by the step the QP chose, within the limits and the coupling rows; a take-up
+that overshoots the real play (it reverses at once) is halved until the next goal."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from app.control.play import play_gap, take_up_play
+from app.control import DDPMIController, Overlay, paper_config
+from app.control.play import TakeUpBrake, play_gap, take_up_play
 
 W = np.array([0.3, 0.3, 0.0])
 BOX = np.array([0.05, 0.05, 0.02])
@@ -96,3 +100,61 @@ def test_with_the_whole_play_the_robot_moves_exactly_by_a_large_enough_step(offs
     assert through(y, ref + cmd) - y == pytest.approx(dy, abs=1e-12)
     up, down = play_gap(y, ref, W)
     assert (np.abs(cmd - dy) <= np.maximum(up, down) + 1e-12).all()
+
+
+def test_a_take_up_reversed_near_the_target_halves_that_input_until_the_next_goal():
+    brake, near = TakeUpBrake(3, window=10), np.ones(3, bool)
+    brake.record(0, np.array([0.3, 0.3, 0.0]), near)
+    brake.record(3, np.array([-0.3, 0.3, 0.0]), near)  # input 0 reverses, input 1 moves on
+    assert brake.fractions(0.9) == pytest.approx([0.45, 0.9, 0.9])
+    brake.record(4, np.array([0.3, 0.0, 0.0]), near)
+    assert brake.fractions(0.9) == pytest.approx([0.225, 0.9, 0.9])
+    brake.reset()
+    assert brake.fractions(0.9) == pytest.approx([0.9, 0.9, 0.9])
+
+
+def test_reversals_far_from_the_target_or_outside_the_window_keep_the_take_up():
+    brake = TakeUpBrake(1, window=10)
+    brake.record(0, np.array([0.3]), np.array([True]))
+    brake.record(2, np.array([-0.3]), np.array([False]))  # far: the search's own reversal
+    brake.record(13, np.array([0.3]), np.array([True]))  # 11 steps after the last take-up
+    assert brake.fractions(0.9) == pytest.approx([0.9])
+    off = TakeUpBrake(1, window=0)
+    off.record(0, np.array([0.3]), np.array([True]))
+    off.record(1, np.array([-0.3]), np.array([True]))
+    assert off.fractions(0.9) == pytest.approx([0.9])
+
+
+def _settle(window: int) -> int | None:
+    """Steps to converge on a one-input plant whose real play (0.05) is a sixth of the
+    declared one (0.3), 3 px from the start (None: not within 200 steps)."""
+    A = np.array([[40.0], [0.0]])  # px per joint unit
+    cfg = dataclasses.replace(
+        paper_config(1, (0.05,)),
+        filter_lambda=np.inf,
+        beta=0.0,
+        backlash=(0.3,),
+        backlash_takeup=0.9,
+        backlash_chatter_steps=window,
+    )
+    ctrl = DDPMIController(cfg, Overlay(), 1)
+    ctrl.set_jacobian(A)
+    ctrl.set_goal(np.array([3.0, 0.0]))
+    theta, y = np.zeros(1), np.zeros(1)
+    for k in range(200):
+        y = through(y, theta, np.array([0.05]))
+        out = ctrl.step(theta, (A @ y).reshape(1, 2), theta_reference=theta)
+        if out.status == "converged":
+            return k
+        theta = theta + out.dtheta
+    return None
+
+
+def test_the_brake_ends_a_chatter_across_an_overrated_play():
+    assert _settle(0) is None  # each take-up jumps 10 px across the target and back
+    assert _settle(10) is not None
+
+
+def test_the_chatter_window_is_validated():
+    with pytest.raises(ValueError, match="backlash_chatter_steps"):
+        dataclasses.replace(paper_config(1, (0.05,)), backlash_chatter_steps=-1)

@@ -73,6 +73,12 @@ LIMIT_MARGIN_ON_STALL = 0.25
 #: 14 / 15 / 15 of 17 experiments at >= 98 % (docs/method.md).
 BACKLASH_TAKEUP = 0.9
 
+#: Window, steps, in which a take-up reversing the previous one halves that input's take-up
+#: (app/control/play.py, ``TakeUpBrake``): the take-up had crossed more than the real play.
+#: cm3/deformable_flat seed 17 chattered 0.27 mm each way across a target between the two
+#: sides of the friction loop (12-18 px a jump, held by the tracker's jump gate, 1500 steps).
+BACKLASH_CHATTER_STEPS = 10
+
 #: Per-robot |Δθ| bound of one control step, in the order of the arm's controlled inputs.
 #: endowrist5: (wrist pitch rad, wrist yaw rad, roll rad); cm3: (tendon A m, tendon B m, roll rad).
 ROBOT_STEP_MAX: dict[str, tuple[float, ...]] = {
@@ -142,6 +148,7 @@ def method_config(
             rls_forgetting=RLS_FORGETTING,
             backlash=backlash if backlash and len(backlash) == n_joints else None,
             backlash_takeup=BACKLASH_TAKEUP if backlash and len(backlash) == n_joints else 0.0,
+            backlash_chatter_steps=BACKLASH_CHATTER_STEPS if method == "ddpmi" else 0,
         )
     raise ValueError(f"unknown method {method!r}; one of {', '.join(METHODS)}")
 
