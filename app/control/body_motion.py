@@ -36,8 +36,8 @@ class BodyMotionConfig:
     """Window and estimator of :class:`BodyMotion`."""
 
     window: int = 3
-    """Steps between the two samples whose difference is one observation (3: a probe's push
-    and its two settle calls in one window, so probing teaches the settled motion; the
+    """Steps between the two samples whose difference is one observation (3: a probe's move
+    and its settle calls, three calls, in one window, so probing teaches the settled motion; the
     EndoWrist's best linear fit then predicts free motion to r = 0.99, 10-90 % 0.6-1.3,
     against 0.2-1.8 per single step: docs/design/control.md)."""
     forgetting: float = 0.99

@@ -41,6 +41,9 @@ class J0Config:
     probe_return: bool = True
     """Move each probed joint back before the next (its column fits both differences);
     False: leave it displaced by δ and measure the forward difference only (half the calls)."""
+    probe_move_calls: int = 1
+    """Calls each probing move (and return) lasts, δ each: a move of this many δ, for a
+    feature signal above the pixel noise where one step bound moves it less."""
 
     def __post_init__(self) -> None:
         if self.mode not in ("ones", "scaled", "identity", "matrix", "probe"):
@@ -60,6 +63,8 @@ class J0Config:
             raise ValueError(f"probe_delta entries must be finite and > 0, got {self.probe_delta}")
         if self.probe_settle_calls < 0:
             raise ValueError(f"probe_settle_calls must be >= 0, got {self.probe_settle_calls}")
+        if self.probe_move_calls < 1:
+            raise ValueError(f"probe_move_calls must be >= 1, got {self.probe_move_calls}")
         if not 0.0 <= self.probe_min_motion < 1.0:
             raise ValueError(f"probe_min_motion must be in [0, 1), got {self.probe_min_motion}")
 

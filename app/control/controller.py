@@ -341,6 +341,7 @@ class DDPMIController:
                 cfg.probe_settle_calls,
                 cfg.probe_min_motion,
                 return_moves=cfg.probe_return,
+                move_calls=cfg.probe_move_calls,
             )
             self._probe_pending = False
             self._stall.reset()

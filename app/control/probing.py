@@ -54,6 +54,7 @@ class Prober:
         min_motion: float,
         *,
         return_moves: bool = True,
+        move_calls: int = 1,
     ) -> None:
         """Args:
         prior: Ĵ used for columns that cannot be probed, ``(N, n)``.
@@ -62,11 +63,16 @@ class Prober:
         min_motion: fraction of δ_i a joint must move for its column to be measured.
         return_moves: move each joint back (both differences fit its column); False: the
             forward difference only, and the next joint starts from the displaced state.
+        move_calls: calls each move (and return) lasts, δ_i each (>= 1): a move of
+            ``move_calls`` δ_i, as large a signal against the pixel noise as that many step
+            bounds give, where one step bound moves a feature less than the noise.
         """
         self._J = np.array(prior, dtype=float)
         self._deltas = np.asarray(deltas, dtype=float)
         self._settle = int(settle_calls)
         self._return = bool(return_moves)
+        self._moves = max(1, int(move_calls))
+        self._more = 0  # calls left in the current move
         self._min_motion = float(min_motion)
         self._n = self._J.shape[1]
         self._measured = np.zeros(self._n)  # 1 for the columns probing has measured
@@ -128,7 +134,14 @@ class Prober:
             ub: current upper bounds on Δθ, ``(n,)``.
         """
         zero = np.zeros(self._n)
+        if self._more > 0:  # the current move (push or return) goes on
+            self._more -= 1
+            zero[self._joint] = self._s if self._phase == "settle_out" else -self._s
+            return ProbeAction(zero, False, f"probe joint {self._joint + 1}/{self._n}: move")
         if self._phase in ("settle_out", "settle_back"):
+            if self._wait <= 0:  # no settle calls after a move of several calls
+                self._phase = "measure" if self._phase == "settle_out" else "push"
+                return self.step(theta, gamma, lb, ub)
             self._wait -= 1
             if self._wait <= 0:
                 self._phase = "measure" if self._phase == "settle_out" else "push"
@@ -140,8 +153,9 @@ class Prober:
             return self.step(theta, gamma, lb, ub)
         if self._phase == "measure":
             self._out = (theta.copy(), gamma.copy())
-            self._phase = "settle_back" if self._settle > 0 else "push"
+            self._phase = "settle_back" if self._settle > 0 or self._moves > 1 else "push"
             self._wait = self._settle
+            self._more = self._moves - 1
             zero[self._joint] = -self._s
             return ProbeAction(zero, False, f"probe joint {self._joint + 1}/{self._n}: return")
         # push: close the previous column with the returned state, then move the next joint
@@ -159,8 +173,9 @@ class Prober:
             )
         self._s = s
         self._base = (theta.copy(), gamma.copy())
-        self._phase = "settle_out" if self._settle > 0 else "measure"
+        self._phase = "settle_out" if self._settle > 0 or self._moves > 1 else "measure"
         self._wait = self._settle
+        self._more = self._moves - 1
         zero[self._joint] = s
         return ProbeAction(zero, False, f"probe joint {self._joint + 1}/{self._n}: push {s:+.3g}")
 

@@ -79,6 +79,18 @@ BACKLASH_TAKEUP = 0.9
 #: sides of the friction loop (12-18 px a jump, held by the tracker's jump gate, 1500 steps).
 BACKLASH_CHATTER_STEPS = 10
 
+#: ``ddpmi``'s probing move: two step bounds over two calls, then one settle call (three
+#: calls a joint, as one bound and two settle calls took). One step bound moved the
+#: EndoWrist's tip 0.4 px against 0.3 px of pixel noise per coordinate (signal/noise ~1:
+#: the first step after the probe often had a wrong sign), and the simulated robots settle
+#: within one call. 20-seed battery, `ddpmi` medians: EndoWrist free 79.5 -> 75.5, heart
+#: 71.5 -> 59, rigid_flat 81.5 -> 75.5, air 72.5 unchanged; cm3 free 148 -> 108, shape 93 ->
+#: 62.5, deformable_object 57.5 -> 52; cm3/deformable_convex seed 8 (1080 steps before, stuck
+#: on the soft surface) no longer converges (docs/method.md). Raise the settle calls for a
+#: robot or camera that lags more than one period.
+PROBE_MOVE_CALLS = 2
+PROBE_SETTLE_CALLS = 1
+
 #: Per-robot |Δθ| bound of one control step, in the order of the arm's controlled inputs.
 #: endowrist5: (wrist pitch rad, wrist yaw rad, roll rad); cm3: (tendon A m, tendon B m, roll rad).
 ROBOT_STEP_MAX: dict[str, tuple[float, ...]] = {
@@ -132,7 +144,12 @@ def method_config(
             # the probe moves each joint back only where the drive has play (the cm3): the
             # EndoWrist's return moves measured nothing new (dev runs, 7 seeds x 8 scenes:
             # without them 6 of 8 medians fell by 10-25 %); the cm3 was slower without them
-            j0=J0Config(mode="probe", probe_settle_calls=2, probe_return=robot in ROBOT_BACKLASH),
+            j0=J0Config(
+                mode="probe",
+                probe_settle_calls=PROBE_SETTLE_CALLS if method == "ddpmi" else 2,
+                probe_return=robot in ROBOT_BACKLASH,
+                probe_move_calls=PROBE_MOVE_CALLS if method == "ddpmi" else 1,
+            ),
             eps=1.0,
             filter_lambda=FILTER_LAMBDA if method == "ddpmi" else 2.0,
             period_s=period_s,
