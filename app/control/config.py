@@ -114,6 +114,10 @@ class ControllerConfig:
     ``limit_weight`` px² at the limit (:mod:`app.control.limit_margin`); 0: off (the paper)."""
     limit_weight: float = 100.0
     """μ, px²: the margin term's weight at the limit (100: as much as 10 px of error)."""
+    limit_weight_error_cap: bool = False
+    """Cap the weight of ``limit_margin`` (not of the stall-armed margin) at the current
+    squared error, μ_k = min(μ, ‖e‖²): the margin keeps a redundant input away from its limit
+    while the move is large and never holds the last pixels of a target inside it."""
     limit_margin_on_stall: float = 0.0
     """m: once a stall (``stall_reprobe``) finds an input within one step bound of its limit,
     the margin term with this m (fraction of the half range) applies until the next goal: a

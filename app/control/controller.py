@@ -478,9 +478,13 @@ class DDPMIController:
         J = self._J
         if self._w is not None:  # weighted LS: min ‖W(ĴΔθ + e)‖²
             J, e = self._w[:, None] * J, self._w * e
-        margin = max(cfg.limit_margin, cfg.limit_margin_on_stall if self._margin_armed else 0.0)
+        armed = self._margin_armed and cfg.limit_margin_on_stall > 0.0
+        margin = max(cfg.limit_margin, cfg.limit_margin_on_stall if armed else 0.0)
+        weight = cfg.limit_weight
+        if cfg.limit_weight_error_cap and not armed:  # μ_k = min(μ, ‖e‖²)
+            weight = min(weight, float(e @ e))
         if margin > 0.0 and self._limits is not None:
-            rows = limit_margin_rows(self._ref, self._limits, margin, cfg.limit_weight)
+            rows = limit_margin_rows(self._ref, self._limits, margin, weight)
             if rows is not None:  # a redundant input near its limit (app/control/limit_margin.py)
                 J, e = np.vstack([J, rows[0]]), np.concatenate([e, rows[1]])
         # the inputs are well formed here (finite Ĵ, e, G; lb <= 0 <= ub): skip re-validation

@@ -50,6 +50,33 @@ def test_the_step_stops_where_the_margin_outweighs_the_error():
     assert ends[0.25] == pytest.approx(0.81, abs=0.01)
 
 
+def _reach_inside_the_margin(cap: bool) -> float:
+    """Final EDE, px, for a goal at 0.95 rad of a ±1 rad input (inside its 0.25 margin)."""
+    A = np.array([[100.0], [0.0]])
+    cfg = dataclasses.replace(
+        paper_config(1, (0.05,)),
+        filter_lambda=np.inf,
+        beta=0.0,
+        limit_margin=0.25,
+        limit_weight_error_cap=cap,
+    )
+    ctrl = DDPMIController(cfg, Overlay(), 1, limits=(np.array([-1.0]), np.array([1.0])))
+    ctrl.set_jacobian(A)
+    ctrl.set_goal(np.array([95.0, 0.0]))
+    theta = np.zeros(1)
+    for _ in range(80):
+        out = ctrl.step(theta, (A @ theta).reshape(1, 2), theta_reference=theta)
+        theta = theta + out.dtheta
+    return abs(float(100.0 * theta[0]) - 95.0)
+
+
+def test_the_capped_margin_never_holds_the_last_pixels_of_a_target():
+    # μ = 100 px²: (100 θ − 95)² + 100 ((θ − 0.75) / 0.25)² has its optimum 2.8 px short;
+    # capped at ‖e‖² the term shrinks with the error and the target is reached
+    assert _reach_inside_the_margin(cap=False) == pytest.approx(2.76, abs=0.01)
+    assert _reach_inside_the_margin(cap=True) <= 1.0
+
+
 def _run_into_limit(on_stall: float, steps: int) -> list[float]:
     """θ0 over ``steps`` calls: two inputs with limits at ±1 rad, a goal 5 px beyond the
     first one's limit (the second is not needed)."""

@@ -1,23 +1,29 @@
-"""The phase monitor in lockstep simulator sessions: a rigid plate is seen, free space is not."""
+"""The phase monitor on recorded simulator sessions: a rigid plate is seen, free space is not.
+
+The inputs are two lockstep sessions that ``ddpmi bench phases record`` logged on a89be82
+(``--seeds 100 --robots cm3 --scenes rigid_flat`` and ``--seeds 101 --robots endowrist5
+--scenes free``, ``tests/control/data/``). They are replayed through a fresh detector, so a
+change of the controller cannot move them: how often the closed loop's labels are right
+over many runs is the battery's figure (docs/report), and
+``tests/bench/test_phases_bench.py`` checks that the engine's online labels equal the
+replayed ones.
+"""
 
 from __future__ import annotations
 
-from app.backend.engine.config import EngineConfig
-from app.backend.session.headless import RunConfig, run_session
+import pathlib
+
+from app.bench.phases import load_runs, replay, row_of
+from app.control.phases import CONTACT, LEARNING
+
+DATA = pathlib.Path(__file__).parent / "data"
 
 
-def _run(robot: str, scene: str, seed: int) -> dict:
-    cfg = RunConfig(
-        robot=robot,
-        scene=scene,
-        method="ddpmi",
-        seed=seed,
-        target="random",
-        render=False,
-        max_steps=600,
-    )
-    result, _ = run_session(cfg, engine_config=EngineConfig(unreachable_window_s=0.0))
-    return result
+def _recorded(robot: str, scene: str) -> dict:
+    (run,) = [
+        r for r in load_runs(DATA) if (r["meta"]["robot"], r["meta"]["scene"]) == (robot, scene)
+    ]
+    return run
 
 
 def _overlap(a: list, b: list) -> bool:
@@ -25,13 +31,14 @@ def _overlap(a: list, b: list) -> bool:
 
 
 def test_pressing_on_a_rigid_plate_is_labelled_contact():
-    res = _run("cm3", "rigid_flat", 100)
-    assert res["contacts_true"], "the sampled target needs contact on the way"
-    assert _overlap(res["contacts_detected"], res["contacts_true"])
+    run = _recorded("cm3", "rigid_flat")
+    row = row_of(run, replay(run))
+    assert row["contacts_true"], "the recorded target needs contact on the way"
+    assert _overlap(row["contacts_detected"], row["contacts_true"])
 
 
 def test_free_space_has_no_contact_label_after_learning():
-    res = _run("endowrist5", "free", 101)
-    assert res["converged"] and not res["contacts_true"]
-    labels = [p["phase"] for p in res["phases"]]
-    assert "contact" not in labels and labels[0] == "learning"
+    run = _recorded("endowrist5", "free")
+    labels = replay(run)
+    assert not row_of(run, labels)["contacts_true"]
+    assert labels[0] == LEARNING and CONTACT not in labels

@@ -54,7 +54,7 @@ STALL_NOISE_RATIO = 1.0
 #: and a Ĵ that overrated roll ran it to its 1.2 rad limit and trapped the tip (20-seed
 #: battery: cm3 95-100 % -> 100 % in all nine experiments). The EndoWrist's two bending planes
 #: reach every side without roll; a margin there only cost it (85-95 % in five experiments).
-ROBOT_LIMIT_MARGIN: dict[str, float] = {"cm3": 0.25}
+ROBOT_LIMIT_MARGIN: dict[str, float] = {"cm3": 0.25}  # weight capped at ‖e‖² (docs/method.md)
 
 #: ``ddpmi``'s stall-armed joint-limit margin on every robot (the same term, switched on for
 #: the rest of a goal once a stall finds an input inside this fraction of its half range next
@@ -159,6 +159,7 @@ def method_config(
             stall_reprobe=True,
             stall_noise_ratio=STALL_NOISE_RATIO if method == "ddpmi" else 0.0,
             limit_margin=ROBOT_LIMIT_MARGIN.get(robot, 0.0) if method == "ddpmi" else 0.0,
+            limit_weight_error_cap=method == "ddpmi",
             limit_margin_on_stall=LIMIT_MARGIN_ON_STALL if method == "ddpmi" else 0.0,
             lag_compensation=True,
             estimator="rls" if method == "ddpmi" else "broyden",
