@@ -217,8 +217,11 @@ def test_path_files_download_and_upload_through_the_browser(app, ui, tmp_path):
     mine = tmp_path / "mine.csv"
     mine.write_text("# a hook\nt_s,u,v\n0,150,100\n2.5,170,100\n4,170,120\n")
     page.locator("input[type=file]").first.set_input_files(str(mine))
-    bd.wait_for(lambda: len(s.tool.path) == 3, 30, "the uploaded path in the draft")
-    assert s.tool.mode == "path" and s.tool.path.times(5.0).tolist() == [0.0, 2.5, 4.0]
+    # the upload handler loads the draft, then switches the click mode: wait for both
+    bd.wait_for(
+        lambda: len(s.tool.path) == 3 and s.tool.mode == "path", 30, "the uploaded path draft"
+    )
+    assert s.tool.path.times(5.0).tolist() == [0.0, 2.5, 4.0]
     bad = tmp_path / "bad.csv"
     bad.write_text("t_s,u,v\n0,150,100\n0,170,100\n")
     page.locator("input[type=file]").first.set_input_files(str(bad))

@@ -31,10 +31,11 @@ def pick(page, s, engine, points) -> None:
         bd.close_notifications(page)
         bd.click_pixel(page, s, u, v)
         bd.wait_for(lambda k=k: len(s.tool.picks) == k + 1, 30, f"picked point {k + 1}")
-    picks = before = engine.parts.source.picks
+    before = engine.parts.source.picks
     page.get_by_role("button", name="Track picked points").click()
     bd.wait_for(lambda: engine.parts.source.picks > before, 30, "PickPoints in the engine")
-    assert picks < engine.parts.source.picks and not s.tool.picks  # accepted: draft cleared
+    # the GUI clears its draft in the command's on-ok callback, after the engine took it
+    bd.wait_for(lambda: not s.tool.picks, 30, "the accepted draft cleared")
     assert len(engine.parts.marker_names) == len(points)
 
 
