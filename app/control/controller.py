@@ -478,7 +478,7 @@ class DDPMIController:
         J = self._J
         if self._w is not None:  # weighted LS: min ‖W(ĴΔθ + e)‖²
             J, e = self._w[:, None] * J, self._w * e
-        armed = self._margin_armed and cfg.limit_margin_on_stall > 0.0
+        armed = self._margin_armed  # only ever set with limit_margin_on_stall > 0
         margin = max(cfg.limit_margin, cfg.limit_margin_on_stall if armed else 0.0)
         weight = cfg.limit_weight
         if cfg.limit_weight_error_cap and not armed:  # μ_k = min(μ, ‖e‖²)

@@ -57,11 +57,11 @@ STALL_NOISE_RATIO = 1.0
 ROBOT_LIMIT_MARGIN: dict[str, float] = {"cm3": 0.25}  # weight capped at ‖e‖² (docs/method.md)
 
 #: ``ddpmi``'s stall-armed joint-limit margin on every robot (the same term, switched on for
-#: the rest of a goal once a stall finds an input inside this fraction of its half range next
-#: to a limit; app/control/limit_margin.py). endowrist5/rigid_flat seed 3 (rendered) pressed
-#: on the plane with its pitch at the 1.3 rad limit, where its yaw and roll columns turn
-#: parallel: 2.5 px short for 1500 steps and held as "unreachable" by the console; armed, it
-#: converged in 185 steps (the oracle: 88).
+#: the rest of a goal once a stall finds an input within one step bound of its limit, with
+#: this fraction of the half range; app/control/limit_margin.py). endowrist5/rigid_flat seed 3
+#: (rendered) pressed on the plane with its pitch at the 1.3 rad limit, where its yaw and roll
+#: columns turn parallel: 2.5 px short for 1500 steps and held as "unreachable" by the
+#: console; armed, it converges (149 steps; the oracle: 88).
 LIMIT_MARGIN_ON_STALL = 0.25
 
 #: Share of the declared play ``ddpmi`` takes up when a step reverses an input (the cm3's
