@@ -250,7 +250,7 @@ def _config(r: Reader, robot: str, base_dir: pathlib.Path) -> SceneConfig:
             contact=t.string("contact", contact_default, ("required", "avoid", "any")),
             margin_px=t.number("margin_px", 25.0, 0.0, 1000.0, "px"),
             min_move_px=t.number("min_move_px", 20.0, 0.0, 1000.0, "px"),
-            tries=t.integer("tries", 100, 1, 10000),
+            tries=t.integer("tries", 300, 1, 10000),
         ),
         radius=radius,
         home=home,

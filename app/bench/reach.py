@@ -5,7 +5,8 @@ robot and scene: Enable + home, then a series of targets, each set the way a cli
 (``SetTarget`` through the engine's command queue) from where the last one converged. The
 figure is the wall time from that command to the loop's CONVERGED, per target; a target that
 does not converge within ``--timeout-s`` counts as not converged (its time is not in the
-median). The first target of a session includes Ĵ(0)'s probing; the rest reuse what was
+median), and so does one the sampler found no candidate for from where the robot stands
+(``end_states`` "no target"; the next starts from home). The first target of a session includes Ĵ(0)'s probing; the rest reuse what was
 learnt. Targets are sampled from the seed, reachable by construction (in an obstructed scene
 with the obstacle between the tip and the target).
 """
@@ -15,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import statistics
+import sys
 import time
 from typing import Any
 
@@ -73,8 +75,10 @@ def run_case(
     from app.backend.engine import EngineConfig
     from app.backend.engine import commands as c
     from app.backend.engine.config import CONSOLE_CONTROL_HZ
+    from app.bench.progress import note
     from app.ui.config import ConsoleConfig
     from app.ui.launch import ConsoleApp
+    from sim.targets import TargetError
 
     engine_cfg = EngineConfig(control_hz=CONSOLE_CONTROL_HZ if hz <= 0 else hz)
     app = ConsoleApp(
@@ -108,7 +112,18 @@ def run_case(
         ok(c.Enable(home=True, source=src))
         running = False
         for _ in range(cfg.targets):
-            u, v = world.sample_target(rng)
+            try:
+                u, v = world.sample_target(rng)
+            except TargetError as exc:  # no candidate from this pose: count it, go on from home
+                note(f"bench reach: {robot}/{scene}: {exc}")
+                times.append(None)
+                steps.append(0)
+                ends.append("no target")
+                if running:
+                    ok(c.Stop(source=src))
+                ok(c.Enable(home=True, source=src))
+                running = False
+                continue
             step0 = engine.snapshot(events=0).latest
             first = step0.step if step0 is not None else 0
             t0 = time.monotonic()
@@ -195,10 +210,15 @@ def _print(result: dict[str, Any]) -> None:
 
 def main(argv: list[str]) -> int:
     """Parse ``argv``, run the benchmark, print the figures."""
+    from sim import SceneError
+
     cfg = parse(ReachConfig, argv, "ddpmi bench reach", __doc__)
     if cfg.targets < 1 or cfg.timeout_s <= 0:
-        import sys
-
         print("ddpmi bench reach: --targets must be >= 1 and --timeout-s > 0", file=sys.stderr)
         return 2
-    return finish(run(cfg), cfg.json, _print)
+    try:
+        figures = run(cfg)
+    except (SceneError, FileNotFoundError) as exc:  # a malformed or missing scene: say which
+        print(f"ddpmi bench reach: {exc}", file=sys.stderr)
+        return 2
+    return finish(figures, cfg.json, _print)

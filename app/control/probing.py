@@ -232,8 +232,3 @@ class StallMonitor:
             self.reset()
             return True
         return False
-        self._since += 1
-        if self._since >= self._window:
-            self.reset()
-            return True
-        return False
