@@ -6,9 +6,10 @@ robot and scene: Enable + home, then a series of targets, each set the way a cli
 figure is the wall time from that command to the loop's CONVERGED, per target; a target that
 does not converge within ``--timeout-s`` counts as not converged (its time is not in the
 median), and so does one the sampler found no candidate for from where the robot stands
-(``end_states`` "no target"; the next starts from home). The first target of a session includes Ĵ(0)'s probing; the rest reuse what was
-learnt. Targets are sampled from the seed, reachable by construction (in an obstructed scene
-with the obstacle between the tip and the target).
+(``end_states`` "no target"; the next starts from home). The first target of a session
+includes Ĵ(0)'s probing; the rest reuse what was learnt. Targets are sampled from the seed,
+reachable by construction (in an obstructed scene with the obstacle between the tip and the
+target).
 """
 
 from __future__ import annotations
