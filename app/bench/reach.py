@@ -112,6 +112,14 @@ def run_case(
 
         ok(c.Enable(home=True, source=src))
         running = False
+
+        def restart_from_home() -> None:  # the next target starts from a stopped, homed session
+            nonlocal running
+            if running:
+                ok(c.Stop(source=src))
+            ok(c.Enable(home=True, source=src))
+            running = False
+
         for _ in range(cfg.targets):
             try:
                 u, v = world.sample_target(rng)
@@ -120,10 +128,7 @@ def run_case(
                 times.append(None)
                 steps.append(0)
                 ends.append("no target")
-                if running:
-                    ok(c.Stop(source=src))
-                ok(c.Enable(home=True, source=src))
-                running = False
+                restart_from_home()
                 continue
             step0 = engine.snapshot(events=0).latest
             first = step0.step if step0 is not None else 0
@@ -139,10 +144,8 @@ def run_case(
             times.append(None if dt is None else round(dt, 3))
             steps.append((last.step if last is not None else 0) - first)
             ends.append(end)
-            if dt is None:  # the next target starts from a stopped, homed session
-                ok(c.Stop(source=src))
-                ok(c.Enable(home=True, source=src))
-                running = False
+            if dt is None:
+                restart_from_home()
         loop_hz = engine.snapshot(events=0).latest
         measured_hz = round(float(loop_hz.loop_hz), 1) if loop_hz is not None else None
         period_s = engine.period_s

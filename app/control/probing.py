@@ -139,7 +139,7 @@ class Prober:
             zero[self._joint] = self._s if self._phase == "settle_out" else -self._s
             return ProbeAction(zero, False, f"probe joint {self._joint + 1}/{self._n}: move")
         if self._phase in ("settle_out", "settle_back"):
-            if self._wait <= 0:  # no settle calls after a move of several calls
+            if self._wait <= 0:  # no settle calls: go on at once
                 self._phase = "measure" if self._phase == "settle_out" else "push"
                 return self.step(theta, gamma, lb, ub)
             self._wait -= 1
@@ -153,7 +153,7 @@ class Prober:
             return self.step(theta, gamma, lb, ub)
         if self._phase == "measure":
             self._out = (theta.copy(), gamma.copy())
-            self._phase = "settle_back" if self._settle > 0 or self._moves > 1 else "push"
+            self._phase = "settle_back"  # then the move's further calls and the settle calls
             self._wait = self._settle
             self._more = self._moves - 1
             zero[self._joint] = -self._s
@@ -173,7 +173,7 @@ class Prober:
             )
         self._s = s
         self._base = (theta.copy(), gamma.copy())
-        self._phase = "settle_out" if self._settle > 0 or self._moves > 1 else "measure"
+        self._phase = "settle_out"  # then the move's further calls and the settle calls
         self._wait = self._settle
         self._more = self._moves - 1
         zero[self._joint] = s
