@@ -76,6 +76,14 @@ def test_an_unreachable_target_saturates_is_reported_and_holds(make):
     assert np.all(theta >= lim.lower - 1e-9) and np.all(theta <= lim.upper + 1e-9)
     at_limit = np.isclose(cmds[-1], lim.lower) | np.isclose(cmds[-1], lim.upper)
     assert at_limit.any(), "the target drives a joint into its limit (saturation)"
+    # the report names the inputs held at a limit, each on the side its command sits at
+    names = engine.parts.arm.joint_names
+    assert ev.data["at_limit"], ev.message
+    for a in ev.data["at_limit"]:
+        i = names.index(a["input"])
+        bound = lim.upper[i] if a["side"] == "upper" else lim.lower[i]
+        assert abs(cmds[-1][i] - bound) <= engine.controller_config.step_max[i]
+        assert f"{a['input']} at its {a['side']} limit" in ev.message
     after = run(engine, 15)
     assert held(after) and np.ptp([r.theta_cmd for r in after], axis=0).max() == 0.0
     # the operator tries again: reported again after the window, never pushing past a limit

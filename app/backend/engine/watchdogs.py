@@ -266,16 +266,27 @@ def predicted_decrease(J: np.ndarray | None, e: np.ndarray | None, dtheta: np.nd
     return float(np.linalg.norm(e) - np.linalg.norm(e + J @ dtheta))
 
 
+def limit_sides(
+    step_max: Sequence[float] | np.ndarray | None, lb: np.ndarray | None, ub: np.ndarray | None
+) -> list[str | None]:
+    """Per input, ``"upper"`` or ``"lower"`` when it is within one step of that limit (the
+    limits cut the step box: the bounds ``lb, ub`` on Δθ are narrower than ``±step_max``),
+    else None. The arm's coupling (the cm3's cable pair) is no such boundary: along its edge
+    the tip reaches the same places."""
+    if lb is None or ub is None or step_max is None:
+        return []
+    step = np.asarray(step_max, float) * (1.0 - 1e-9)
+    return [
+        "upper" if u < h else "lower" if lo > -h else None
+        for lo, u, h in zip(np.asarray(lb, float), np.asarray(ub, float), step, strict=True)
+    ]
+
+
 def at_boundary(
     step_max: Sequence[float] | np.ndarray | None, lb: np.ndarray | None, ub: np.ndarray | None
 ) -> bool:
-    """An input within one step of its limit: the limits cut the step box (the bounds
-    ``lb, ub`` on Δθ are narrower than ``±step_max``). The arm's coupling (the cm3's cable
-    pair) is no such boundary: along its edge the tip reaches the same places."""
-    if lb is None or ub is None or step_max is None:
-        return False
-    step = np.asarray(step_max, float)
-    return bool((ub < step * (1.0 - 1e-9)).any() or (lb > -step * (1.0 - 1e-9)).any())
+    """An input within one step of its limit (:func:`limit_sides`)."""
+    return any(limit_sides(step_max, lb, ub))
 
 
 class StallWatch:
@@ -539,14 +550,24 @@ class Watchdogs:
             )
             self.stall_watch.reset()
             return False
+        sides = limit_sides(ctx.controller_config.step_max, state.lb, state.ub)
+        at_limit = [
+            {"input": name, "side": side}
+            for name, side in zip(ctx.parts.arm.joint_names, sides, strict=False)  # [] if no bounds
+            if side is not None
+        ]
+        pinned = ", ".join(f"{a['input']} at its {a['side']} limit" for a in at_limit)
         ctx.emit(
             "unreachable",
-            f"no EDE progress for {window:g} s (EDE {state.ede:.2f}, best {verdict.best_ede:.2f}):"
-            " the goal looks unreachable; holding (Resume to try again, or set another goal)",
+            f"no EDE progress for {window:g} s (EDE {state.ede:.2f}, best {verdict.best_ede:.2f})"
+            + (f" with {pinned}" if pinned else "")
+            + ": the goal looks unreachable from here; holding (Resume to try again, home the"
+            " arm to come at it from the start pose, or set another goal)",
             "warning",
             ede=float(state.ede),
             best_ede=verdict.best_ede,
             window_s=window,
+            at_limit=at_limit,
         )
         with ctx.arm_lock:
             ctx.parts.arm.hold()
