@@ -69,10 +69,11 @@ def limit_sides(
     the tip reaches the same places."""
     if lb is None or ub is None or step_max is None:
         return []
-    step = np.asarray(step_max, float) * (1.0 - 1e-9)
+    lo_, up_ = np.asarray(lb, float), np.asarray(ub, float)
+    step = np.broadcast_to(np.asarray(step_max, float), lo_.shape) * (1.0 - 1e-9)
     return [
         "upper" if u < h else "lower" if lo > -h else None
-        for lo, u, h in zip(np.asarray(lb, float), np.asarray(ub, float), step, strict=True)
+        for lo, u, h in zip(lo_, up_, step, strict=True)
     ]
 
 
