@@ -36,6 +36,18 @@ def _enable(page, engine) -> None:
     bd.wait_for(lambda: engine.state.value == "HOMED", 30, "the arm to be enabled and homed")
 
 
+def _tip_after(world, dtheta: np.ndarray) -> tuple[float, float]:
+    """Settled tip pixel after a slow move from home to home + ``dtheta``, simulated on
+    a private copy of the physics (the live arm does not move)."""
+    from sim.rollout import Rollout
+
+    r = Rollout(world)
+    r.move(world.home_position + dtheta, speed_fraction=0.3)
+    r.settle(0.5)
+    u, v = r.points()[world.feature_indices("tip")[0]]
+    return float(u), float(v)
+
+
 def _wait_converged(engine, since_step: int, timeout_s: float) -> float:
     """EDE of the first ``converged`` event after ``since_step`` (the CONVERGED state itself
     may last only a few steps: control resumes when EDE drifts past 2 ε)."""
@@ -104,13 +116,10 @@ def test_start_converges_while_plots_and_status_update(app, ui, artifacts):
     page, s = ui
     engine = app.engine
     _enable(page, engine)
-    # a target 25 px from the tip towards the image centre: reachable in free space by any
-    # local method (a raw sampler target can lie where the loop stalls: a fresh CI run)
-    tip = np.asarray(engine.latest.points[engine.parts.roles["tip"][0]], dtype=float)
-    centre = np.asarray(engine.parts.world.resolution, dtype=float) / 2
-    d = centre - tip
-    d = d / np.linalg.norm(d) if np.linalg.norm(d) > 1.0 else np.array([1.0, 0.0])
-    u, v = tip + 25.0 * d
+    # the tip where a bending-only move from home takes it (wrist pitch and yaw +0.45 rad, far
+    # from every limit): a goal 25 px towards the image centre needed roll too, and a fresh
+    # CI run's loop ended at a local minimum with pitch and roll at their limits (docs/method.md)
+    u, v = _tip_after(engine.parts.world, np.array([0.45, 0.45, 0.0]))
     bd.close_notifications(page)
     bd.click_target(page, s, app.console, u, v)
     plots_before = s.panel.plot_updates
