@@ -33,7 +33,6 @@ from app.backend.engine.context import EngineContext, rebase
 from app.backend.engine.stall_watch import (
     STALL_STATUSES,
     StallWatch,
-    at_boundary,
     limit_sides,
     predicted_decrease,
 )
@@ -428,7 +427,8 @@ class Watchdogs:
         if status not in STALL_STATUSES:
             return False
         predicted = predicted_decrease(state.J, state.error, np.asarray(state.last_dtheta))
-        boundary = at_boundary(ctx.controller_config.step_max, state.lb, state.ub)
+        sides = limit_sides(ctx.controller_config.step_max, state.lb, state.ub)
+        boundary = any(sides)  # at_boundary, sides kept for the report
         verdict = self.stall_watch.update(float(state.ede), predicted, boundary)
         if not verdict.stalled:
             return False
@@ -449,7 +449,6 @@ class Watchdogs:
             )
             self.stall_watch.reset()
             return False
-        sides = limit_sides(ctx.controller_config.step_max, state.lb, state.ub)
         at_limit = [
             {"input": name, "side": side}
             for name, side in zip(ctx.parts.arm.joint_names, sides, strict=False)  # [] if no bounds
