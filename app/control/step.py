@@ -9,10 +9,21 @@ with ``e = Γ − Γd`` (so the requested feature change is ``−e``; in qpsolve
 ``R = Ĵ``, ``s = −e``) and the paper's ``A Δθ <= b`` passed as ``G, h``. As a QP:
 ``H = ĴᵀĴ + λI``, ``f = Ĵᵀe``.
 
+Where that fails, both backends solve it once more in ``z = W⁻¹Δθ`` with ``W = diag(w)``,
+``w_i = max(|lb_i|, |ub_i|)`` (each input in units of its own step bound; 1 where that is 0 or
+infinite): the same problem, ``‖Ĵ W z + e‖² + λ‖W z‖²`` subject to ``G W z <= h`` and
+``lb/w <= z <= ub/w``. The solvers' tolerances are absolute, and in joint units a tendon (step
+bound 5e-5 m) beside a roll (0.02 rad) broke a cable-pair row by 1e-6 to 1e-5 m, a fifth of a
+step, until the controller faulted (a 60-seed battery run, docs/method.md). Joint units stay
+first because for N < n they pick a different minimiser (below): least metres of tendon
+rather than least step bounds, which moves the roll less on a curvature goal, where the
+60-seed battery measured it better (docs/method.md).
+
 Backends: ``daqp`` calls ``daqp.solve`` directly (qpsolvers adds ~8 µs of conversion and
 checks per call; tests verify the direct call against ``qpsolvers.solve_ls(solver="daqp")``
-to 1e-6), ``piqp`` goes through ``qpsolvers.solve_ls``. For N < n and λ = 0 the minimiser is
-not unique (DAQP regularises the Hessian itself); backends then agree on the objective.
+to 1e-6 where the minimiser is unique), ``piqp`` goes through ``qpsolvers.solve_ls``. For
+N < n and λ = 0 the minimiser is not unique (DAQP regularises the Hessian itself, so it picks
+one near the least norm in the units it solves in); backends then agree on the objective.
 
 :func:`constrained_step` never raises: any failure returns a zero step with a reason.
 """
@@ -72,26 +83,39 @@ def _solve_daqp(
     ub: np.ndarray,
     G: np.ndarray | None,
     h: np.ndarray | None,
-    damping: float,
+    damping: float | np.ndarray,
 ) -> tuple[np.ndarray | None, str]:
-    """DAQP on H = ĴᵀĴ + λI, f = Ĵᵀe; simple bounds first, then the rows of G (±inf allowed)."""
+    """DAQP on H = ĴᵀĴ + diag(λ), f = Ĵᵀe; simple bounds first, then the rows of G (±inf
+    allowed). ``damping`` is λ, a scalar or one weight per variable (0: none)."""
     n = J.shape[1]
     H = np.dot(J.T, J)
-    if damping > 0.0:
+    if np.any(damping):
         H.flat[:: n + 1] += damping
     if G is None or h is None:  # given together (checked before)
         A, bu, bl = _no_rows(n), ub, lb
-    else:
-        # unit-norm rows: DAQP's tolerances are absolute, and a row of norm 2e-3 (a coupling or
-        # feature row scaled by a small Ĵ entry) came back violated by 5e-5 (a Hypothesis case)
-        norm = np.sqrt(np.einsum("ij,ij->i", G, G))
-        scale = np.where(norm > 0.0, 1.0 / np.where(norm > 0.0, norm, 1.0), 1.0)
-        A, bu = G * scale[:, None], np.concatenate((ub, h * scale))
+    else:  # rows of unit norm (solve_validated)
+        A, bu = G, np.concatenate((ub, h))
         bl = np.concatenate((lb, _minus_inf(h.shape[0])))
     x, _, exitflag, _ = daqp.solve(H, np.dot(e, J), A, bu, bl, eps_prox=_DAQP_EPS_PROX)
     if exitflag < 0:
         return None, f"DAQP exitflag {exitflag}"
     return x, ""
+
+
+def step_units(lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    """w_i = max(|lb_i|, |ub_i|), the step bound of input i in its joint units; 1 where that is
+    0 (a frozen input) or infinite (an unbounded one), so ``z = Δθ / w`` is well defined."""
+    w = np.maximum(np.abs(lb), np.abs(ub))
+    return np.where(np.isfinite(w) & (w > 0.0), w, 1.0)
+
+
+def unit_rows(G: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``G z <= h`` with each nonzero row scaled to unit norm (the same inequalities): the
+    solvers' tolerances are absolute, and a row of norm 2e-3 (a coupling or feature row scaled
+    by a small Ĵ entry) came back violated by 5e-5 (a Hypothesis case)."""
+    norm = np.sqrt(np.einsum("ij,ij->i", G, G))
+    scale = np.where(norm > 0.0, 1.0 / np.where(norm > 0.0, norm, 1.0), 1.0)
+    return G * scale[:, None], h * scale
 
 
 @functools.cache
@@ -113,15 +137,15 @@ def _solve_qpsolvers(
     ub: np.ndarray,
     G: np.ndarray | None,
     h: np.ndarray | None,
-    damping: float,
+    damping: float | np.ndarray,
     solver: str,
 ) -> tuple[np.ndarray | None, str]:
     import qpsolvers
 
     R, s = J, -e
-    if damping > 0.0:  # Tikhonov rows: ‖R x − s‖² gains λ‖x‖²
+    if np.any(damping):  # Tikhonov rows: ‖R x − s‖² gains Σ λ_i x_i²
         n = J.shape[1]
-        R = np.vstack([J, np.sqrt(damping) * np.eye(n)])
+        R = np.vstack([J, np.diag(np.sqrt(np.broadcast_to(damping, (n,))))])
         s = np.concatenate([-e, np.zeros(n)])
     x = qpsolvers.solve_ls(R, s, G, h, lb=lb, ub=ub, solver=solver, **_SETTINGS.get(solver, {}))
     if x is None:
@@ -216,21 +240,55 @@ def solve_validated(
     float arrays of matching shapes, finite J, e and G, ``lb <= ub``, no NaN, ``G`` None or
     with at least one row. The controller guarantees this; everyone else should call
     :func:`constrained_step`. Never raises.
+
+    Solved in joint units, and if that fails, once more in step-bound units (module
+    docstring), the same problem.
     """
+    res = _solve_in(J, e, lb, ub, G, h, backend, damping, None)
+    if res.status != "failed":
+        return res
+    w = step_units(lb, ub)
+    if not (w != 1.0).any():
+        return res
+    again = _solve_in(J, e, lb, ub, G, h, backend, damping, w)
+    better = again if again.status == "optimal" else res
+    return better._replace(solve_time_s=res.solve_time_s + again.solve_time_s)
+
+
+def _solve_in(
+    J: np.ndarray,
+    e: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    G: np.ndarray | None,
+    h: np.ndarray | None,
+    backend: str,
+    damping: float,
+    w: np.ndarray | None,
+) -> StepResult:
+    """One solve in ``z = Δθ / w`` (``w`` None: joint units), its result in joint units."""
     n = J.shape[1]
+    if w is not None:
+        J, lb_z, ub_z = J * w, lb / w, ub / w
+        G_z = None if G is None else G * w
+        lam: float | np.ndarray = damping * w * w if damping > 0.0 else 0.0  # λ‖W z‖²
+    else:
+        lb_z, ub_z, G_z, lam = lb, ub, G, damping
+    G_z, h_z = (None, None) if G_z is None or h is None else unit_rows(G_z, h)
     t0 = time.perf_counter()
     try:
         if backend == "daqp":
-            x, why = _solve_daqp(J, e, lb, ub, G, h, damping)
+            z, why = _solve_daqp(J, e, lb_z, ub_z, G_z, h_z, lam)
         else:
-            x, why = _solve_qpsolvers(J, e, lb, ub, G, h, damping, backend)
+            z, why = _solve_qpsolvers(J, e, lb_z, ub_z, G_z, h_z, lam, backend)
     except Exception as exc:  # a solver bug must not take the control loop down
         return _fail(n, "error", f"{backend} raised {type(exc).__name__}: {exc}")
     t = time.perf_counter() - t0
-    if x is None:
+    if z is None:
         return _fail(n, "failed", why, t)
-    if x.shape != (n,) or not math.isfinite(np.dot(x, x)):
+    if z.shape != (n,) or not math.isfinite(np.dot(z, z)):
         return _fail(n, "failed", f"{backend} returned a non-finite step", t)
+    x = z if w is None else z * w
     x = np.minimum(np.maximum(x, lb), ub)  # exact bounds: DAQP's primal tolerance is 1e-6
     if G is not None and h is not None:  # given together (checked above)
         viol = np.dot(G, x) - h

@@ -136,7 +136,39 @@ def test_direct_daqp_matches_qpsolvers_solve_ls(p, damping):
     ref = qpsolvers.solve_ls(R, s, G, h, lb=lb, ub=ub, solver="daqp", eps_prox=1e-6)
     res = constrained_step(J, e, lb, ub, G, h, backend="daqp", damping=damping)
     assert ref is not None and res.status == "optimal"
-    assert np.allclose(res.dtheta, ref, atol=1e-6)
+    f, f_ref = objective(J, e, res.dtheta, damping), objective(J, e, ref, damping)
+    assert f == pytest.approx(f_ref, rel=1e-6, abs=1e-9 * (1.0 + float(e @ e)))
+    # the step itself where the minimiser is unique (N < n with λ = 0 has a set of them, and
+    # DAQP's proximal iterations pick one by the units it solves in)
+    if damping or np.linalg.matrix_rank(J) == n:
+        assert np.allclose(res.dtheta, ref, atol=1e-6)
+
+
+@st.composite
+def mixed_unit_problems(draw):
+    """cm3-like steps: two tendons in m (step bound 5e-5, ~4e5 px/m) beside a roll in rad
+    (0.02, ~1e3 px/rad), the cable-pair rows ``−a − b <= h0`` and ``a + b <= h1``."""
+    rng = np.random.default_rng(draw(st.integers(0, 2**31)))
+    N = int(rng.integers(1, 4))
+    J = np.column_stack([rng.normal(0, 4e5, (N, 2)), rng.normal(0, 1e3, N)])
+    w = np.array([5e-5, 5e-5, 0.02])
+    lb, ub = -w * rng.uniform(0, 1, 3) ** 0.3, w * rng.uniform(0, 1, 3) ** 0.3
+    G = np.array([[-1.0, -1.0, 0.0], [1.0, 1.0, 0.0]])
+    h = np.array([rng.uniform(0, 5e-5), rng.uniform(0, 1e-4)])
+    damping = draw(st.sampled_from([0.0, 1e-6])) * float(np.sum(J * J))
+    return J, rng.normal(0, 10, N), lb, ub, G, h, damping
+
+
+@settings(deadline=None, max_examples=200)
+@given(mixed_unit_problems(), st.sampled_from(BACKENDS))
+def test_mixed_units_keep_the_cable_pair_rows(p, backend):
+    # solved in joint units only, DAQP's absolute tolerances broke the cable-pair row by up
+    # to 1.4e-5 m (over a quarter of a tendon step) in 9 % of such problems, and a run faulted
+    J, e, lb, ub, G, h, damping = p
+    res = constrained_step(J, e, lb, ub, G, h, backend=backend, damping=damping)
+    assert res.status == "optimal", res.reason
+    assert (G @ res.dtheta <= h + 1e-9).all()
+    assert objective(J, e, res.dtheta, damping) <= float(e @ e) * (1 + 1e-9) + 1e-9
 
 
 def test_infeasible_inequalities_give_a_zero_step_with_a_reason():

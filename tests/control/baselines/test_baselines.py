@@ -134,7 +134,7 @@ def test_min_effort_step_solves_joints_in_mixed_units():
     w = np.array([5e-5, 5e-5, 0.02])
     dx = np.array([-15.0])
     R, c = min_effort_problem(J, dx, w, 1e4)
-    assert constrained_step(R, c, -w, w).status != "optimal"  # the failure this fixes
+    assert constrained_step(R, c, -w, w).status == "optimal"  # its step-bound-units retry
     res = min_effort_step(J, dx, w, 1e4, -w, w)
     assert res.status == "optimal"
     assert np.all(np.abs(res.dtheta) <= w * (1 + 1e-9))
