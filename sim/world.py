@@ -29,6 +29,7 @@ from sim.projection import BandCentroids, PinholeCamera, pinhole
 from sim.robots import get_design
 from sim.scene import Scene
 from sim.scene_parse import load_scene
+from sim.surface_points import PinnedPoints, pin, project, visible
 
 HOME_SETTLE_S = 0.8
 """Physics time spent settling into the home pose when the world is built, s."""
@@ -239,6 +240,23 @@ class SimWorld:
         """``(M, 2)`` px: projection of each band's centre point on the robot axis."""
         with self.lock:
             return self.pinhole().project(self.marker_positions())
+
+    def pin_points(self, pixels: np.ndarray) -> PinnedPoints:
+        """Pin the robot surface seen at ``pixels`` ``(M, 2)`` px now to its bodies: the
+        points a point tracker given these pixels follows (:mod:`sim.surface_points`)."""
+        with self.lock:
+            robot = self.model.body("shaft").id
+            return pin(self.model, self.data, self.pinhole(), pixels, robot)
+
+    def surface_points(self, pinned: PinnedPoints) -> np.ndarray:
+        """``(M, 2)`` px of surface points pinned by :meth:`pin_points`, now (oracle only)."""
+        with self.lock:
+            return project(self.data, self.pinhole(), pinned)
+
+    def surface_visible(self, pinned: PinnedPoints) -> np.ndarray:
+        """``(M,) bool``: the camera sees each pinned surface point now."""
+        with self.lock:
+            return visible(self.model, self.data, self.pinhole(), pinned)
 
     def noisy_points(self, rng: np.random.Generator) -> np.ndarray:
         """True points plus Gaussian pixel noise of the scene's sigma, ``(M, 2)`` px."""
