@@ -48,7 +48,8 @@ def _scale(world: SimWorld) -> float:
 def _in_view(world: SimWorld, r: Rollout, margin: float) -> bool:
     p = r.points()
     w, h = world.resolution
-    ok = np.all(np.isfinite(p)) and np.all(r.depths() > 0)
+    ok = bool(np.all(np.isfinite(p)) and np.all(r.depths() > 0))
+    ok = ok and bool(world.surface_visible_in(r.data).all())  # a tracked surface point
     return bool(ok and np.all((p >= margin) & (p <= np.array([w, h]) - margin)))
 
 

@@ -96,6 +96,7 @@ class SimWorld:
             self.model.cam_quat[built.camera_id].copy(),
             float(self.model.cam_fovy[built.camera_id]),
         )
+        self._surface: PinnedPoints | None = None  # track_surface: the points' definition
         self._settle_home()
         self.arm = SimArm(self, self.inputs, self.drive.rates, arm_config)
         self.camera = SimCamera(
@@ -222,7 +223,45 @@ class SimWorld:
         """``(M, 2)`` true marker pixels for physics state ``data`` (see :meth:`true_points`)."""
         cam = pinhole(self.model, data, self.built.camera_id, *self.resolution)
         frames = data.geom_xmat[self._band_geoms].reshape(-1, 3, 3)
-        return self._bands(cam, data.geom_xpos[self._band_geoms], frames)
+        bands = self._bands(cam, data.geom_xpos[self._band_geoms], frames)
+        if self._surface is None:
+            return bands
+        surface = project(data, cam, self._surface)
+        return np.where((self._surface.body >= 0)[:, None], surface, bands)
+
+    def track_surface(self, pixels: np.ndarray | None) -> None:
+        """From now on the true points are the robot surface seen at ``pixels`` ``(M, 2)`` px
+        now, pinned to its bodies: what a point tracker (Lucas-Kanade) given these pixels
+        follows, instead of the band centroids a colour tracker measures (on the EndoWrist
+        the two part by up to ~13 px once it rolls). :meth:`true_points`, the noisy points,
+        the target sampler and the oracle then share that definition; a pixel that shows no
+        robot surface keeps its band centroid. None: back to the band centroids.
+        """
+        with self.lock:
+            self._surface = None
+            if pixels is not None:
+                pixels = np.asarray(pixels, dtype=float).reshape(-1, 2)
+                if len(pixels) != len(self.markers):
+                    raise ValueError(
+                        f"track_surface needs {len(self.markers)} pixels (one per marker), "
+                        f"got {len(pixels)}"
+                    )
+                self._surface = self.pin_points(pixels)
+
+    @property
+    def tracks_surface(self) -> bool:
+        """True after :meth:`track_surface` with pixels: the true points are surface points."""
+        return self._surface is not None
+
+    def surface_visible_in(self, data: mujoco.MjData) -> np.ndarray:
+        """``(M,) bool`` for state ``data``: the camera sees each true point (a surface point
+        of :meth:`track_surface` is hidden once the body turns it away; band centroids are
+        always seen)."""
+        if self._surface is None:
+            return np.ones(len(self.markers), dtype=bool)
+        cam = pinhole(self.model, data, self.built.camera_id, *self.resolution)
+        seen = visible(self.model, data, cam, self._surface)
+        return seen | (self._surface.body < 0)
 
     def true_points(self) -> np.ndarray:
         """``(M, 2)`` px: where each marker band appears, exactly (test and benchmark oracle only).
@@ -231,7 +270,8 @@ class SimWorld:
         i.e. what an ideal colour tracker measures; it differs from the projection of the
         band's axis point (:meth:`axis_points`) by the visible-surface bias (up to a few px
         on the EndoWrist). The same points feed :meth:`noisy_points`, the target sampler and
-        the oracle, so headless and rendered runs share one feature definition.
+        the oracle, so headless and rendered runs share one feature definition. After
+        :meth:`track_surface`, the pinned surface points instead.
         """
         with self.lock:
             return self.points_in(self.data)
@@ -241,17 +281,22 @@ class SimWorld:
         with self.lock:
             return self.pinhole().project(self.marker_positions())
 
-    def pin_points(self, pixels: np.ndarray) -> PinnedPoints:
-        """Pin the robot surface seen at ``pixels`` ``(M, 2)`` px now to its bodies: the
-        points a point tracker given these pixels follows (:mod:`sim.surface_points`)."""
+    def pin_points(self, pixels: np.ndarray, data: mujoco.MjData | None = None) -> PinnedPoints:
+        """Pin the robot surface seen at ``pixels`` ``(M, 2)`` px to its bodies: the points a
+        point tracker given these pixels follows (:mod:`sim.surface_points`). ``data``: a
+        copied state (e.g. of a delayed frame); None: now."""
         with self.lock:
-            robot = self.model.body("shaft").id
-            return pin(self.model, self.data, self.pinhole(), pixels, robot)
+            state = data or self.data
+            cam = pinhole(self.model, state, self.built.camera_id, *self.resolution)
+            return pin(self.model, state, cam, pixels, self.model.body("shaft").id)
 
-    def surface_points(self, pinned: PinnedPoints) -> np.ndarray:
-        """``(M, 2)`` px of surface points pinned by :meth:`pin_points`, now (oracle only)."""
+    def surface_points(self, pinned: PinnedPoints, data: mujoco.MjData | None = None) -> np.ndarray:
+        """``(M, 2)`` px of surface points pinned by :meth:`pin_points` in state ``data``
+        (None: now); test and benchmark oracle only."""
         with self.lock:
-            return project(self.data, self.pinhole(), pinned)
+            state = data or self.data
+            cam = pinhole(self.model, state, self.built.camera_id, *self.resolution)
+            return project(state, cam, pinned)
 
     def surface_visible(self, pinned: PinnedPoints) -> np.ndarray:
         """``(M,) bool``: the camera sees each pinned surface point now."""

@@ -180,6 +180,8 @@ def known_goals(rows: Sequence[dict]) -> dict[tuple, dict]:
     for r in rows:
         if r.get("error") or r.get("group") == "radius":
             continue
+        if r.get("render") and r.get("tracker") == "lk":  # its own target (shares_goal)
+            continue
         key = (r["robot"], r["scene"], r["seed"], r.get("goal", "target"))
         if r.get("target_px") is not None or r.get("radius_px") is not None:
             out.setdefault(
@@ -211,6 +213,13 @@ def checked_oracle_row(spec: RunSpec, goal: dict) -> dict | None:
     }
 
 
+def shares_goal(spec: RunSpec) -> bool:
+    """False for a rendered LK run: LK follows the surface under its first pixels, not the
+    band centroids the shared goal is drawn for, so its session draws the seed's target for
+    those points itself (:meth:`sim.SimWorld.track_surface`; the oracle checks it on them)."""
+    return not (spec.render and spec.tracker == "lk")
+
+
 def with_shared_goals(
     specs: Sequence[RunSpec],
     executor: str,
@@ -231,6 +240,8 @@ def with_shared_goals(
     goals = dict(known or {})
     need = {}
     for s in specs:
+        if not shares_goal(s):
+            continue
         if (s.goal == "target" and s.target_px is None) or (
             s.goal == "radius" and s.radius_px is None
         ):
@@ -242,7 +253,7 @@ def with_shared_goals(
     goals.update({tuple(r["key"]): r for r in found})
     runnable, made = [], []
     for s in specs:
-        g = goals.get(goal_key(s))
+        g = goals.get(goal_key(s)) if shares_goal(s) else None
         if g is not None and not g["error"] and (kept := checked_oracle_row(s, g)) is not None:
             made.append(kept)  # already run: the goal check's oracle run is this row
         elif g is None:

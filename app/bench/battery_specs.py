@@ -68,7 +68,8 @@ class RunSpec:
     """Close the loop through the rendered camera and tracker (else ground truth + noise)."""
     tracker: str = "markers"
     """Rendered runs: ``markers`` (the banded instrument) or ``lk`` (Lucas-Kanade on the
-    bare-metal instrument, started from the true points)."""
+    bare-metal instrument, started from the true points; its session draws the seed's target
+    for the surface under them, :func:`app.bench.battery_exec.shares_goal`)."""
     max_steps: int = 1500
     """Control steps before the run counts as failed."""
     trace: bool = False

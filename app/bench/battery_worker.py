@@ -214,6 +214,8 @@ def execute(spec: RunSpec) -> dict[str, Any]:
             row["start_px"] = [float(x) for x in first[0].gamma]
         row["radius_px"] = goal.get("radius")
         row["target_px"] = list(spec.target_px) if spec.target_px else None
+        if spec.goal == "target" and spec.target_px is None and first:  # the session drew it
+            row["target_px"] = [float(x) for x in first[0].gamma_d]
         if spec.trace and records:
             frame, idx = _first_frame(spec)
             row["trace"] = _trace(records, idx)

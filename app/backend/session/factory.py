@@ -71,6 +71,8 @@ def sim_parts(robot: str, scene: str, seed: int, options: SimOptions | None = No
         resolution=opts.resolution,
         appearance=video.appearance,
     )
+    if opts.feedback == "camera":
+        _follow_surface(world, video)
     names = tuple(m.name for m in world.markers)
     resolution = tuple(world.resolution)
     camera_label = video.camera.label
@@ -105,6 +107,18 @@ def sim_parts(robot: str, scene: str, seed: int, options: SimOptions | None = No
         scene_text=scene_text(scene),
         lockstep=not opts.realtime,
     )
+
+
+def _follow_surface(world, video: ResolvedVideo) -> None:
+    """With LK on the simulator's camera, the world's true points become the surface LK
+    follows (:meth:`sim.SimWorld.track_surface`), so that ``--target random``, the oracle and
+    the recorded truth all mean the tracked points, not the band centroids. Also without
+    rendering: the oracle run that checks such a target uses the same definition."""
+    if video.tracker != "lk" or video.camera.kind != "sim":
+        return
+    pixels = world.true_points() if video.points is None else np.asarray(video.points, float)
+    if len(pixels) == len(world.markers):  # other picks have no band to stand in for
+        world.track_surface(pixels)
 
 
 def _camera_source(world, video: ResolvedVideo, opts: SimOptions):

@@ -157,7 +157,14 @@ def _goal_command(cfg: RunConfig, engine: SessionEngine) -> c.Command:
             raise RunError(
                 "--target random needs the simulator (--arm sim) to know what is reachable"
             )
-        u, v = random_target(cfg.robot, cfg.scene, cfg.seed, world, check=cfg.check_target)
+        u, v = random_target(
+            cfg.robot,
+            cfg.scene,
+            cfg.seed,
+            world,
+            check=cfg.check_target,
+            video=cfg.video(),
+        )
         return c.SetTarget(u=float(u), v=float(v), source=SOURCE)
     return c.SetTarget(u=target[0], v=target[1], source=SOURCE)
 
@@ -170,11 +177,14 @@ def random_target(
     *,
     check: bool = True,
     reaches: Callable[[Pixel], bool] | None = None,
+    video: VideoOptions | None = None,
 ) -> Pixel:
     """The ``--target random`` of this seed: the first candidate of the seed's stream that
     the oracle reaches (:mod:`app.backend.session.reachable_goal`), or with ``check=False``
     the first candidate. ``reaches`` replaces the oracle run that checks a candidate (the
-    battery keeps the run it makes as its oracle row).
+    battery keeps the run it makes as its oracle row). ``video``: the session's camera and
+    tracker, so that the oracle steers the same points (with LK on the simulator, the surface
+    LK follows: :meth:`sim.SimWorld.track_surface`).
 
     Raises:
         RunError: the oracle reached none of the candidates.
@@ -206,6 +216,8 @@ def random_target(
             method="oracle",
             render=False,
             max_steps=limits.max_steps,
+            tracker=video.tracker if video is not None else "auto",
+            points=video.points if video is not None else None,
         )
         result, _ = run_session(probe, engine_config=EngineConfig(unreachable_window_s=0.0))
         return bool(result["converged"])

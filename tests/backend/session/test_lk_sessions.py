@@ -61,3 +61,38 @@ def test_lk_on_bare_metal_converges(robot: str, scene: str, offset: tuple[float,
         assert rec.state is EngineState.CONVERGED, (rec.state, rec.ede, engine.fault_reason)
     finally:
         engine.close()
+
+
+def test_random_target_with_lk_is_drawn_and_checked_for_the_surface_lk_follows() -> None:
+    # LK follows the surface under its first pixels, which turns away from the band centroid
+    # as the instrument rolls: with LK the world's true points are that surface, the seed's
+    # target is drawn (and checked by the oracle) for it, and the recorded truth is it
+    from app.backend.session.headless import RunConfig, run_session
+
+    lk = RunConfig(
+        robot="endowrist5",
+        scene="free",
+        seed=0,
+        target="random",
+        method="oracle",
+        render=False,
+        tracker="lk",
+        max_steps=600,
+    )
+    result, records = run_session(lk, keep_records=True)
+    assert result["converged"], result
+    tip = 3  # the EndoWrist's tip marker (base to tip)
+    target = records[0].gamma_d
+    assert records[-1].true_points is not None
+    assert np.linalg.norm(records[-1].true_points[tip] - target) < 2.0
+
+
+@pytest.mark.parametrize(("tracker", "surface"), [("lk", True), ("markers", False)])
+def test_lk_on_the_simulator_camera_makes_the_surface_the_truth(tracker: str, surface: bool):
+    parts = sim_factory(SimOptions(render=False, video=VideoOptions(tracker=tracker)))(
+        "endowrist5", "free", 0
+    )
+    try:
+        assert parts.world.tracks_surface is surface
+    finally:
+        parts.close()
