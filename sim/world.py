@@ -286,7 +286,7 @@ class SimWorld:
         point tracker given these pixels follows (:mod:`sim.surface_points`). ``data``: a
         copied state (e.g. of a delayed frame); None: now."""
         with self.lock:
-            state = data or self.data
+            state = self.data if data is None else data
             cam = pinhole(self.model, state, self.built.camera_id, *self.resolution)
             return pin(self.model, state, cam, pixels, self.model.body("shaft").id)
 
@@ -294,7 +294,7 @@ class SimWorld:
         """``(M, 2)`` px of surface points pinned by :meth:`pin_points` in state ``data``
         (None: now); test and benchmark oracle only."""
         with self.lock:
-            state = data or self.data
+            state = self.data if data is None else data
             cam = pinhole(self.model, state, self.built.camera_id, *self.resolution)
             return project(state, cam, pinned)
 

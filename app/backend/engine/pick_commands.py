@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from app.backend.engine import commands as c
 from app.backend.engine.context import EngineContext
 from app.backend.engine.telemetry import EngineState, Phase
@@ -55,6 +57,9 @@ def apply_pick(ctx: EngineContext, source_lock: Any, cmd: c.PickPoints) -> str:
         parts.source.pick(cmd.points)  # type: ignore[attr-defined]
         parts.marker_names = tuple(parts.source.names)  # type: ignore[attr-defined]
         parts.roles = dict(parts.source.roles)  # type: ignore[attr-defined]
+    world = parts.world  # the simulator's truth follows the new picks (SimWorld.track_surface)
+    if getattr(world, "tracks_surface", False) and len(cmd.points) == len(world.markers):
+        world.track_surface(np.asarray(cmd.points, dtype=float))
     kept = ""
     if s.goal is not None:
         try:

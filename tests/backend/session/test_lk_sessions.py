@@ -96,3 +96,16 @@ def test_lk_on_the_simulator_camera_makes_the_surface_the_truth(tracker: str, su
         assert parts.world.tracks_surface is surface
     finally:
         parts.close()
+
+
+def test_a_repick_moves_the_simulator_truth_to_the_new_points() -> None:
+    engine = lk_engine("endowrist5", "free")
+    try:
+        assert engine.submit_wait(c.Enable(home=True, source="test")).ok
+        sample = first_sample(engine)
+        world = engine.parts.world
+        picked = sample.points + np.array([0.0, 2.0])  # 2 px further along the image column
+        assert engine.submit_wait(c.PickPoints(points=[tuple(p) for p in picked], source="test")).ok
+        assert np.abs(world.true_points() - picked).max() < 0.5
+    finally:
+        engine.close()
