@@ -89,7 +89,7 @@ def _solve_daqp(
     allowed). ``damping`` is λ, a scalar or one weight per variable (0: none)."""
     n = J.shape[1]
     H = np.dot(J.T, J)
-    if np.any(damping):
+    if not _zero(damping):
         H.flat[:: n + 1] += damping
     if G is None or h is None:  # given together (checked before)
         A, bu, bl = _no_rows(n), ub, lb
@@ -100,6 +100,11 @@ def _solve_daqp(
     if exitflag < 0:
         return None, f"DAQP exitflag {exitflag}"
     return x, ""
+
+
+def _zero(damping: float | np.ndarray) -> bool:
+    """No damping: a scalar 0 (the hot path, without numpy's call overhead) or all zeros."""
+    return damping == 0.0 if isinstance(damping, float) else not np.any(damping)
 
 
 def step_units(lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
@@ -143,7 +148,7 @@ def _solve_qpsolvers(
     import qpsolvers
 
     R, s = J, -e
-    if np.any(damping):  # Tikhonov rows: ‖R x − s‖² gains Σ λ_i x_i²
+    if not _zero(damping):  # Tikhonov rows: ‖R x − s‖² gains Σ λ_i x_i²
         n = J.shape[1]
         R = np.vstack([J, np.diag(np.sqrt(np.broadcast_to(damping, (n,))))])
         s = np.concatenate([-e, np.zeros(n)])
