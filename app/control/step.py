@@ -249,29 +249,32 @@ def solve_validated(
     Solved in joint units, and if that fails, once more in step-bound units (module
     docstring), the same problem.
     """
-    res = _solve_in(J, e, lb, ub, G, h, backend, damping, None)
+    problem = _Problem(J, e, lb, ub, G, h)
+    res = _solve_in(problem, backend, damping, None)
     if res.status != "failed":
         return res
     w = step_units(lb, ub)
     if not (w != 1.0).any():
         return res
-    again = _solve_in(J, e, lb, ub, G, h, backend, damping, w)
+    again = _solve_in(problem, backend, damping, w)
     better = again if again.status == "optimal" else res
     return better._replace(solve_time_s=res.solve_time_s + again.solve_time_s)
 
 
-def _solve_in(
-    J: np.ndarray,
-    e: np.ndarray,
-    lb: np.ndarray,
-    ub: np.ndarray,
-    G: np.ndarray | None,
-    h: np.ndarray | None,
-    backend: str,
-    damping: float,
-    w: np.ndarray | None,
-) -> StepResult:
+class _Problem(NamedTuple):
+    """The step's data in joint units: Ĵ, e, lb, ub, G, h (as :func:`solve_validated`)."""
+
+    J: np.ndarray
+    e: np.ndarray
+    lb: np.ndarray
+    ub: np.ndarray
+    G: np.ndarray | None
+    h: np.ndarray | None
+
+
+def _solve_in(p: _Problem, backend: str, damping: float, w: np.ndarray | None) -> StepResult:
     """One solve in ``z = Δθ / w`` (``w`` None: joint units), its result in joint units."""
+    J, e, lb, ub, G, h = p
     n = J.shape[1]
     if w is not None:
         J, lb_z, ub_z = J * w, lb / w, ub / w
