@@ -97,6 +97,7 @@ class SimWorld:
             float(self.model.cam_fovy[built.camera_id]),
         )
         self._surface: PinnedPoints | None = None  # track_surface: the points' definition
+        self._robot_root = self.model.body("shaft").id  # surface pins must land on the robot
         self._settle_home()
         self.arm = SimArm(self, self.inputs, self.drive.rates, arm_config)
         self.camera = SimCamera(
@@ -213,21 +214,26 @@ class SimWorld:
     def pinhole(self) -> PinholeCamera:
         """The true (perturbed) camera at the current resolution (oracle only)."""
         with self.lock:
-            return pinhole(self.model, self.data, self.built.camera_id, *self.resolution)
+            return self._pinhole_in(self.data)
 
     def marker_positions(self, data: mujoco.MjData | None = None) -> np.ndarray:
         """``(M, 3)`` world positions of the marker points, m."""
         return (data or self.data).site_xpos[self._marker_sites].copy()
 
+    def _pinhole_in(self, data: mujoco.MjData) -> PinholeCamera:
+        """The true camera in physics state ``data``."""
+        return pinhole(self.model, data, self.built.camera_id, *self.resolution)
+
     def points_in(self, data: mujoco.MjData) -> np.ndarray:
         """``(M, 2)`` true marker pixels for physics state ``data`` (see :meth:`true_points`)."""
-        cam = pinhole(self.model, data, self.built.camera_id, *self.resolution)
+        cam = self._pinhole_in(data)
+        surface = None if self._surface is None else project(data, cam, self._surface)
+        pinned = None if self._surface is None else (self._surface.body >= 0)[:, None]
+        if pinned is not None and pinned.all():  # no band stands in: none to compute
+            return surface
         frames = data.geom_xmat[self._band_geoms].reshape(-1, 3, 3)
         bands = self._bands(cam, data.geom_xpos[self._band_geoms], frames)
-        if self._surface is None:
-            return bands
-        surface = project(data, cam, self._surface)
-        return np.where((self._surface.body >= 0)[:, None], surface, bands)
+        return bands if pinned is None else np.where(pinned, surface, bands)
 
     def track_surface(self, pixels: np.ndarray | None) -> None:
         """From now on the true points are the robot surface seen at ``pixels`` ``(M, 2)`` px
@@ -259,9 +265,7 @@ class SimWorld:
         always seen)."""
         if self._surface is None:
             return np.ones(len(self.markers), dtype=bool)
-        cam = pinhole(self.model, data, self.built.camera_id, *self.resolution)
-        seen = visible(self.model, data, cam, self._surface)
-        return seen | (self._surface.body < 0)
+        return self.surface_visible(self._surface, data) | (self._surface.body < 0)
 
     def true_points(self) -> np.ndarray:
         """``(M, 2)`` px: where each marker band appears, exactly (test and benchmark oracle only).
@@ -287,21 +291,23 @@ class SimWorld:
         copied state (e.g. of a delayed frame); None: now."""
         with self.lock:
             state = self.data if data is None else data
-            cam = pinhole(self.model, state, self.built.camera_id, *self.resolution)
-            return pin(self.model, state, cam, pixels, self.model.body("shaft").id)
+            return pin(self.model, state, self._pinhole_in(state), pixels, self._robot_root)
 
     def surface_points(self, pinned: PinnedPoints, data: mujoco.MjData | None = None) -> np.ndarray:
         """``(M, 2)`` px of surface points pinned by :meth:`pin_points` in state ``data``
         (None: now); test and benchmark oracle only."""
         with self.lock:
             state = self.data if data is None else data
-            cam = pinhole(self.model, state, self.built.camera_id, *self.resolution)
-            return project(state, cam, pinned)
+            return project(state, self._pinhole_in(state), pinned)
 
-    def surface_visible(self, pinned: PinnedPoints) -> np.ndarray:
-        """``(M,) bool``: the camera sees each pinned surface point now."""
+    def surface_visible(
+        self, pinned: PinnedPoints, data: mujoco.MjData | None = None
+    ) -> np.ndarray:
+        """``(M,) bool``: the camera sees each pinned surface point in state ``data`` (None:
+        now)."""
         with self.lock:
-            return visible(self.model, self.data, self.pinhole(), pinned)
+            state = self.data if data is None else data
+            return visible(self.model, state, self._pinhole_in(state), pinned)
 
     def noisy_points(self, rng: np.random.Generator) -> np.ndarray:
         """True points plus Gaussian pixel noise of the scene's sigma, ``(M, 2)`` px."""

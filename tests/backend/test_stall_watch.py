@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.backend.engine.stall_watch import StallWatch, at_boundary, limit_sides
+from app.backend.engine.stall_watch import StallWatch, limit_sides
 
 STEP = (0.01, 0.01, 0.02)
 
@@ -13,14 +13,14 @@ def test_limit_sides_names_the_side_whose_limit_cuts_the_step_box() -> None:
     lb = np.array([-0.01, -0.004, -0.02])  # yaw: 4 mrad above its lower limit
     ub = np.array([0.0, 0.01, 0.02])  # pitch: at its upper limit
     assert limit_sides(STEP, lb, ub) == ["upper", "lower", None]
-    assert at_boundary(STEP, lb, ub)
+    assert any(limit_sides(STEP, lb, ub))
 
 
 def test_inside_the_limits_or_without_bounds_no_input_is_at_a_limit() -> None:
     lb, ub = -np.array(STEP), np.array(STEP)
     assert limit_sides(STEP, lb, ub) == [None, None, None]
-    assert not at_boundary(STEP, lb, ub)
-    assert limit_sides(STEP, None, ub) == [] and not at_boundary(None, lb, ub)
+    assert not any(limit_sides(STEP, lb, ub))
+    assert limit_sides(STEP, None, ub) == [] and not any(limit_sides(None, lb, ub))
 
 
 def test_the_window_counts_steps_without_progress_and_those_at_a_limit() -> None:

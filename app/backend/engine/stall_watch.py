@@ -6,7 +6,7 @@ workspace is on its boundary; a goal reached from another configuration can also
 step at a limit, docs/method.md): report and hold rather than push forever. A stall inside the
 limits is a hard, slow phase (contact, slack, friction: the paper's singularity phases last
 over 400 steps) and control goes on; when the controller's own model predicts no way forward
-either, the controller (not the goal) is stuck and that is reported (:func:`at_boundary`,
+either, the controller (not the goal) is stuck and that is reported (:func:`limit_sides`,
 :func:`predicted_decrease`).
 
 Pure decisions, no I/O: :meth:`app.backend.engine.watchdogs.Watchdogs.stalled` applies them.
@@ -77,13 +77,6 @@ def limit_sides(
     ]
 
 
-def at_boundary(
-    step_max: Sequence[float] | np.ndarray | None, lb: np.ndarray | None, ub: np.ndarray | None
-) -> bool:
-    """An input within one step of its limit (:func:`limit_sides`)."""
-    return any(limit_sides(step_max, lb, ub))
-
-
 class StallWatch:
     """No relative EDE improvement of ``progress`` within ``window_steps`` active steps.
 
@@ -110,7 +103,7 @@ class StallWatch:
     def update(self, ede: float, predicted: float = 0.0, boundary: bool = False) -> StallVerdict:
         """One active step with error ``ede`` (NaN steps do not count), the controller's
         predicted decrease for its step (:func:`predicted_decrease`) and whether an input is
-        at the boundary (:func:`at_boundary`)."""
+        at the boundary (any of :func:`limit_sides`)."""
         if self.window_steps <= 0 or not math.isfinite(ede):
             return self._verdict()
         if ede < self._best * (1.0 - self.progress):

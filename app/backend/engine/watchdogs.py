@@ -428,7 +428,7 @@ class Watchdogs:
             return False
         predicted = predicted_decrease(state.J, state.error, np.asarray(state.last_dtheta))
         sides = limit_sides(ctx.controller_config.step_max, state.lb, state.ub)
-        boundary = any(sides)  # at_boundary, sides kept for the report
+        boundary = any(sides)  # the sides name the inputs in the report
         verdict = self.stall_watch.update(float(state.ede), predicted, boundary)
         if not verdict.stalled:
             return False
