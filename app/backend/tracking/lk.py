@@ -6,9 +6,21 @@ frame to frame with OpenCV's ``calcOpticalFlowPyrLK``. A point is kept only if
 * LK converged forward (``prev -> next``) and backward (``next -> prev``),
 * the forward-backward error :math:`\\lVert p - \\mathrm{LK}_{b}(\\mathrm{LK}_{f}(p))\\rVert`
   is at most ``fb_max_px`` (drift and wrong matches do not come back to where they
-  started), and
+  started),
 * the mean absolute intensity difference between the two windows is at most
-  ``max_error``.
+  ``max_error``, and
+* the window still looks like the same point did ``appearance_lag_frames`` frames before:
+  the normalised cross-correlation
+
+  .. math::
+
+      \\rho = \\frac{\\sum (a - \\bar a)(b - \\bar b)}
+                 {\\sqrt{\\sum (a - \\bar a)^2 \\sum (b - \\bar b)^2}}
+
+  of the two windows is at least ``appearance_ncc_min``. Frame to frame, an occluder's edge
+  sweeping over a point drags it along (each step is small and consistent, so the
+  forward-backward check passes); a few frames apart, the half-covered window no longer
+  matches the one before, while a moving, rolling instrument changes its look little.
 
 Otherwise it is LOST (or OUT_OF_FRAME when it left the image) and stays so until
 :meth:`LucasKanadeTracker.reset` or a re-detection hook finds it again.
@@ -16,6 +28,7 @@ Otherwise it is LOST (or OUT_OF_FRAME when it left the image) and stays so until
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 from typing import Literal, Protocol
 
@@ -48,6 +61,12 @@ class LucasKanadeConfig:
     """Largest mean absolute grey-level difference between the matched windows, ``[0, 255]``."""
     min_eigen: float = 1e-3
     """Smallest minimum eigenvalue of the window's gradient matrix (textureless -> LOST)."""
+    appearance_lag_frames: int = 5
+    """Frames back to the window the appearance gate compares with (0: no gate)."""
+    appearance_ncc_min: float = 0.5
+    """Smallest normalised cross-correlation of a kept point's window with its window
+    ``appearance_lag_frames`` frames before (``ddpmi bench track``'s occlusion case; no clean,
+    noisy or blurred frame of the simulated instruments falls below it: docs/cameras.md)."""
     channel: Literal["gray", "saturation"] = "gray"
     """Image LK runs on: luminance, or HSV saturation (coloured markers on grey tissue)."""
 
@@ -58,6 +77,8 @@ class LucasKanadeConfig:
             raise ValueError("need max_level >= 0 and iterations >= 1")
         if self.fb_max_px <= 0 or self.max_error <= 0 or self.epsilon_px <= 0:
             raise ValueError("fb_max_px, max_error and epsilon_px must be > 0")
+        if self.appearance_lag_frames < 0 or not -1.0 <= self.appearance_ncc_min <= 1.0:
+            raise ValueError("need appearance_lag_frames >= 0 and appearance_ncc_min in [-1, 1]")
         if self.channel not in ("gray", "saturation"):
             raise ValueError(f"channel must be 'gray' or 'saturation', got {self.channel!r}")
 
@@ -112,6 +133,10 @@ class LucasKanadeTracker:
         self._velocity = np.zeros((num_points, 2))  # last frame-to-frame displacement, px
         self._status = [PointStatus.UNINITIALISED] * num_points
         self._prev: np.ndarray | None = None
+        # (image, points) of the last frames, for the appearance gate
+        self._history: collections.deque[tuple[np.ndarray, np.ndarray]] = collections.deque(
+            maxlen=max(1, self.config.appearance_lag_frames)
+        )
 
     @property
     def num_points(self) -> int:
@@ -131,6 +156,7 @@ class LucasKanadeTracker:
             PointStatus.UNINITIALISED if np.isnan(p[0]) else PointStatus.OK for p in pts
         ]
         self._prev = None
+        self._history.clear()
 
     def track(self, frame: Frame) -> TrackResult:
         """Advance every tracked point from the previous frame into ``frame``."""
@@ -144,6 +170,7 @@ class LucasKanadeTracker:
         active = np.array([s is PointStatus.OK for s in self._status])
         if self._prev is not None and active.any():
             self._flow(self._prev, image, active)
+            self._appearance_gate(image)
         # A given point outside the image is out of frame, never clamped.
         for i in np.flatnonzero([s is PointStatus.OK for s in self._status]):
             u, v = self._points[i]
@@ -155,6 +182,8 @@ class LucasKanadeTracker:
         ok = np.array([s is PointStatus.OK for s in self._status])
         points[~ok] = np.nan
         self._points = points.copy()
+        if self.config.appearance_lag_frames > 0:
+            self._history.append((image, points.copy()))
         return TrackResult(points=points, status=tuple(self._status), stamp_s=frame.stamp_s)
 
     def _channel(self, rgb: np.ndarray) -> np.ndarray:
@@ -204,6 +233,24 @@ class LucasKanadeTracker:
             self._status[i] = PointStatus.OUT_OF_FRAME if leaving else PointStatus.LOST
             self._points[i] = np.nan
 
+    def _appearance_gate(self, image: np.ndarray) -> None:
+        """LOST for every OK point whose window no longer correlates with its window
+        ``appearance_lag_frames`` frames before (skipped until that many frames are held)."""
+        cfg = self.config
+        if cfg.appearance_lag_frames == 0 or len(self._history) < cfg.appearance_lag_frames:
+            return
+        old_image, old_points = self._history[0]
+        if old_image.shape != image.shape:
+            return
+        for i, status in enumerate(self._status):
+            if status is not PointStatus.OK or not np.all(np.isfinite(old_points[i])):
+                continue
+            then = _window(old_image, old_points[i], cfg.win_px)
+            now = _window(image, self._points[i], cfg.win_px)
+            if _ncc(then, now) < cfg.appearance_ncc_min:
+                self._status[i] = PointStatus.LOST
+                self._points[i] = np.nan
+
     def _redetect(self, frame: Frame) -> None:
         missing = np.array([s is not PointStatus.OK for s in self._status])
         if self.redetect is None or not missing.any():
@@ -218,3 +265,16 @@ class LucasKanadeTracker:
                 self._points[i] = (u, v)
                 self._velocity[i] = 0.0
                 self._status[i] = PointStatus.OK
+
+
+def _window(image: np.ndarray, point_px: np.ndarray, side_px: int) -> np.ndarray:
+    """The ``side_px``² window centred on ``point_px`` (our pixel-centre convention), float."""
+    centre = (float(point_px[0]) - _CV_OFFSET, float(point_px[1]) - _CV_OFFSET)
+    return cv2.getRectSubPix(image, (side_px, side_px), centre).astype(np.float64)
+
+
+def _ncc(a: np.ndarray, b: np.ndarray) -> float:
+    """Normalised cross-correlation of two equal windows (0 when either is uniform)."""
+    a, b = a - a.mean(), b - b.mean()
+    norm = float(np.sqrt((a * a).sum() * (b * b).sum()))
+    return float((a * b).sum()) / norm if norm > 0.0 else 0.0

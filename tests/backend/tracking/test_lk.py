@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import cv2
 import numpy as np
 import pytest
 
+from app.backend.session.video import SESSION_LK
 from app.backend.tracking import (
     ColorMarker,
     LucasKanadeConfig,
@@ -67,6 +70,46 @@ def test_patch_disappearing_is_lost_not_drift(background):
     assert np.isnan(result.points).all()
     # lost points stay lost (no silent recovery onto whatever is there) until reset
     assert not tracker.track(patch_frame(start + 3, 4)).valid.any()
+
+
+def occluded_frames(start: np.ndarray, frames: int):
+    """The still patch with a flat 14 px bar sweeping over it from the left, 2 px a frame."""
+    for k in range(frames):
+        image = patch_frame(start, k).image.copy()
+        image[:, 80 + 2 * k : 94 + 2 * k] = (96, 84, 80)
+        yield Frame(image, k / 30, k)
+
+
+@pytest.mark.parametrize("config", [LucasKanadeConfig(), SESSION_LK], ids=["default", "session"])
+def test_an_occluder_sweeping_over_points_loses_them_instead_of_dragging_them(config):
+    start = np.array([100.0, 80.0])
+    truth = ON_PATCH + start
+
+    def sweep(cfg: LucasKanadeConfig) -> tuple[float, np.ndarray]:
+        tracker = LucasKanadeTracker(len(ON_PATCH), cfg)
+        tracker.reset(truth)
+        worst, ever_lost = 0.0, np.zeros(len(ON_PATCH), bool)
+        for frame in occluded_frames(start, 60):
+            result = tracker.track(frame)
+            ok = result.valid
+            if ok.any():
+                worst = max(worst, float(np.abs(result.points[ok] - truth[ok]).max()))
+            ever_lost |= ~ok
+        return worst, ever_lost
+
+    worst, ever_lost = sweep(config)
+    assert ever_lost.all()  # the bar covered every point: each was reported, none followed it
+    assert worst < 2.0
+    # Without the appearance gate the bar's edge drags the points along.
+    dragged, _ = sweep(dataclasses.replace(config, appearance_lag_frames=0))
+    assert dragged > 4.0
+
+
+def test_appearance_gate_config_is_validated():
+    with pytest.raises(ValueError, match="appearance"):
+        LucasKanadeConfig(appearance_ncc_min=1.5)
+    with pytest.raises(ValueError, match="appearance"):
+        LucasKanadeConfig(appearance_lag_frames=-1)
 
 
 def test_points_leaving_the_image_are_out_of_frame():
