@@ -1,7 +1,10 @@
-"""The ``ddpmi`` entry point: version, plain help text, the default method, console options."""
+"""The ``ddpmi`` entry point: version, plain help text, the default method, console options,
+one strict JSON object on stdout for every ``--json`` command, failing or not."""
 
 from __future__ import annotations
 
+import json
+import math
 import os
 import socket
 import subprocess
@@ -9,10 +12,13 @@ import sys
 from importlib.metadata import version
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from app.backend.cli import json_out
 from app.backend.cli.args import plain
 from app.cli import COMMANDS
+from tests.support.json_stdout import json_error
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "COLUMNS": "200", "PYTHONPATH": str(ROOT)}
@@ -108,3 +114,34 @@ def test_console_refuses_a_step_scale_out_of_range():
     p = ddpmi("console", "--step-scale", "9", "--no-record", "--port", "0", "--api-port", "0")
     assert p.returncode == 2 and "--step-scale must be in (0, 5]" in p.stderr
     assert "GUI" not in p.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "said"),
+    [
+        (["run", "--scene", "nosuch", "--json"], "unknown scene 'nosuch'"),
+        (["run", "--no-such-option", "--json"], "--no-such-option"),
+        (
+            ["run", "--camera", "opencv:/nonexistent/clip.mp4", "--points", "1,1", "--json"],
+            "/nonexistent/clip.mp4",
+        ),
+        (["bench", "track", "--frames", "0", "--json"], "--frames >= 1"),
+    ],
+)
+def test_a_failing_json_command_still_prints_one_json_object(args, said):
+    p = ddpmi(*args)
+    assert p.returncode == 2, p.stderr
+    assert said in json_error(p.stdout)
+    assert said in p.stderr  # the message a reader sees is unchanged
+
+
+def test_json_output_is_strict_json():
+    out = json_out.dumps({"a": math.nan, "b": [1.0, math.inf, (2, -math.inf)], "c": np.float64(3)})
+    assert json.loads(out, parse_constant=pytest.fail) == {
+        "a": None,
+        "b": [1.0, None, [2, None]],
+        "c": 3.0,
+    }
+    assert json_out.dumps({"x": np.array([1.0, np.nan])}) == '{"x": [1.0, null]}'
+    with pytest.raises(TypeError):
+        json_out.dumps({"x": object()})

@@ -3,16 +3,17 @@ for a reader (figures and progress go to stderr in the benchmarks themselves).""
 
 from __future__ import annotations
 
-import json
 import pathlib
 from collections.abc import Callable, Sequence
 from typing import Any
+
+from app.backend.cli import json_out
 
 
 def finish(result: Any, as_json: bool, human: Callable[[Any], None], **dumps: Any) -> int:
     """Print ``result`` as one JSON object (``as_json``) or through ``human``; exit code 0."""
     if as_json:
-        print(json.dumps(result, **dumps))
+        print(json_out.dumps(result, **dumps))
     else:
         human(result)
     return 0

@@ -18,6 +18,7 @@ import sys
 import time
 from typing import Any
 
+from app.backend.cli import json_out
 from app.backend.cli.args import parse
 
 #: benchmark -> extra arguments for a representative but short run
@@ -171,7 +172,7 @@ def main(argv: list[str]) -> int:
 
         print(markdown_table(out))
     elif cfg.json:
-        print(json.dumps(out, default=str))
+        print(json_out.dumps(out, default=str))
     else:
         for key, v in out["summary"].items():
             value = v["value"] if not isinstance(v["value"], dict) else json.dumps(v["value"])

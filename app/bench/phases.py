@@ -23,6 +23,7 @@ from typing import Any, Literal
 import numpy as np
 import tyro
 
+from app.backend.cli import json_out
 from app.backend.cli.args import parse
 from app.control.phase_scoring import intervals_from_flags
 from app.control.phases import CONTACT, LEARNING, PhaseConfig, PhaseDetector
@@ -252,7 +253,7 @@ def main(argv: list[str]) -> int:
         cfg.data.mkdir(parents=True, exist_ok=True)
         _log_runs(_specs(cfg), cfg.data)
         if cfg.json:
-            print(json.dumps({"data": str(cfg.data), "runs": len(load_runs(cfg.data))}))
+            print(json_out.dumps({"data": str(cfg.data), "runs": len(load_runs(cfg.data))}))
         return 0
     runs = load_runs(cfg.data)
     if not runs:
@@ -260,7 +261,7 @@ def main(argv: list[str]) -> int:
         return 2
     res = summary(runs)
     if cfg.json:
-        print(json.dumps(res))
+        print(json_out.dumps(res))
     else:
         for key, v in res.items():
             print(f"{key:>10}: " + ", ".join(f"{k} {x}" for k, x in v.items()))

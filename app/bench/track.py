@@ -185,6 +185,12 @@ def main(argv: list[str]) -> int:
             f"ddpmi bench track: unknown condition(s) {bad}; one of {CONDITIONS}", file=sys.stderr
         )
         return 2
+    if cfg.frames < 1 or cfg.noise_grey < 0 or cfg.blur_px < 1:
+        print(
+            "ddpmi bench track: need --frames >= 1, --noise-grey >= 0, --blur-px >= 1",
+            file=sys.stderr,
+        )
+        return 2
     cases = []
     for robot in cfg.robots:
         for condition in cfg.conditions:

@@ -9,6 +9,7 @@ import sys
 import pytest
 
 from sim import list_scenes
+from tests.support.json_stdout import json_error
 
 KEYS = {
     "converged": bool,
@@ -137,7 +138,7 @@ def test_radius_goal():
 def test_bad_arguments_exit_2_with_a_message(args, message):
     p = ddpmi(*args, "--no-render", "--json")
     assert p.returncode == 2, (p.returncode, p.stdout, p.stderr)
-    assert message in p.stderr and p.stdout == ""
+    assert message in p.stderr and message in json_error(p.stdout)
 
 
 def test_malformed_scene_file_names_the_key(tmp_path):

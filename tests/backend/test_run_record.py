@@ -8,6 +8,8 @@ import sys
 
 import pytest
 
+from tests.support.json_stdout import json_error
+
 
 def ddpmi(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     return subprocess.run(
@@ -86,4 +88,4 @@ def test_record_into_an_unwritable_place_is_a_clear_error(tmp_path):
         "--json",
     )
     assert p.returncode == 2, p.stderr
-    assert "--record" in p.stderr and p.stdout == ""
+    assert "--record" in p.stderr and "--record" in json_error(p.stdout)

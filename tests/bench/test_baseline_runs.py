@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 
 import pytest
 
 from app.backend.session.headless import RunConfig, RunError, run_session
+from tests.support.json_stdout import json_error
 
 
 @pytest.mark.parametrize("method", ["yip2014", "oracle", "pmd"])
@@ -57,4 +57,4 @@ def test_cli_rejects_an_unknown_method():
         check=False,
     )
     assert proc.returncode == 2 and "invalid choice" in proc.stderr and "ddpmi" in proc.stderr
-    assert proc.stdout.strip() == "" or json.loads(proc.stdout)  # nothing half-printed
+    assert "invalid choice" in json_error(proc.stdout)  # one error object, nothing half-printed

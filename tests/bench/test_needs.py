@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from app.bench import needs
+from tests.support.json_stdout import json_error
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -28,15 +29,15 @@ def test_nothing_missing_is_none():
 
 def test_bench_exits_2_with_the_message_before_starting():
     """`ddpmi bench gui --json` with a module that is not installed (as playwright after
-    `make console`): exit 2, the message on stderr, nothing on stdout."""
+    `make console`): exit 2, the message on stderr, and one error object on stdout."""
     env = {**os.environ, "PYTHONPATH": f"{ROOT}"}
     code = (
         "import sys; from app.bench import needs;"
         "needs.MODULES['gui'] = ('playwright_not_installed_here',);"
-        "from app.bench import main; sys.exit(main(['gui', '--json']))"
+        "from app.cli import main; sys.exit(main(['bench', 'gui', '--json']))"
     )
     p = subprocess.run(
         [sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, check=False
     )
-    assert p.returncode == 2 and p.stdout == ""
+    assert p.returncode == 2 and "playwright_not_installed_here" in json_error(p.stdout)
     assert "playwright_not_installed_here" in p.stderr and "pip install" in p.stderr

@@ -9,6 +9,8 @@ import pathlib
 import subprocess
 import sys
 
+from tests.support.json_stdout import json_error
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 #: an obstacle 0.3 m away: no move touches it, so no target with contact can be sampled
@@ -66,6 +68,6 @@ def test_a_malformed_scene_is_named_in_one_line_and_exits_2(tmp_path):
         env={**os.environ, "PYTHONPATH": str(ROOT)},
         cwd=tmp_path,
     )
-    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.returncode == 2 and "expected a table" in json_error(proc.stdout)
     assert proc.stderr.strip().endswith("key 'camera': expected a table")
     assert "Traceback" not in proc.stderr

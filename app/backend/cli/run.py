@@ -6,10 +6,10 @@ on stderr). Progress and logs go to stderr, so stdout holds only the JSON object
 
 from __future__ import annotations
 
-import json
 import logging
 import sys
 
+from app.backend.cli import json_out
 from app.backend.cli.args import parse
 from app.backend.session.headless import RunConfig, RunError, run_session
 
@@ -32,7 +32,7 @@ def main(argv: list[str]) -> int:
             return 2
         raise
     if cfg.json:
-        print(json.dumps(result))
+        print(json_out.dumps(result))
     else:
         state = "converged" if result["converged"] else "did not converge"
         print(

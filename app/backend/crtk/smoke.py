@@ -11,7 +11,6 @@ when no check failed, 1 otherwise, 2 when the transport cannot connect.
 from __future__ import annotations
 
 import dataclasses
-import json
 import sys
 import threading
 import time
@@ -19,6 +18,7 @@ from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
+from app.backend.cli import json_out
 from app.backend.crtk import transport as tp
 from app.backend.crtk.config import CrtkConnection
 from app.backend.crtk.jointmap import JointMap, load_joint_map
@@ -225,6 +225,8 @@ def main(argv: list[str] | None = None) -> int:
         transport = args.open_transport()
     except RosUnavailable as exc:
         print(f"smoke: {exc}", file=sys.stderr)
+        if args.json:
+            print(json_out.dumps({"error": f"smoke: {exc}", "exit_code": 2}))
         return 2
     try:
         checks = run_checks(transport, args)
@@ -233,7 +235,7 @@ def main(argv: list[str] | None = None) -> int:
     failed = any(c.status == "fail" for c in checks)
     if args.json:
         print(
-            json.dumps(
+            json_out.dumps(
                 {
                     "arm": args.arm,
                     "ok": not failed,

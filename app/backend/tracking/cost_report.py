@@ -11,11 +11,11 @@ that lost everything would mean nothing).
 from __future__ import annotations
 
 import dataclasses
-import json
 from collections.abc import Sequence
 
 import numpy as np
 
+from app.backend.cli import json_out
 from app.backend.cli.args import parse
 from app.backend.tracking.color import ColorMarker
 from app.backend.tracking.cost import track_cost_ms
@@ -111,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse(CostArgs, argv, "python -m app.backend.tracking.cost_report")
     result = measure([(320, 240), (640, 480)], args.frames)
     result["frames"] = args.frames
-    print(json.dumps(result))
+    print(json_out.dumps(result))
     return 0
 
 
