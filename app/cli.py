@@ -12,6 +12,7 @@ import importlib
 import io
 import re
 import sys
+import traceback
 from collections.abc import Callable
 from typing import Any, TextIO
 
@@ -105,18 +106,22 @@ _FRAME = re.compile(r"[\u2500-\u257f]+|[-=+|]{3,}|^[|+]|[|+]$")
 is not a terminal)."""
 
 
-def error_message(stderr_text: str) -> str:
-    """What a failed command said on stderr, as one line without tyro's frame."""
+def error_message(stderr_text: str, last_lines: int = 6) -> str:
+    """What a failed command said last on stderr (progress lines before it are not the
+    error), as one line without tyro's frame."""
     lines = (_FRAME.sub(" ", line.strip()).strip() for line in stderr_text.splitlines())
-    return " ".join(line for line in lines if line) or "failed without a message"
+    said = [line for line in lines if line][-last_lines:]
+    return " ".join(said) or "failed without a message"
 
 
 def run_json(func: Callable[[list[str]], int | None], argv: list[str]) -> int:
     """Run a ``--json`` command so that stdout holds exactly one JSON object, also when it
     fails: a command that exits non-zero without printing one (bad arguments: exit 2 with a
-    message on stderr) gets ``{"error": <that message>, "exit_code": <code>}``."""
+    message on stderr; an unexpected exception: exit 1 with its traceback) gets
+    ``{"error": <what it said on stderr>, "exit_code": <code>}``."""
     out, err = _Watched(sys.stdout), _Watched(sys.stderr, keep_chars=4000)
     code: int
+    message: str | None = None
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         try:
             code = int(func(argv) or 0)
@@ -126,10 +131,14 @@ def run_json(func: Callable[[list[str]], int | None], argv: list[str]) -> int:
             else:
                 print(exc.code, file=sys.stderr)
                 code = 2
+        except Exception as exc:  # a bug: its traceback on stderr, still one object on stdout
+            traceback.print_exc()
+            code, message = 1, f"{type(exc).__name__}: {exc}"
     if code != 0 and not out.wrote:
         from app.backend.cli import json_out
 
-        print(json_out.dumps({"error": error_message(err.tail), "exit_code": code}))
+        error = message or error_message(err.tail)
+        print(json_out.dumps({"error": error, "exit_code": code}))
     return code
 
 
