@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import importlib
-import io
 import re
 import sys
 import traceback
@@ -74,8 +73,9 @@ def main(argv: list[str] | None = None) -> int:
     return int(func(rest) or 0)
 
 
-class _Watched(io.TextIOBase):
-    """A text stream that forwards to ``target`` and notes what passed through it."""
+class _Watched:
+    """A text stream that forwards to ``target`` and notes what passed through it (every
+    other attribute, e.g. ``encoding``, is the target's, so writers format as before)."""
 
     def __init__(self, target: TextIO, keep_chars: int = 0) -> None:
         self.target, self.keep_chars = target, keep_chars

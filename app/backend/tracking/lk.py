@@ -239,9 +239,7 @@ class LucasKanadeTracker:
         cfg = self.config
         if cfg.appearance_lag_frames == 0 or len(self._history) < cfg.appearance_lag_frames:
             return
-        old_image, old_points = self._history[0]
-        if old_image.shape != image.shape:
-            return
+        old_image, old_points = self._history[0]  # same size: track() refuses a change
         for i, status in enumerate(self._status):
             if status is not PointStatus.OK or not np.all(np.isfinite(old_points[i])):
                 continue
