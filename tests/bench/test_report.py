@@ -10,7 +10,7 @@ import pytest
 
 from app.bench.report import summarize, write_report
 from app.bench.report.stats import best_j0_scale, detection_of, steps_of
-from app.bench.report.targets import targets_section
+from app.bench.report.targets import TARGETS, targets_section
 
 
 def _row(label, steps, converged=True, exp="endowrist5/rigid_flat", group="main", **kw):
@@ -70,6 +70,9 @@ def test_targets_say_where_ddpmi_falls_short():
     rows = [_row("ddpmi", 300), _row("oracle", 100), _row("paper", 400)]
     text = "\n".join(targets_section(summarize(rows)))
     assert "**not met**" in text and "endowrist5/rigid_flat 3.00" in text
+    assert "What was tried for the targets not met:" in text
+    assert f"- {TARGETS['steps']}: docs/method.md" in text
+    assert f"- {TARGETS['success']}:" not in text  # met: nothing to explain
 
 
 def _trace(n, phase="converging"):

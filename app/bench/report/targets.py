@@ -21,6 +21,26 @@ TARGETS = {
     "fa": "<= 1 false alarm per 1000 contact-free steps",
     "free": "free-space runs without a CONTACT label after learning >= 95 %",
 }
+#: where the docs say what was tried for a target, and what (the report names it when unmet)
+TRIED = {
+    "success": "docs/method.md, *Tried and not kept* (what the failures are, over 60 seeds)",
+    "steps": (
+        "docs/method.md, *Tried and not kept*: persistent excitation, a larger tendon step,"
+        " other play take-ups, no stall re-probe, the joint-limit margin on both robots, fewer"
+        " settle calls, a tie-breaking step damping, null-space centring, a critically damped"
+        " roll, a probe that pushes until the tip moves, a direction-keeping step"
+    ),
+    "oracle": "docs/method.md, *Tried and not kept*",
+    "delay": "docs/design/control.md, *Phase detector*",
+}
+_PHASE_TRIED = (
+    "docs/design/control.md, *Phase detector*: window and κ, an online κ, faster forgetting,"
+    " an arm-consistency gate, a bilinear body model, κ growing with the distance from where"
+    " the model was learned, a relative blocked hypothesis, other thresholds, the controller's"
+    " own shortfall as a confirmation, a cable pair's handover as slack, the body's shape;"
+    " the drive's effort measured in the simulator and not built"
+)
+TRIED |= {"recall": _PHASE_TRIED, "fa": _PHASE_TRIED, "free": _PHASE_TRIED}
 SUCCESS_MIN = 0.98
 ORACLE_MAX = 1.5
 
@@ -121,4 +141,11 @@ def targets_section(
     for key, measured, ok, short in table:
         where = "; ".join(short[:17]) + (" …" if len(short) > 17 else "")
         out.append(f"| {TARGETS[key]} | {measured} | {_mark(ok)} | {where} |")
+    unmet = [key for key, _, ok, _ in table if not ok]
+    if unmet:
+        out += ["", "What was tried for the targets not met:", ""]
+        grouped: dict[str, list[str]] = {}  # the phase monitor's three targets share one
+        for key in unmet:
+            grouped.setdefault(TRIED[key], []).append(TARGETS[key])
+        out += [f"- {'; '.join(names)}: {tried}." for tried, names in grouped.items()]
     return out
