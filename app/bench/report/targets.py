@@ -21,6 +21,13 @@ TARGETS = {
     "fa": "<= 1 false alarm per 1000 contact-free steps",
     "free": "free-space runs without a CONTACT label after learning >= 95 %",
 }
+_PHASE_TRIED = (
+    "docs/design/control.md, *Phase detector*: window and κ, an online κ, faster forgetting,"
+    " an arm-consistency gate, a bilinear body model, κ growing with the distance from where"
+    " the model was learned, a relative blocked hypothesis, other thresholds, the controller's"
+    " own shortfall as a confirmation, a cable pair's handover as slack, the body's shape;"
+    " the drive's effort measured in the simulator and not built"
+)
 #: where the docs say what was tried for a target, and what (the report names it when unmet)
 TRIED = {
     "success": "docs/method.md, *Tried and not kept* (what the failures are, over 60 seeds)",
@@ -31,16 +38,11 @@ TRIED = {
         " roll, a probe that pushes until the tip moves, a direction-keeping step"
     ),
     "oracle": "docs/method.md, *Tried and not kept*",
+    "recall": _PHASE_TRIED,
     "delay": "docs/design/control.md, *Phase detector*",
+    "fa": _PHASE_TRIED,
+    "free": _PHASE_TRIED,
 }
-_PHASE_TRIED = (
-    "docs/design/control.md, *Phase detector*: window and κ, an online κ, faster forgetting,"
-    " an arm-consistency gate, a bilinear body model, κ growing with the distance from where"
-    " the model was learned, a relative blocked hypothesis, other thresholds, the controller's"
-    " own shortfall as a confirmation, a cable pair's handover as slack, the body's shape;"
-    " the drive's effort measured in the simulator and not built"
-)
-TRIED |= {"recall": _PHASE_TRIED, "fa": _PHASE_TRIED, "free": _PHASE_TRIED}
 SUCCESS_MIN = 0.98
 ORACLE_MAX = 1.5
 
