@@ -24,13 +24,31 @@ def app(start_console):
     console_app.stop()
 
 
+def click_point(page, s, k: int, u: float, v: float, tries: int = 3) -> None:
+    """Click pick ``k`` and wait until the draft holds it; a click that does not show up is
+    clicked again, as an operator would (on a loaded machine one went missing in CI)."""
+    for attempt in range(tries):
+        bd.close_notifications(page)
+        bd.click_pixel(page, s, u, v)
+        try:
+            bd.wait_for(lambda: len(s.tool.picks) > k, 20, f"picked point {k + 1}")
+            return
+        except TimeoutError:
+            if attempt == tries - 1:
+                raise
+
+
 def pick(page, s, engine, points) -> None:
     page.get_by_role("button", name="points", exact=True).click()
     bd.wait_for(lambda: s.tool.mode == "points", 30, "the points click mode")
     for k, (u, v) in enumerate(points):
-        bd.close_notifications(page)
-        bd.click_pixel(page, s, u, v)
-        bd.wait_for(lambda k=k: len(s.tool.picks) == k + 1, 30, f"picked point {k + 1}")
+        click_point(page, s, k, u, v)
+    if len(s.tool.picks) != len(points):  # a late click and its repeat both arrived: redo
+        page.get_by_role("button", name="Clear picked points").click()
+        bd.wait_for(lambda: not s.tool.picks, 30, "the draft cleared")
+        for k, (u, v) in enumerate(points):
+            click_point(page, s, k, u, v)
+    assert len(s.tool.picks) == len(points)
     before = engine.parts.source.picks
     page.get_by_role("button", name="Track picked points").click()
     bd.wait_for(lambda: engine.parts.source.picks > before, 30, "PickPoints in the engine")
