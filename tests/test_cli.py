@@ -17,7 +17,7 @@ import pytest
 
 from app.backend.cli import json_out
 from app.backend.cli.args import plain
-from app.cli import COMMANDS, run_json
+from app.cli import COMMANDS
 from tests.support.json_stdout import json_error
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -152,7 +152,7 @@ def test_an_unexpected_exception_under_json_is_one_error_object_and_exit_1(capsy
         print("progress ...", file=sys.stderr)
         raise RuntimeError("boom")
 
-    assert run_json(broken, ["--json"]) == 1
+    assert json_out.run_json(broken, ["--json"]) == 1
     out, err = capsys.readouterr()
     assert json_error(out, exit_code=1) == "RuntimeError: boom"
     assert "Traceback" in err and "boom" in err
@@ -167,7 +167,7 @@ def test_a_json_command_that_prints_its_result_is_left_alone(capsys):
         print('{"ok": false}')
         return 3
 
-    assert run_json(fine, ["--json"]) == 0
+    assert json_out.run_json(fine, ["--json"]) == 0
     assert capsys.readouterr().out == '{"ok": true}\n'
-    assert run_json(failed_with_result, ["--json"]) == 3
+    assert json_out.run_json(failed_with_result, ["--json"]) == 3
     assert capsys.readouterr().out == '{"ok": false}\n'

@@ -225,8 +225,6 @@ def main(argv: list[str] | None = None) -> int:
         transport = args.open_transport()
     except RosUnavailable as exc:
         print(f"smoke: {exc}", file=sys.stderr)
-        if args.json:
-            print(json_out.dumps({"error": f"smoke: {exc}", "exit_code": 2}))
         return 2
     try:
         checks = run_checks(transport, args)
@@ -255,4 +253,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(json_out.entry(main, sys.argv[1:]))

@@ -11,6 +11,7 @@ that lost everything would mean nothing).
 from __future__ import annotations
 
 import dataclasses
+import sys
 from collections.abc import Sequence
 
 import numpy as np
@@ -116,4 +117,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(json_out.run_json(main, sys.argv[1:]))  # always one JSON object
